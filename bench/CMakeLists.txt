@@ -1,0 +1,8 @@
+# Google Benchmark programs (not tests): run them by hand, results go to docs/PERFORMANCE.md.
+file(GLOB MUVLA_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cc)
+foreach(src ${MUVLA_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE benchmark::benchmark muvla::core muvla::sim muvla::data
+                        muvla::model muvla::train muvla_warnings)
+endforeach()

@@ -1,0 +1,28 @@
+# Third-party dependencies, all from Debian 12 packages (scripts/setup installs them).
+find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(PNG REQUIRED)
+
+# libtorch (Debian's libtorch-dev ships TorchConfig.cmake)
+find_package(Torch REQUIRED)
+# libtorch's exported flags add -D_GLIBCXX_USE_CXX11_ABI; keep them on the torch targets only.
+add_library(muvla_torch INTERFACE)
+target_link_libraries(muvla_torch INTERFACE ${TORCH_LIBRARIES})
+target_include_directories(muvla_torch SYSTEM INTERFACE ${TORCH_INCLUDE_DIRS})
+
+# MuJoCo 2.2.2 (libmujoco-dev) and one GL platform per process.
+find_path(MUJOCO_INCLUDE_DIR mujoco/mujoco.h REQUIRED)
+find_library(MUJOCO_LIBRARY mujoco REQUIRED)
+add_library(muvla_mujoco INTERFACE)
+target_include_directories(muvla_mujoco SYSTEM INTERFACE ${MUJOCO_INCLUDE_DIR})
+target_link_libraries(muvla_mujoco INTERFACE ${MUJOCO_LIBRARY})
+
+if(MUVLA_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+if(MUVLA_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+endif()

@@ -1,0 +1,18 @@
+# One library per layer; dependencies point downwards only:
+#   core <- sim, data <- model <- train <- eval <- diag <- cli
+# muvla_add_library(name SOURCES... DEPS...) is defined here for the layers.
+function(muvla_add_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(muvla_${name} STATIC ${ARG_SOURCES})
+  add_library(muvla::${name} ALIAS muvla_${name})
+  target_include_directories(muvla_${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(muvla_${name} PUBLIC ${ARG_DEPS} PRIVATE muvla_warnings)
+endfunction()
+
+add_subdirectory(core)
+add_subdirectory(sim)
+add_subdirectory(data)
+add_subdirectory(model)
+add_subdirectory(train)
+add_subdirectory(eval)
+add_subdirectory(cli)

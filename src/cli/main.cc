@@ -1,0 +1,24 @@
+// muvla: one binary, one subcommand per job.
+#include <cstdio>
+
+#include "cli/commands.h"
+#include "core/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"muvla: recurrent-memory VLA policies and the MIKASA-Robo-VLA memory benchmark"};
+  app.require_subcommand(1);
+  muvla::cli::AddTasksCommand(app);
+  muvla::cli::AddRenderCommand(app);
+  muvla::cli::AddCollectCommand(app);
+  muvla::cli::AddEvalCommand(app);
+  muvla::cli::AddTrainCommand(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "muvla: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

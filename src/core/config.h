@@ -1,0 +1,37 @@
+// TOML run files (toml++). A Config wraps one parsed table and records which keys were read,
+// so unknown keys (typos) are reported with their path instead of being silently ignored.
+#pragma once
+
+#include <set>
+#include <string>
+#include <vector>
+
+#include <toml++/toml.h>
+
+namespace muvla::core {
+
+class Config {
+ public:
+  static Config Load(const std::string& path);        // parse error -> Error with line:column
+  static Config Parse(const std::string& text, const std::string& source);
+
+  // Typed getters with defaults. A present key of the wrong type -> Error naming key and type.
+  double GetDouble(const std::string& key, double fallback) const;
+  int64_t GetInt(const std::string& key, int64_t fallback) const;
+  bool GetBool(const std::string& key, bool fallback) const;
+  std::string GetString(const std::string& key, const std::string& fallback) const;
+  std::vector<std::string> GetStrings(const std::string& key,
+                                      const std::vector<std::string>& fallback) const;
+  bool Has(const std::string& key) const;
+  // Throws Error listing every key present in the file that no getter asked for.
+  void CheckAllKeysUsed() const;
+  const std::string& source() const { return source_; }
+
+ private:
+  const toml::node* Find(const std::string& dotted_key) const;
+  toml::table table_;
+  std::string source_;
+  mutable std::set<std::string> used_;
+};
+
+}  // namespace muvla::core

@@ -1,0 +1,3 @@
+muvla_add_library(data
+  SOURCES episode.cc stats.cc augment.cc dataset.cc
+  DEPS muvla::core)

@@ -1,0 +1,28 @@
+// StepBatch: what a loader hands the trainer for one step of B slots. Plain buffers, no torch.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace muvla::data {
+
+struct StepBatch {
+  int batch = 0;        // B
+  int num_cameras = 0;  // N_img (without the optional first frame)
+  int image_size = 0;   // S
+  int chunk = 0;        // H
+  std::vector<float> images;        // B × N_img × 3 × S × S, [0, 1]
+  std::vector<float> first_frame;   // B × 3 × S × S (base camera, frame 0) or empty
+  std::vector<float> proprio;       // B × 7, normalised
+  std::vector<float> actions;       // B × H × 7, normalised; past the end = last action repeated
+  std::vector<float> action_mask;   // B × H, 1 = real step, 0 = past the episode end
+  std::vector<uint8_t> is_first;    // B, 1 exactly when the slot starts a new episode
+  std::vector<uint8_t> is_last;     // B
+  std::vector<std::string> instructions;  // B
+  std::vector<std::string> phases;        // B phase names (for per-phase loss logging)
+  std::vector<int64_t> episode;     // B, index into the pool
+  std::vector<int32_t> step;        // B, t within the episode
+};
+
+}  // namespace muvla::data

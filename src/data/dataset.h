@@ -1,0 +1,66 @@
+// A pool of episodes from one or more dataset directories, plus the loaders over it.
+//
+// EpisodicStreams (μVLA, paper App. "Episodic dataloader details"): B independent streams;
+// slot b is always stream b; each stream walks one episode frame by frame, then draws a new
+// episode uniformly from the pool; `is_first` is set exactly on an episode's first frame.
+// Deterministic given (seed + rank). Chunks past the end repeat the last action, masked.
+//
+// ShuffledSteps (OFT, for the R1 reference): i.i.d. (episode, t) samples; with drop_tail the
+// last H−1 steps of each episode are never chosen as t (as OFT's RLDS pipeline).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/rng.h"
+#include "data/augment.h"
+#include "data/batch.h"
+#include "data/episode.h"
+#include "data/stats.h"
+
+namespace muvla::data {
+
+class EpisodePool {
+ public:
+  // Loads every *.safetensors episode under each directory (recursively, sorted by path).
+  // Throws Error if a directory is missing or holds no episode, naming it.
+  static std::shared_ptr<EpisodePool> Load(const std::vector<std::string>& dirs);
+  static std::shared_ptr<EpisodePool> FromEpisodes(std::vector<Episode> episodes);
+
+  const std::vector<Episode>& episodes() const { return episodes_; }
+  int64_t num_steps() const;
+  // Joint q01/q99 statistics over the pool; gripper_normalized selects the gripper's mask.
+  NormStats ComputeStats(bool gripper_normalized, const std::string& key) const;
+
+ private:
+  std::vector<Episode> episodes_;
+};
+
+struct LoaderOptions {
+  int batch = 8;           // B
+  int chunk = 8;           // H
+  uint64_t seed = 42;
+  int rank = 0;            // stream seed = DeriveSeed(seed, rank)
+  ImageTransform image;    // out_size, crop, jitter
+  bool augment = true;     // random crop + jitter (false: eval path)
+  bool first_frame = false;
+  bool drop_tail = true;   // ShuffledSteps only
+};
+
+class Loader {
+ public:
+  virtual ~Loader() = default;
+  virtual StepBatch Next() = 0;
+  // Exact resume: the state after n calls of Next() (stream positions and RNG state).
+  virtual std::string SaveState() const = 0;
+  virtual void LoadState(const std::string& state) = 0;
+};
+
+std::unique_ptr<Loader> MakeEpisodicStreams(std::shared_ptr<const EpisodePool> pool,
+                                            const NormStats& stats, const LoaderOptions& options);
+std::unique_ptr<Loader> MakeShuffledSteps(std::shared_ptr<const EpisodePool> pool,
+                                          const NormStats& stats, const LoaderOptions& options);
+
+}  // namespace muvla::data

@@ -1,0 +1,56 @@
+// Episode files: one demonstration (or rollout) per file, stored as safetensors so that any
+// tool with the standard `safetensors` package can load it (see docs/FORMATS.md).
+//
+// Tensors (T = number of steps; obs_t is recorded before action_t):
+//   image.<camera>  U8  (T, H, W, 3)   one per camera, in the order of `camera_names`
+//   proprio         F32 (T, 7)
+//   action          F32 (T, 7)         clipped to [-1, 1]
+//   phase           U8  (T)            index into the metadata list "phase_names"
+//   reward          F32 (T)
+// Metadata (string -> string): format ("muvla-episode"), format_version ("1"), task,
+//   instruction, seed, cameras (comma list), phase_names (comma list), success_once,
+//   and every entry of `info` as "info.<key>" (e.g. info.cue_steps).
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/observation.h"
+
+namespace muvla::data {
+
+constexpr const char* kEpisodeFormat = "muvla-episode";
+constexpr int kEpisodeFormatVersion = 1;
+
+struct Episode {
+  std::string task;
+  std::string instruction;
+  uint64_t seed = 0;
+  bool success_once = false;
+  std::vector<std::string> camera_names;     // e.g. {"base", "wrist"}
+  int image_height = 0, image_width = 0;
+  // images[c] holds T*H*W*3 bytes for camera c, frame-major.
+  std::vector<std::vector<uint8_t>> images;
+  std::vector<core::Proprio> proprio;        // T
+  std::vector<core::Action> actions;         // T
+  std::vector<std::string> phases;           // T phase names
+  std::vector<float> rewards;                // T
+  std::map<std::string, double> info;        // per-episode latents (cue_steps, target, ...)
+
+  int length() const { return int(actions.size()); }
+  // Appends (obs_t, action_t, reward_t). The first call fixes cameras and image size; later
+  // observations must match them (Error otherwise).
+  void Append(const core::Observation& obs, const core::Action& action, float reward);
+  // Frame t of camera c as an Image (copy).
+  core::Image Frame(int camera, int t) const;
+  // Keeps the first n steps.
+  void Truncate(int n);
+};
+
+// Atomic write; a reader checks format, version, shapes and that all T agree.
+void WriteEpisode(const std::string& path, const Episode& episode);
+Episode ReadEpisode(const std::string& path);  // throws Error naming the file and the field
+
+}  // namespace muvla::data

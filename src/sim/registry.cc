@@ -1,0 +1,40 @@
+// The task registry: one explicit line per task, one include per family. Adding a task = one
+// folder under sim/tasks/ plus one line here. No static self-registration.
+#include <algorithm>
+#include <cctype>
+
+#include "core/error.h"
+#include "sim/task.h"
+#include "sim/tasks/delayed_cue/delayed_cue.h"
+
+namespace muvla::sim {
+
+const std::vector<TaskEntry>& Registry() {
+  static const std::vector<TaskEntry> kTasks = {
+      // procedural tasks (no MuJoCo): exercise the whole pipeline in seconds
+      {"DelayedCue3-v0", "DelayedCue", &MakeDelayedCue<3>},
+      {"DelayedCue5-v0", "DelayedCue", &MakeDelayedCue<5>},
+  };
+  return kTasks;
+}
+
+static std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+const TaskEntry& FindTask(const std::string& name) {
+  const std::string key = Lower(name);
+  std::string names;
+  for (const TaskEntry& entry : Registry()) {
+    if (Lower(entry.name) == key) return entry;
+    names += (names.empty() ? "" : ", ") + entry.name;
+  }
+  MUVLA_FAIL("unknown task '{}'; valid tasks: {}", name, names);
+}
+
+std::unique_ptr<Task> MakeTask(const std::string& name, const TaskParams& overrides) {
+  return FindTask(name).make(overrides);
+}
+
+}  // namespace muvla::sim
