@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <sstream>
+#include <string>
 
 namespace muvla::core {
 
@@ -39,6 +41,23 @@ class Rng {
     return mean + std * std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
   }
   bool Bernoulli(double p) { return Uniform() < p; }
+
+  // Exact engine state as text (mt19937_64's operator<<), for bit-exact resume.
+  std::string SaveState() const {
+    std::ostringstream out;
+    out << engine_;
+    return out.str();
+  }
+  // Restores a SaveState() string; returns false (state unchanged) when it does not parse.
+  bool LoadState(const std::string& state) {
+    std::istringstream in(state);
+    std::mt19937_64 engine;
+    in >> engine;
+    if (in.fail()) return false;
+    engine_ = engine;
+    return true;
+  }
+  bool operator==(const Rng& other) const { return engine_ == other.engine_; }
 
  private:
   std::mt19937_64 engine_;

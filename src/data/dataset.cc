@@ -1,1 +1,364 @@
-// implementation pending
+// Episode pool and the two loaders over it.
+//
+// EpisodicStreams: slot b owns stream b with its own Rng, seeded
+// DeriveSeed(DeriveSeed(seed, rank), b). When a stream needs an episode it draws, from its Rng,
+// the episode index (uniform) and a 64-bit seed for that episode's first-frame augmentation;
+// the frame-by-frame augmentation draws come from the same Rng. The complete loader state is
+// therefore (episode, t, first-frame seed, Rng state) per slot, which SaveState writes as text.
+//
+// ShuffledSteps: one Rng seeded DeriveSeed(seed, rank); each sample is uniform over every
+// eligible (episode, t) pair (with drop_tail, t <= T - H), as OFT's frame-level shuffle.
+#include "data/dataset.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+#include "core/files.h"
+
+namespace muvla::data {
+
+namespace {
+
+constexpr const char* kStreamsStateMagic = "muvla-episodic-streams";
+constexpr const char* kShuffledStateMagic = "muvla-shuffled-steps";
+constexpr int kStateVersion = 1;
+
+// Checks that every episode has the cameras and image size layout of episode 0.
+void CheckPoolConsistent(const std::vector<Episode>& episodes,
+                         const std::vector<std::string>& paths) {
+  for (size_t i = 0; i < episodes.size(); ++i) {
+    const Episode& ep = episodes[i];
+    MUVLA_CHECK(ep.length() > 0, "episode pool: '{}' has no steps", paths[i]);
+    MUVLA_CHECK(int(ep.proprio.size()) == ep.length() && int(ep.phases.size()) == ep.length() &&
+                    ep.images.size() == ep.camera_names.size(),
+                "episode pool: '{}' has inconsistent per-step fields", paths[i]);
+    for (const auto& cam : ep.images) {
+      MUVLA_CHECK(cam.size() == size_t(ep.length()) * ep.image_height * ep.image_width * 3,
+                  "episode pool: '{}' has {} image bytes per camera, expected T*H*W*3", paths[i],
+                  cam.size());
+    }
+    MUVLA_CHECK(ep.camera_names == episodes[0].camera_names, "episode pool: '{}' has cameras "
+                "[{}], but '{}' has [{}]; all episodes of a pool must share cameras", paths[i],
+                fmt::join(ep.camera_names, ", "), paths[0],
+                fmt::join(episodes[0].camera_names, ", "));
+  }
+}
+
+// Shared by both loaders: validation and filling one slot of a StepBatch.
+class SlotFiller {
+ public:
+  SlotFiller(std::shared_ptr<const EpisodePool> pool, const NormStats& stats,
+             const LoaderOptions& options)
+      : pool_(std::move(pool)), stats_(stats), options_(options) {
+    MUVLA_CHECK(pool_ != nullptr && !pool_->episodes().empty(), "loader: the episode pool is "
+                "empty");
+    MUVLA_CHECK(options_.batch >= 1, "loader: batch {} must be >= 1", options_.batch);
+    MUVLA_CHECK(options_.chunk >= 1, "loader: chunk {} must be >= 1", options_.chunk);
+    MUVLA_CHECK(options_.image.out_size >= 1, "loader: image out_size {} must be >= 1",
+                options_.image.out_size);
+    num_cameras_ = int(pool_->episodes()[0].camera_names.size());
+    MUVLA_CHECK(!options_.first_frame || num_cameras_ > 0, "loader: first_frame needs a camera, "
+                "but the episodes have none");
+    // fails early, naming the field, if the statistics do not have 7 dims
+    float zero[core::kActionDim] = {}, tmp[core::kActionDim];
+    stats_.NormalizeAction(zero, tmp);
+    stats_.NormalizeProprio(zero, tmp);
+  }
+
+  const Episode& episode(int64_t e) const { return pool_->episodes()[size_t(e)]; }
+  int64_t num_episodes() const { return int64_t(pool_->episodes().size()); }
+  size_t image_floats() const { return 3 * size_t(options_.image.out_size) * options_.image.out_size; }
+  const LoaderOptions& options() const { return options_; }
+
+  void Prepare(StepBatch* batch) const {
+    const int B = options_.batch, H = options_.chunk;
+    batch->batch = B;
+    batch->num_cameras = num_cameras_;
+    batch->image_size = options_.image.out_size;
+    batch->chunk = H;
+    batch->images.resize(size_t(B) * num_cameras_ * image_floats());
+    batch->first_frame.resize(options_.first_frame ? size_t(B) * image_floats() : 0);
+    batch->proprio.resize(size_t(B) * core::kProprioDim);
+    batch->actions.resize(size_t(B) * H * core::kActionDim);
+    batch->action_mask.resize(size_t(B) * H);
+    batch->is_first.resize(B);
+    batch->is_last.resize(B);
+    batch->instructions.resize(B);
+    batch->phases.resize(B);
+    batch->episode.resize(B);
+    batch->step.resize(B);
+  }
+
+  // Fills slot b with step t of episode e; `rng` drives augmentation (nullptr: eval path).
+  void FillStep(StepBatch* batch, int b, int64_t e, int t, core::Rng* rng) const {
+    const Episode& ep = episode(e);
+    const int T = ep.length();
+    const int H = options_.chunk;
+    const size_t frame = size_t(ep.image_height) * ep.image_width * 3;
+    for (int c = 0; c < num_cameras_; ++c) {
+      float* out = &batch->images[(size_t(b) * num_cameras_ + c) * image_floats()];
+      TransformImage(ep.images[c].data() + size_t(t) * frame, ep.image_height, ep.image_width,
+                     options_.image, rng, out);
+    }
+    stats_.NormalizeProprio(ep.proprio[t].data(), &batch->proprio[size_t(b) * core::kProprioDim]);
+
+    // chunk [a_t ... a_{t+H-1}], indices past T-1 repeat the last action with mask 0
+    for (int k = 0; k < H; ++k) {
+      const bool real = t + k <= T - 1;
+      const int idx = real ? t + k : T - 1;
+      stats_.NormalizeAction(ep.actions[idx].data(),
+                             &batch->actions[(size_t(b) * H + k) * core::kActionDim]);
+      batch->action_mask[size_t(b) * H + k] = real ? 1.0f : 0.0f;
+    }
+    batch->is_first[b] = t == 0;
+    batch->is_last[b] = t == T - 1;
+    batch->instructions[b] = ep.instruction;
+    batch->phases[b] = ep.phases[t];
+    batch->episode[b] = e;
+    batch->step[b] = t;
+  }
+
+  // Base camera, frame 0 of episode e, through the same pipeline with Rng(seed) when augmenting.
+  void FirstFrame(int64_t e, uint64_t seed, float* out) const {
+    const Episode& ep = episode(e);
+    core::Rng rng(seed);
+    TransformImage(ep.images[0].data(), ep.image_height, ep.image_width, options_.image,
+                   options_.augment ? &rng : nullptr, out);
+  }
+
+  // "batch B seed S rank R episodes N": what a saved state must agree with.
+  std::string Fingerprint() const {
+    return fmt::format("batch {} seed {} rank {} episodes {}", options_.batch, options_.seed,
+                       options_.rank, num_episodes());
+  }
+
+ private:
+  std::shared_ptr<const EpisodePool> pool_;
+  NormStats stats_;
+  LoaderOptions options_;
+  int num_cameras_ = 0;
+};
+
+// Reads the "<magic> <version>" and fingerprint lines of a saved state.
+void CheckStateHeader(std::istringstream& in, const char* magic, const std::string& fingerprint) {
+  std::string line;
+  std::getline(in, line);
+  const std::string expect = fmt::format("{} {}", magic, kStateVersion);
+  MUVLA_CHECK(line == expect, "loader state: header is '{}', expected '{}' (state from another "
+              "loader kind or version)", line.substr(0, 80), expect);
+  std::getline(in, line);
+  MUVLA_CHECK(line == fingerprint, "loader state was saved with '{}', this loader has '{}'",
+              line.substr(0, 120), fingerprint);
+}
+
+// ---------------------------------------------------------------------------------------------
+
+class EpisodicStreams : public Loader {
+ public:
+  EpisodicStreams(std::shared_ptr<const EpisodePool> pool, const NormStats& stats,
+                  const LoaderOptions& options)
+      : filler_(std::move(pool), stats, options) {
+    const uint64_t rank_seed = core::DeriveSeed(options.seed, uint64_t(options.rank));
+    slots_.resize(options.batch);
+    for (int b = 0; b < options.batch; ++b) {
+      slots_[b].rng = core::Rng(core::DeriveSeed(rank_seed, uint64_t(b)));
+      if (options.first_frame) slots_[b].first_frame.resize(filler_.image_floats());
+    }
+  }
+
+  StepBatch Next() override {
+    StepBatch batch;
+    filler_.Prepare(&batch);
+    const LoaderOptions& opt = filler_.options();
+    for (int b = 0; b < opt.batch; ++b) {
+      Slot& s = slots_[b];
+
+      // a stream that finished its episode (or never had one) draws the next one
+      if (s.episode < 0 || s.t >= filler_.episode(s.episode).length()) {
+        s.episode = s.rng.UniformInt(0, filler_.num_episodes() - 1);
+        s.t = 0;
+        s.first_seed = s.rng.NextU64();
+        if (opt.first_frame) filler_.FirstFrame(s.episode, s.first_seed, s.first_frame.data());
+      }
+      filler_.FillStep(&batch, b, s.episode, s.t, opt.augment ? &s.rng : nullptr);
+      if (opt.first_frame) {
+        std::copy(s.first_frame.begin(), s.first_frame.end(),
+                  batch.first_frame.begin() + size_t(b) * filler_.image_floats());
+      }
+      ++s.t;
+    }
+    return batch;
+  }
+
+  std::string SaveState() const override {
+    std::string out = fmt::format("{} {}\n{}\n", kStreamsStateMagic, kStateVersion,
+                                  filler_.Fingerprint());
+    for (const Slot& s : slots_) {
+      out += fmt::format("{} {} {}\n{}\n", s.episode, s.t, s.first_seed, s.rng.SaveState());
+    }
+    return out;
+  }
+
+  void LoadState(const std::string& state) override {
+    std::istringstream in(state);
+    CheckStateHeader(in, kStreamsStateMagic, filler_.Fingerprint());
+    std::vector<Slot> slots(slots_.size());
+    for (size_t b = 0; b < slots.size(); ++b) {
+      std::string pos, rng;
+      std::getline(in, pos);
+      std::getline(in, rng);
+      Slot& s = slots[b];
+      std::istringstream ps(pos);
+      ps >> s.episode >> s.t >> s.first_seed;
+      MUVLA_CHECK(!ps.fail() && s.episode >= -1 && s.episode < filler_.num_episodes() &&
+                      s.t >= 0 && (s.episode < 0 || s.t <= filler_.episode(s.episode).length()),
+                  "loader state: slot {}: bad position line '{}'", b, pos.substr(0, 80));
+      MUVLA_CHECK(s.rng.LoadState(rng), "loader state: slot {}: bad RNG state", b);
+      s.first_frame = std::move(slots_[b].first_frame);
+      if (!s.first_frame.empty() && s.episode >= 0) {
+        filler_.FirstFrame(s.episode, s.first_seed, s.first_frame.data());
+      }
+    }
+    slots_ = std::move(slots);
+  }
+
+ private:
+  struct Slot {
+    int64_t episode = -1;       // index into the pool; -1 before the first draw
+    int32_t t = 0;              // next step to yield
+    uint64_t first_seed = 0;    // augmentation seed of this episode's first frame
+    core::Rng rng;              // the stream's own random numbers
+    std::vector<float> first_frame;  // 3×S×S cache of the transformed first frame
+  };
+  SlotFiller filler_;
+  std::vector<Slot> slots_;
+};
+
+// ---------------------------------------------------------------------------------------------
+
+class ShuffledSteps : public Loader {
+ public:
+  ShuffledSteps(std::shared_ptr<const EpisodePool> pool, const NormStats& stats,
+                const LoaderOptions& options)
+      : filler_(std::move(pool), stats, options),
+        rng_(core::DeriveSeed(options.seed, uint64_t(options.rank))) {
+    int64_t total = 0;
+    for (int64_t e = 0; e < filler_.num_episodes(); ++e) {
+      int64_t T = filler_.episode(e).length();
+      total += options.drop_tail ? std::max<int64_t>(0, T - (options.chunk - 1)) : T;
+      cumulative_.push_back(total);
+    }
+    MUVLA_CHECK(total > 0, "ShuffledSteps: no eligible step: with drop_tail every episode must "
+                "be longer than chunk - 1 = {} steps", options.chunk - 1);
+  }
+
+  StepBatch Next() override {
+    StepBatch batch;
+    filler_.Prepare(&batch);
+    const LoaderOptions& opt = filler_.options();
+    for (int b = 0; b < opt.batch; ++b) {
+      int64_t u = rng_.UniformInt(0, cumulative_.back() - 1);
+      int64_t e = std::upper_bound(cumulative_.begin(), cumulative_.end(), u) - cumulative_.begin();
+      int t = int(u - (e > 0 ? cumulative_[e - 1] : 0));
+      uint64_t first_seed = rng_.NextU64();
+      filler_.FillStep(&batch, b, e, t, opt.augment ? &rng_ : nullptr);
+      if (opt.first_frame) {
+        filler_.FirstFrame(e, first_seed, &batch.first_frame[size_t(b) * filler_.image_floats()]);
+      }
+    }
+    return batch;
+  }
+
+  std::string SaveState() const override {
+    return fmt::format("{} {}\n{}\n{}\n", kShuffledStateMagic, kStateVersion,
+                       filler_.Fingerprint(), rng_.SaveState());
+  }
+
+  void LoadState(const std::string& state) override {
+    std::istringstream in(state);
+    CheckStateHeader(in, kShuffledStateMagic, filler_.Fingerprint());
+    std::string rng;
+    std::getline(in, rng);
+    MUVLA_CHECK(rng_.LoadState(rng), "loader state: bad RNG state");
+  }
+
+ private:
+  SlotFiller filler_;
+  core::Rng rng_;
+  std::vector<int64_t> cumulative_;  // eligible steps in episodes [0, e]
+};
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+
+std::shared_ptr<EpisodePool> EpisodePool::Load(const std::vector<std::string>& dirs) {
+  MUVLA_CHECK(!dirs.empty(), "EpisodePool::Load: no dataset directory given");
+  auto pool = std::make_shared<EpisodePool>();
+  for (const std::string& dir : dirs) {
+    MUVLA_CHECK(std::filesystem::is_directory(dir), "dataset directory '{}' does not exist or is "
+                "not a directory", dir);
+    std::vector<std::string> files = core::ListFilesRecursive(dir, ".safetensors");
+    MUVLA_CHECK(!files.empty(), "dataset directory '{}' holds no *.safetensors episode", dir);
+    for (const std::string& f : files) {
+      pool->episodes_.push_back(ReadEpisode(f));
+      pool->paths_.push_back(f);
+    }
+  }
+  CheckPoolConsistent(pool->episodes_, pool->paths_);
+  return pool;
+}
+
+std::shared_ptr<EpisodePool> EpisodePool::FromEpisodes(std::vector<Episode> episodes) {
+  MUVLA_CHECK(!episodes.empty(), "EpisodePool::FromEpisodes: no episodes");
+  auto pool = std::make_shared<EpisodePool>();
+  pool->episodes_ = std::move(episodes);
+  for (size_t i = 0; i < pool->episodes_.size(); ++i) {
+    pool->paths_.push_back(fmt::format("<episode {}>", i));
+  }
+  CheckPoolConsistent(pool->episodes_, pool->paths_);
+  return pool;
+}
+
+int64_t EpisodePool::num_steps() const {
+  int64_t n = 0;
+  for (const Episode& ep : episodes_) n += ep.length();
+  return n;
+}
+
+NormStats EpisodePool::ComputeStats(bool gripper_normalized, const std::string& key) const {
+  std::vector<std::vector<float>> actions, proprio;
+  actions.reserve(num_steps());
+  proprio.reserve(num_steps());
+  for (const Episode& ep : episodes_) {
+    for (int t = 0; t < ep.length(); ++t) {
+      actions.emplace_back(ep.actions[t].begin(), ep.actions[t].end());
+      proprio.emplace_back(ep.proprio[t].begin(), ep.proprio[t].end());
+    }
+  }
+  std::vector<bool> action_mask(core::kActionDim, true);
+  action_mask[core::kActionDim - 1] = gripper_normalized;
+  NormStats stats;
+  stats.key = key;
+  stats.action = ComputeDimStats(actions, action_mask);
+  stats.proprio = ComputeDimStats(proprio, std::vector<bool>(core::kProprioDim, true));
+  stats.num_transitions = num_steps();
+  stats.num_trajectories = int64_t(episodes_.size());
+  return stats;
+}
+
+std::unique_ptr<Loader> MakeEpisodicStreams(std::shared_ptr<const EpisodePool> pool,
+                                            const NormStats& stats, const LoaderOptions& options) {
+  return std::make_unique<EpisodicStreams>(std::move(pool), stats, options);
+}
+
+std::unique_ptr<Loader> MakeShuffledSteps(std::shared_ptr<const EpisodePool> pool,
+                                          const NormStats& stats, const LoaderOptions& options) {
+  return std::make_unique<ShuffledSteps>(std::move(pool), stats, options);
+}
+
+}  // namespace muvla::data

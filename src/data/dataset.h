@@ -30,12 +30,15 @@ class EpisodePool {
   static std::shared_ptr<EpisodePool> FromEpisodes(std::vector<Episode> episodes);
 
   const std::vector<Episode>& episodes() const { return episodes_; }
+  // Source of each episode: its file path, or "<episode i>" for FromEpisodes.
+  const std::vector<std::string>& paths() const { return paths_; }
   int64_t num_steps() const;
   // Joint q01/q99 statistics over the pool; gripper_normalized selects the gripper's mask.
   NormStats ComputeStats(bool gripper_normalized, const std::string& key) const;
 
  private:
   std::vector<Episode> episodes_;
+  std::vector<std::string> paths_;
 };
 
 struct LoaderOptions {

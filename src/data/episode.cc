@@ -1,1 +1,274 @@
-// implementation pending
+// Episode files as safetensors (layout in episode.h and docs/FORMATS.md). The reader checks
+// format, version, dtypes and shapes, and that every per-step field has the same T; each error
+// names the file and the field.
+#include "data/episode.h"
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+#include "core/safetensors.h"
+
+namespace muvla::data {
+
+namespace {
+
+using core::DType;
+using core::TensorData;
+
+std::vector<std::string> SplitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (true) {
+    size_t comma = s.find(',', start);
+    out.push_back(s.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+    if (comma == std::string::npos) break;
+    start = comma + 1;
+  }
+  return out;
+}
+
+std::string JoinCommas(const std::vector<std::string>& items) {
+  std::string out;
+  for (size_t i = 0; i < items.size(); ++i) out += (i ? "," : "") + items[i];
+  return out;
+}
+
+std::string ShapeString(const std::vector<int64_t>& shape) {
+  std::string s = "(";
+  for (size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
+  return s + ")";
+}
+
+// Checks dtype and shape of tensor `name`; -1 in `expect` matches any size.
+const TensorData& CheckTensor(const core::SafetensorsFile& file, const std::string& path,
+                              const std::string& name, DType dtype,
+                              const std::vector<int64_t>& expect) {
+  MUVLA_CHECK(file.has(name), "episode '{}': field '{}' is missing", path, name);
+  const TensorData& t = file.at(name);
+  bool ok = t.dtype == dtype && t.shape.size() == expect.size();
+  for (size_t i = 0; ok && i < expect.size(); ++i) ok = expect[i] < 0 || expect[i] == t.shape[i];
+  if (!ok) {
+    std::string want = "(";
+    for (size_t i = 0; i < expect.size(); ++i) {
+      want += (i ? ", " : "") + (expect[i] < 0 ? std::string("*") : std::to_string(expect[i]));
+    }
+    MUVLA_FAIL("episode '{}': field '{}': expected {} {}), got {} {}", path, name,
+               core::DTypeName(dtype), want, core::DTypeName(t.dtype), ShapeString(t.shape));
+  }
+  return t;
+}
+
+const std::string& Meta(const core::SafetensorsFile& file, const std::string& path,
+                        const std::string& key) {
+  auto it = file.metadata.find(key);
+  MUVLA_CHECK(it != file.metadata.end(), "episode '{}': metadata field '{}' is missing", path, key);
+  return it->second;
+}
+
+}  // namespace
+
+void Episode::Append(const core::Observation& obs, const core::Action& action, float reward) {
+  // the first call fixes the cameras and image size
+  if (images.empty()) {
+    if (camera_names.empty()) {
+      for (const auto& [name, img] : obs.cameras) camera_names.push_back(name);
+    }
+    MUVLA_CHECK(camera_names.size() == obs.cameras.size(),
+                "Episode::Append: {} cameras expected, observation has {}", camera_names.size(),
+                obs.cameras.size());
+    if (!obs.cameras.empty()) {
+      image_height = obs.cameras[0].second.height;
+      image_width = obs.cameras[0].second.width;
+    }
+    images.assign(camera_names.size(), {});
+    if (instruction.empty()) instruction = obs.instruction;
+  }
+  MUVLA_CHECK(obs.cameras.size() == camera_names.size(),
+              "Episode::Append: step {}: {} cameras, episode has {}", length(), obs.cameras.size(),
+              camera_names.size());
+  for (size_t c = 0; c < camera_names.size(); ++c) {
+    const auto& [name, img] = obs.cameras[c];
+    MUVLA_CHECK(name == camera_names[c], "Episode::Append: step {}: camera {} is '{}', expected "
+                "'{}'", length(), c, name, camera_names[c]);
+    MUVLA_CHECK(img.height == image_height && img.width == image_width && img.channels == 3 &&
+                    img.pixels.size() == size_t(image_height) * image_width * 3,
+                "Episode::Append: step {}: camera '{}' is {}x{}x{}, expected {}x{}x3", length(),
+                name, img.height, img.width, img.channels, image_height, image_width);
+  }
+  for (size_t c = 0; c < camera_names.size(); ++c) {
+    const auto& px = obs.cameras[c].second.pixels;
+    images[c].insert(images[c].end(), px.begin(), px.end());
+  }
+  proprio.push_back(obs.proprio);
+  core::Action clipped;
+  for (int d = 0; d < core::kActionDim; ++d) clipped[d] = std::clamp(action[d], -1.0f, 1.0f);
+  actions.push_back(clipped);
+  phases.push_back(obs.phase);
+  rewards.push_back(reward);
+}
+
+core::Image Episode::Frame(int camera, int t) const {
+  MUVLA_CHECK(camera >= 0 && camera < int(images.size()), "Episode::Frame: camera {} out of "
+              "range [0, {})", camera, images.size());
+  MUVLA_CHECK(t >= 0 && t < length(), "Episode::Frame: t {} out of range [0, {})", t, length());
+  core::Image img(image_height, image_width, 3);
+  const size_t frame = img.pixels.size();
+  std::memcpy(img.pixels.data(), images[camera].data() + size_t(t) * frame, frame);
+  return img;
+}
+
+void Episode::Truncate(int n) {
+  MUVLA_CHECK(n >= 0 && n <= length(), "Episode::Truncate: n {} out of range [0, {}]", n,
+              length());
+  const size_t frame = size_t(image_height) * image_width * 3;
+  for (auto& cam : images) cam.resize(size_t(n) * frame);
+  proprio.resize(n);
+  actions.resize(n);
+  phases.resize(n);
+  rewards.resize(n);
+}
+
+void WriteEpisode(const std::string& path, const Episode& ep) {
+  const int T = ep.length();
+  MUVLA_CHECK(T > 0, "WriteEpisode '{}': episode has no steps", path);
+  MUVLA_CHECK(int(ep.proprio.size()) == T && int(ep.phases.size()) == T &&
+                  int(ep.rewards.size()) == T,
+              "WriteEpisode '{}': T disagrees: {} actions, {} proprio, {} phases, {} rewards",
+              path, T, ep.proprio.size(), ep.phases.size(), ep.rewards.size());
+  MUVLA_CHECK(ep.images.size() == ep.camera_names.size(), "WriteEpisode '{}': {} image streams "
+              "for {} cameras", path, ep.images.size(), ep.camera_names.size());
+  const size_t frame = size_t(ep.image_height) * ep.image_width * 3;
+
+  core::SafetensorsFile file;
+  for (size_t c = 0; c < ep.camera_names.size(); ++c) {
+    const std::string& name = ep.camera_names[c];
+    MUVLA_CHECK(!name.empty() && name.find(',') == std::string::npos, "WriteEpisode '{}': bad "
+                "camera name '{}' (must be non-empty, without commas)", path, name);
+    MUVLA_CHECK(ep.images[c].size() == size_t(T) * frame, "WriteEpisode '{}': camera '{}' has "
+                "{} bytes, expected T*H*W*3 = {}*{}*{}*3", path, name, ep.images[c].size(), T,
+                ep.image_height, ep.image_width);
+    file.tensors["image." + name] =
+        core::MakeTensor(DType::kU8, {T, ep.image_height, ep.image_width, 3}, ep.images[c].data());
+  }
+  file.tensors["proprio"] = core::MakeTensor(DType::kF32, {T, core::kProprioDim}, ep.proprio.data());
+  file.tensors["action"] = core::MakeTensor(DType::kF32, {T, core::kActionDim}, ep.actions.data());
+  file.tensors["reward"] = core::MakeTensor(DType::kF32, {T}, ep.rewards.data());
+
+  // phases as indices into the list of distinct names, in order of first appearance
+  std::vector<std::string> phase_names;
+  std::vector<uint8_t> phase_index(T);
+  for (int t = 0; t < T; ++t) {
+    const std::string& p = ep.phases[t];
+    MUVLA_CHECK(p.find(',') == std::string::npos, "WriteEpisode '{}': phase name '{}' contains "
+                "a comma", path, p);
+    auto it = std::find(phase_names.begin(), phase_names.end(), p);
+    if (it == phase_names.end()) {
+      MUVLA_CHECK(phase_names.size() < 256, "WriteEpisode '{}': more than 256 phase names", path);
+      phase_names.push_back(p);
+      it = phase_names.end() - 1;
+    }
+    phase_index[t] = uint8_t(it - phase_names.begin());
+  }
+  file.tensors["phase"] = core::MakeTensor(DType::kU8, {T}, phase_index.data());
+
+  file.metadata["format"] = kEpisodeFormat;
+  file.metadata["format_version"] = std::to_string(kEpisodeFormatVersion);
+  file.metadata["task"] = ep.task;
+  file.metadata["instruction"] = ep.instruction;
+  file.metadata["seed"] = std::to_string(ep.seed);
+  file.metadata["cameras"] = JoinCommas(ep.camera_names);
+  file.metadata["phase_names"] = JoinCommas(phase_names);
+  file.metadata["success_once"] = ep.success_once ? "true" : "false";
+  for (const auto& [key, value] : ep.info) {
+    file.metadata["info." + key] = fmt::format("{:.17g}", value);
+  }
+  core::WriteSafetensors(path, file);
+}
+
+Episode ReadEpisode(const std::string& path) {
+  core::SafetensorsFile file = core::ReadSafetensors(path);
+
+  // format and version first, so a foreign file gets the clearest message
+  const std::string& format = Meta(file, path, "format");
+  MUVLA_CHECK(format == kEpisodeFormat, "episode '{}': metadata field 'format' is '{}', expected "
+              "'{}' (not a muvla episode file)", path, format, kEpisodeFormat);
+  const std::string& version = Meta(file, path, "format_version");
+  MUVLA_CHECK(version == std::to_string(kEpisodeFormatVersion), "episode '{}': metadata field "
+              "'format_version' is '{}', this build reads version {}; regenerate the dataset "
+              "with `muvla collect`", path, version, kEpisodeFormatVersion);
+
+  Episode ep;
+  ep.task = Meta(file, path, "task");
+  ep.instruction = Meta(file, path, "instruction");
+  const std::string& seed = Meta(file, path, "seed");
+  errno = 0;
+  char* end = nullptr;
+  ep.seed = std::strtoull(seed.c_str(), &end, 10);
+  MUVLA_CHECK(!seed.empty() && errno == 0 && *end == '\0' && seed[0] != '-',
+              "episode '{}': metadata field 'seed' is '{}', expected an unsigned integer", path,
+              seed);
+  const std::string& success = Meta(file, path, "success_once");
+  MUVLA_CHECK(success == "true" || success == "false", "episode '{}': metadata field "
+              "'success_once' is '{}', expected 'true' or 'false'", path, success);
+  ep.success_once = success == "true";
+  for (const auto& [key, value] : file.metadata) {
+    if (key.rfind("info.", 0) != 0) continue;
+    errno = 0;
+    double v = std::strtod(value.c_str(), &end);
+    MUVLA_CHECK(!value.empty() && errno == 0 && *end == '\0', "episode '{}': metadata field '{}' "
+                "is '{}', expected a number", path, key, value);
+    ep.info[key.substr(5)] = v;
+  }
+
+  // per-step tensors: T from the action tensor, every other field must agree
+  const TensorData& action = CheckTensor(file, path, "action", DType::kF32, {-1, core::kActionDim});
+  const int64_t T = action.shape[0];
+  MUVLA_CHECK(T > 0, "episode '{}': field 'action' has T = 0 steps", path);
+  const TensorData& proprio = CheckTensor(file, path, "proprio", DType::kF32, {T, core::kProprioDim});
+  const TensorData& reward = CheckTensor(file, path, "reward", DType::kF32, {T});
+  const TensorData& phase = CheckTensor(file, path, "phase", DType::kU8, {T});
+  ep.actions.resize(T);
+  std::memcpy(ep.actions.data(), action.bytes.data(), action.bytes.size());
+  ep.proprio.resize(T);
+  std::memcpy(ep.proprio.data(), proprio.bytes.data(), proprio.bytes.size());
+  ep.rewards.resize(T);
+  std::memcpy(ep.rewards.data(), reward.bytes.data(), reward.bytes.size());
+  std::vector<std::string> phase_names = SplitCommas(Meta(file, path, "phase_names"));
+  ep.phases.resize(T);
+  for (int64_t t = 0; t < T; ++t) {
+    uint8_t idx = phase.bytes[t];
+    MUVLA_CHECK(idx < phase_names.size(), "episode '{}': field 'phase' at t = {} is {}, but "
+                "metadata 'phase_names' lists only {} names", path, t, idx, phase_names.size());
+    ep.phases[t] = phase_names[idx];
+  }
+
+  // images, one tensor per camera in the metadata order, all the same H and W
+  const std::string& cameras = Meta(file, path, "cameras");
+  if (!cameras.empty()) ep.camera_names = SplitCommas(cameras);
+  for (size_t c = 0; c < ep.camera_names.size(); ++c) {
+    const std::string name = "image." + ep.camera_names[c];
+    const TensorData& img = CheckTensor(file, path, name, DType::kU8,
+                                        {T, c == 0 ? -1 : ep.image_height,
+                                         c == 0 ? -1 : ep.image_width, 3});
+    if (c == 0) {
+      ep.image_height = int(img.shape[1]);
+      ep.image_width = int(img.shape[2]);
+    }
+    ep.images.push_back(std::move(file.tensors[name].bytes));  // img is not used after this
+  }
+  for (const auto& [name, t] : file.tensors) {
+    if (name.rfind("image.", 0) != 0) continue;
+    auto it = std::find(ep.camera_names.begin(), ep.camera_names.end(), name.substr(6));
+    MUVLA_CHECK(it != ep.camera_names.end(), "episode '{}': field '{}' is not listed in metadata "
+                "'cameras' ('{}')", path, name, cameras);
+  }
+  return ep;
+}
+
+}  // namespace muvla::data

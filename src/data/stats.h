@@ -5,6 +5,7 @@
 // masked dims (no clip). Saved as JSON next to every checkpoint.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -21,6 +22,8 @@ struct NormStats {
   std::string key = "muvla_combined";  // the pool's name, checked at checkpoint load
   DimStats action;   // kActionDim dims; gripper (dim 6) mask configurable
   DimStats proprio;  // kProprioDim dims; all masked
+  int64_t num_transitions = 0;   // steps the statistics were computed over (informational)
+  int64_t num_trajectories = 0;  // episodes the statistics were computed over (informational)
 
   void NormalizeAction(const float* in, float* out) const;
   void UnnormalizeAction(const float* in, float* out) const;
