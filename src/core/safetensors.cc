@@ -136,7 +136,8 @@ const TensorData& SafetensorsFile::at(const std::string& name) const {
   MUVLA_FAIL("no tensor '{}' (tensors: {})", name, names.empty() ? "none" : names);
 }
 
-SafetensorsFile ParseSafetensors(const uint8_t* data, size_t size, const std::string& source) {
+namespace {
+SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string& source) {
   static_assert(sizeof(uint64_t) == 8, "uint64_t must be 8 bytes");
 
   // 1. header size
@@ -282,6 +283,17 @@ SafetensorsFile ParseSafetensors(const uint8_t* data, size_t size, const std::st
     t.bytes.assign(buffer + e.begin, buffer + e.end);
   }
   return file;
+}
+}  // namespace
+
+SafetensorsFile ParseSafetensors(const uint8_t* data, size_t size, const std::string& source) {
+  // every check throws Error; a JSON library exception past parsing would be a bug, but it is
+  // still reported as an Error naming the source rather than escaping as another type
+  try {
+    return ParseChecked(data, size, source);
+  } catch (const json::exception& e) {
+    MUVLA_FAIL("{}: safetensors: malformed header: {}", source, e.what());
+  }
 }
 
 SafetensorsFile ReadSafetensors(const std::string& path) {

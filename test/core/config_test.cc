@@ -1,0 +1,82 @@
+// Tests for core/config: dotted keys, typed getters, wrong types, unknown-key detection.
+#include "core/config.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+
+namespace muvla::core {
+namespace {
+
+std::string ErrorOf(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return "";
+}
+
+constexpr const char* kText = R"(
+seed = 7
+[model]
+width = 256
+dropout = 0.1
+use_memory = true
+name = "tiny"
+[train]
+lr = 3
+datasets = ["a", "b"]
+)";
+
+TEST(ConfigTest, TypedGettersAndDottedKeys) {
+  Config c = Config::Parse(kText, "run.toml");
+  EXPECT_EQ(c.GetInt("seed", 0), 7);
+  EXPECT_EQ(c.GetInt("model.width", 0), 256);
+  EXPECT_DOUBLE_EQ(c.GetDouble("model.dropout", 0), 0.1);
+  EXPECT_TRUE(c.GetBool("model.use_memory", false));
+  EXPECT_EQ(c.GetString("model.name", ""), "tiny");
+  EXPECT_DOUBLE_EQ(c.GetDouble("train.lr", 0), 3.0);  // an integer is accepted as a double
+  EXPECT_EQ(c.GetStrings("train.datasets", {}), (std::vector<std::string>{"a", "b"}));
+  EXPECT_EQ(c.GetInt("model.depth", 4), 4);  // absent -> fallback
+  EXPECT_TRUE(c.Has("model.width"));
+  EXPECT_FALSE(c.Has("model.nope"));
+  EXPECT_NO_THROW(c.CheckAllKeysUsed());
+}
+
+TEST(ConfigTest, WrongTypeNamesKeyAndType) {
+  Config c = Config::Parse(kText, "run.toml");
+  std::string e = ErrorOf([&] { c.GetInt("model.dropout", 0); });
+  EXPECT_NE(e.find("model.dropout"), std::string::npos) << e;
+  EXPECT_NE(e.find("integer"), std::string::npos) << e;
+  EXPECT_NE(e.find("float"), std::string::npos) << e;
+  e = ErrorOf([&] { c.GetString("model.width", ""); });
+  EXPECT_NE(e.find("must be a string"), std::string::npos) << e;
+  e = ErrorOf([&] { c.GetBool("model.name", false); });
+  EXPECT_NE(e.find("boolean"), std::string::npos) << e;
+  e = ErrorOf([&] { c.GetInt("seed.sub", 0); });
+  EXPECT_NE(e.find("not a table"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, UnknownKeysAreListedWithFileName) {
+  Config c = Config::Parse(kText, "run.toml");
+  c.GetInt("seed", 0);
+  c.GetInt("model.width", 0);
+  c.GetDouble("model.dropout", 0);
+  c.GetBool("model.use_memory", false);
+  std::string e = ErrorOf([&] { c.CheckAllKeysUsed(); });
+  EXPECT_NE(e.find("run.toml"), std::string::npos) << e;
+  EXPECT_NE(e.find("model.name"), std::string::npos) << e;
+  EXPECT_NE(e.find("train.lr"), std::string::npos) << e;
+  EXPECT_NE(e.find("train.datasets"), std::string::npos) << e;
+  EXPECT_EQ(e.find("model.width"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, ParseErrorHasLineAndColumn) {
+  std::string e = ErrorOf([] { Config::Parse("a = 1\nb = = 2\n", "bad.toml"); });
+  EXPECT_NE(e.find("bad.toml:2:"), std::string::npos) << e;
+  EXPECT_THROW(Config::Load("/nonexistent/run.toml"), Error);
+}
+
+}  // namespace
+}  // namespace muvla::core
