@@ -6,6 +6,9 @@
 #include "core/error.h"
 #include "sim/task.h"
 #include "sim/tasks/delayed_cue/delayed_cue.h"
+#include "sim/tasks/remember_color/remember_color.h"
+#include "sim/tasks/remember_shape/remember_shape.h"
+#include "sim/tasks/remember_shape_and_color/remember_shape_and_color.h"
 
 namespace muvla::sim {
 
@@ -14,6 +17,16 @@ const std::vector<TaskEntry>& Registry() {
       // procedural tasks (no MuJoCo): exercise the whole pipeline in seconds
       {"DelayedCue3-v0", "DelayedCue", &MakeDelayedCue<3>},
       {"DelayedCue5-v0", "DelayedCue", &MakeDelayedCue<5>},
+      // MIKASA-Robo-VLA object-memory tasks (spec §7-§9)
+      {"RememberColor3-VLA-v0", "RememberColor", &MakeRememberColor<3>},
+      {"RememberColor5-VLA-v0", "RememberColor", &MakeRememberColor<5>},
+      {"RememberColor9-VLA-v0", "RememberColor", &MakeRememberColor<9>},
+      {"RememberShape3-VLA-v0", "RememberShape", &MakeRememberShape<3>},
+      {"RememberShape5-VLA-v0", "RememberShape", &MakeRememberShape<5>},
+      {"RememberShape9-VLA-v0", "RememberShape", &MakeRememberShape<9>},
+      {"RememberShapeAndColor3x2-VLA-v0", "RememberShapeAndColor", &MakeRememberShapeAndColor<3, 2>},
+      {"RememberShapeAndColor3x3-VLA-v0", "RememberShapeAndColor", &MakeRememberShapeAndColor<3, 3>},
+      {"RememberShapeAndColor5x3-VLA-v0", "RememberShapeAndColor", &MakeRememberShapeAndColor<3, 5>},
   };
   return kTasks;
 }
