@@ -1,0 +1,141 @@
+#include "model/config.h"
+
+#include <nlohmann/json.hpp>
+
+#include "core/config.h"
+#include "core/error.h"
+
+namespace muvla::model {
+
+// One table of fields, used by JSON and TOML readers and the writer, so they cannot drift.
+#define MUVLA_MODEL_FIELDS(X)                                                               \
+  X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
+  X(vit_heads) X(vit_mlp) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
+  X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
+  X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
+  X(dtype) X(device)
+
+const char* MaskModeName(MaskMode mode) { return mode == MaskMode::kCustom ? "custom" : "full"; }
+
+MaskMode MaskModeFromName(const std::string& name) {
+  if (name == "custom") return MaskMode::kCustom;
+  if (name == "full") return MaskMode::kFull;
+  MUVLA_FAIL("unknown mask mode '{}' (valid: custom, full)", name);
+}
+
+void ModelConfig::Validate() const {
+  auto positive = [](const char* name, int v) {
+    MUVLA_CHECK(v > 0, "model config: {} must be > 0, got {}", name, v);
+  };
+  positive("image_size", image_size);
+  positive("patch_size", patch_size);
+  positive("num_cameras", num_cameras);
+  positive("vit_width", vit_width);
+  positive("vit_heads", vit_heads);
+  positive("width", width);
+  positive("layers", layers);
+  positive("heads", heads);
+  positive("mlp_hidden", mlp_hidden);
+  positive("vocab_size", vocab_size);
+  positive("max_text_tokens", max_text_tokens);
+  positive("chunk", chunk);
+  positive("action_dim", action_dim);
+  positive("proprio_dim", proprio_dim);
+  MUVLA_CHECK(image_size % patch_size == 0,
+              "model config: image_size {} is not a multiple of patch_size {}", image_size,
+              patch_size);
+  MUVLA_CHECK(width % heads == 0, "model config: width {} is not divisible by heads {}", width,
+              heads);
+  MUVLA_CHECK((width / heads) % 2 == 0, "model config: head dim {} must be even for RoPE",
+              width / heads);
+  MUVLA_CHECK(vit_width % vit_heads == 0,
+              "model config: vit_width {} is not divisible by vit_heads {}", vit_width, vit_heads);
+  MUVLA_CHECK(vit_layers >= 0 && head_blocks >= 0 && memory_tokens >= 0 && lora_rank >= 0,
+              "model config: vit_layers, head_blocks, memory_tokens and lora_rank must be >= 0");
+  MUVLA_CHECK(dtype == "float32" || dtype == "bfloat16",
+              "model config: dtype must be float32 or bfloat16, got '{}'", dtype);
+}
+
+std::string ModelConfig::ToJson() const {
+  nlohmann::ordered_json j;
+#define X(f) j[#f] = f;
+  MUVLA_MODEL_FIELDS(X)
+#undef X
+  j["mask_mode"] = MaskModeName(mask_mode);
+  return j.dump(2);
+}
+
+ModelConfig ModelConfig::FromJson(const std::string& text, const std::string& source) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const std::exception& e) {
+    MUVLA_FAIL("{}: model config is not valid JSON: {}", source, e.what());
+  }
+  ModelConfig c;
+  try {
+#define X(f) \
+  if (j.contains(#f)) j.at(#f).get_to(c.f);
+    MUVLA_MODEL_FIELDS(X)
+#undef X
+    if (j.contains("mask_mode")) c.mask_mode = MaskModeFromName(j.at("mask_mode").get<std::string>());
+  } catch (const nlohmann::json::exception& e) {
+    MUVLA_FAIL("{}: bad model config field: {}", source, e.what());
+  }
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    bool known = it.key() == "mask_mode";
+#define X(f) known = known || it.key() == #f;
+    MUVLA_MODEL_FIELDS(X)
+#undef X
+    MUVLA_CHECK(known, "{}: unknown model config field '{}'", source, it.key());
+  }
+  c.Validate();
+  return c;
+}
+
+namespace {
+void Read(const core::Config& cfg, const std::string& key, int& v) {
+  v = int(cfg.GetInt(key, v));
+}
+void Read(const core::Config& cfg, const std::string& key, float& v) {
+  v = float(cfg.GetDouble(key, v));
+}
+void Read(const core::Config& cfg, const std::string& key, bool& v) { v = cfg.GetBool(key, v); }
+void Read(const core::Config& cfg, const std::string& key, std::string& v) {
+  v = cfg.GetString(key, v);
+}
+}  // namespace
+
+ModelConfig ModelConfig::FromConfig(const core::Config& cfg, const ModelConfig& base) {
+  ModelConfig c = base;
+#define X(f) Read(cfg, "model." #f, c.f);
+  MUVLA_MODEL_FIELDS(X)
+#undef X
+  c.mask_mode = MaskModeFromName(cfg.GetString("model.mask_mode", MaskModeName(c.mask_mode)));
+  c.Validate();
+  return c;
+}
+
+ModelConfig Llama7bConfig() {
+  ModelConfig c;
+  c.image_size = 224;
+  c.patch_size = 14;
+  c.vit_width = 1024;
+  c.vit_layers = 24;
+  c.vit_heads = 16;
+  c.vit_mlp = 4096;
+  c.width = 4096;
+  c.layers = 32;
+  c.heads = 32;
+  c.mlp_hidden = 11008;
+  c.vocab_size = 32064;
+  c.max_text_tokens = 64;
+  c.memory_tokens = 64;
+  c.lora_rank = 32;
+  c.lora_alpha = 16.0f;
+  c.dtype = "bfloat16";
+  c.device = "cuda";
+  return c;
+}
+
+}  // namespace muvla::model

@@ -1,0 +1,70 @@
+// ModelConfig: every size of the VLA is a value here (no constants inferred elsewhere). The
+// default trains on 2 CPU cores; Llama7bConfig() gives the OpenVLA-OFT-sized shape.
+// Torch-free so that configs can be read, printed and validated anywhere.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+namespace muvla::core { class Config; }
+
+namespace muvla::model {
+
+enum class MaskMode { kCustom, kFull };  // custom = memory-action guard; full = OFT bidirectional
+
+struct ModelConfig {
+  // vision: one ViT shared by every image (as OpenVLA), applied per camera
+  int image_size = 32;          // S: model input side (frames are crop-resized to S×S)
+  int patch_size = 8;           // S/patch_size patches per side
+  int num_cameras = 2;          // N_img ("base", "wrist")
+  bool first_frame = false;     // R3: the episode's first base frame as an extra image
+  int vit_width = 64;
+  int vit_layers = 2;
+  int vit_heads = 4;
+  int vit_mlp = 128;
+  // backbone (Llama-style: RMSNorm, RoPE, SwiGLU, bidirectional multi-head attention)
+  int width = 128;              // D
+  int layers = 4;
+  int heads = 4;
+  int mlp_hidden = 344;         // SwiGLU hidden (≈ 8/3 D)
+  float rope_theta = 10000.0f;
+  float norm_eps = 1e-5f;
+  int vocab_size = 256;         // word-level tokenizer capacity (ids beyond are <unk>)
+  int max_text_tokens = 48;
+  // action chunk
+  int chunk = 8;                // H
+  int action_dim = 7;           // A
+  int proprio_dim = 7;          // P
+  int head_blocks = 2;          // MLPResNet residual blocks
+  // memory
+  int memory_tokens = 8;        // m; 0 = memoryless baseline through the same code
+  float memory_init_std = 0.02f;
+  float memory_write_scale = 1.0f;
+  MaskMode mask_mode = MaskMode::kCustom;
+  // LoRA (rank 0 = train all weights; rank > 0 = freeze base linears, train adapters)
+  int lora_rank = 0;
+  float lora_alpha = 16.0f;
+  // placement
+  std::string dtype = "float32";  // float32 | bfloat16
+  std::string device = "cpu";     // cpu | cuda | cuda:N
+
+  int patches_per_image() const { return (image_size / patch_size) * (image_size / patch_size); }
+  int num_images() const { return num_cameras + (first_frame ? 1 : 0); }
+  // BOS + vision + proprio: the fixed prefix before memory
+  int prefix_tokens() const { return 1 + num_images() * patches_per_image() + 1; }
+  int action_tokens() const { return chunk * action_dim; }
+
+  void Validate() const;                 // throws core::Error naming the field
+  std::string ToJson() const;            // every field
+  static ModelConfig FromJson(const std::string& json, const std::string& source);
+  // Reads the [model] table of a run file (unknown keys are reported by the Config).
+  static ModelConfig FromConfig(const core::Config& config, const ModelConfig& base);
+};
+
+// The OpenVLA-OFT / μVLA size (Llama-2-7B backbone, m = 64, 224 px, 2 images), for GPU runs.
+ModelConfig Llama7bConfig();
+
+const char* MaskModeName(MaskMode mode);
+MaskMode MaskModeFromName(const std::string& name);
+
+}  // namespace muvla::model

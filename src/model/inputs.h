@@ -1,0 +1,25 @@
+// Conversions from plain buffers (loaders, observations) to the Vla's input tensors.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "model/tokenizer.h"
+
+namespace muvla::model {
+
+struct TextTensors {
+  torch::Tensor ids;  // (B, T) int64, right-padded with Tokenizer::kPad
+  torch::Tensor len;  // (B) int64
+};
+
+// Tokenises B instructions (prompt template applied) into padded id tensors.
+TextTensors EncodeTexts(const Tokenizer& tokenizer, const std::vector<std::string>& instructions,
+                        int max_tokens);
+
+// Copies a float buffer into a new tensor of the given shape (CPU, float32).
+torch::Tensor TensorFromBuffer(const std::vector<float>& buffer, std::vector<int64_t> shape);
+
+}  // namespace muvla::model

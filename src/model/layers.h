@@ -1,0 +1,101 @@
+// Building blocks of the VLA (libtorch). Shapes: B batch, L sequence, C width, h heads,
+// dh = C / h head width. Attention is plain matmul + softmax with an additive mask, so the
+// same code builds against libtorch 1.13 (no public SDPA) and 2.x.
+#pragma once
+
+#include <torch/torch.h>
+
+namespace muvla::model {
+
+// ---------------------------------------------------------------------------------------------
+// LoraLinear: y = x Wᵀ + b + (alpha / r) · (x Aᵀ) Bᵀ, A ~ N(0, (1/r)²), B = 0 (PEFT "gaussian").
+// With rank 0 it is a plain Linear. Merge() folds the adapter into W (for inference); merged
+// and unmerged forwards agree to float rounding.
+struct LoraLinearOptions {
+  LoraLinearOptions(int64_t in, int64_t out) : in_features_(in), out_features_(out) {}
+  TORCH_ARG(int64_t, in_features);
+  TORCH_ARG(int64_t, out_features);
+  TORCH_ARG(bool, bias) = true;
+  TORCH_ARG(int64_t, rank) = 0;
+  TORCH_ARG(double, alpha) = 16.0;
+};
+
+class LoraLinearImpl : public torch::nn::Cloneable<LoraLinearImpl> {
+ public:
+  explicit LoraLinearImpl(const LoraLinearOptions& options);
+  void reset() override;
+  torch::Tensor forward(const torch::Tensor& x);  // (..., in) -> (..., out)
+  void Merge();
+  bool merged() const { return merged_; }
+  double scaling() const { return options.rank() > 0 ? options.alpha() / options.rank() : 0.0; }
+
+  LoraLinearOptions options;
+  torch::Tensor weight;  // (out, in)
+  torch::Tensor bias;    // (out) or undefined
+  torch::Tensor lora_a;  // (r, in) or undefined
+  torch::Tensor lora_b;  // (out, r) or undefined
+
+ private:
+  bool merged_ = false;
+};
+TORCH_MODULE(LoraLinear);
+
+// ---------------------------------------------------------------------------------------------
+// RMSNorm: x / sqrt(mean(x²) + eps) · w (Llama).
+class RmsNormImpl : public torch::nn::Cloneable<RmsNormImpl> {
+ public:
+  RmsNormImpl(int64_t width, double eps) : width_(width), eps_(eps) { reset(); }
+  void reset() override { weight = register_parameter("weight", torch::ones({width_})); }
+  torch::Tensor forward(const torch::Tensor& x);
+  torch::Tensor weight;
+
+ private:
+  int64_t width_;
+  double eps_;
+};
+TORCH_MODULE(RmsNorm);
+
+// RoPE (Llama "rotate half" convention) on x (B, h, L, dh) at positions 0..L-1:
+// out[..., i] = x_i cos θ_{p,i} − x_{i+dh/2} sin θ_{p,i}, out[..., i+dh/2] = x_{i+dh/2} cos + x_i sin,
+// θ_{p,i} = p · theta^(−2i/dh).
+torch::Tensor ApplyRope(const torch::Tensor& x, double theta);
+
+// softmax(q kᵀ / sqrt(dh) + mask) v. q, k, v: (B, h, L, dh); mask additive, broadcastable to
+// (B, h, L, L) (0 = attend, −inf = blocked), or undefined for none.
+torch::Tensor Attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
+                        const torch::Tensor& mask);
+
+// ---------------------------------------------------------------------------------------------
+// Pre-norm transformer block: x + Attn(Norm(x)), then x + Mlp(Norm(x)).
+// llama = true: RMSNorm, RoPE, SwiGLU (backbone). llama = false: LayerNorm, no RoPE, GELU MLP
+// (the ViT). Every linear is a LoraLinear of the given rank.
+struct BlockOptions {
+  int64_t width = 128, heads = 4, mlp_hidden = 344, lora_rank = 0;
+  double lora_alpha = 16.0, norm_eps = 1e-5, rope_theta = 10000.0;
+  bool llama = true;
+};
+
+class BlockImpl : public torch::nn::Module {
+ public:
+  explicit BlockImpl(const BlockOptions& options);
+  // x (B, L, C), mask additive (B, 1, L, L) or undefined -> (B, L, C)
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mask);
+  // When set, the attention probabilities (B, h, L, L) of the last forward are kept here.
+  bool keep_attention = false;
+  torch::Tensor last_attention;
+
+ private:
+  torch::Tensor Norm1(const torch::Tensor& x);
+  torch::Tensor Norm2(const torch::Tensor& x);
+  BlockOptions options_;
+  RmsNorm rms1_{nullptr}, rms2_{nullptr};
+  torch::nn::LayerNorm ln1_{nullptr}, ln2_{nullptr};
+  LoraLinear q_{nullptr}, k_{nullptr}, v_{nullptr}, o_{nullptr};
+  LoraLinear gate_{nullptr}, up_{nullptr}, down_{nullptr};
+};
+TORCH_MODULE(Block);
+
+// Visits every LoraLinear inside `module` (recursively).
+void ForEachLora(torch::nn::Module& module, const std::function<void(LoraLinearImpl&)>& fn);
+
+}  // namespace muvla::model

@@ -1,0 +1,240 @@
+#include "model/vla.h"
+
+#include <limits>
+
+#include "core/error.h"
+#include "model/tokenizer.h"
+
+namespace muvla::model {
+
+namespace {
+LoraLinearOptions Lin(int64_t in, int64_t out, int64_t rank, double alpha, bool bias = true) {
+  return LoraLinearOptions(in, out).bias(bias).rank(rank).alpha(alpha);
+}
+std::string Shape(const torch::Tensor& t) {
+  if (!t.defined()) return "undefined";
+  std::string s = "(";
+  for (int64_t i = 0; i < t.dim(); ++i) s += (i ? ", " : "") + std::to_string(t.size(i));
+  return s + ")";
+}
+}  // namespace
+
+VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
+  config_.Validate();
+  const int64_t r = c.lora_rank, D = c.width, W = c.vit_width;
+  const double a = c.lora_alpha;
+  const int64_t patch_in = 3 * c.patch_size * c.patch_size;
+
+  patch_embed_ = register_module("vit_patch_embed", LoraLinear(Lin(patch_in, W, r, a)));
+  vit_pos_ = register_parameter("vit_pos", torch::randn({c.patches_per_image(), W}) * 0.02);
+  vit_blocks_ = register_module("vit_blocks", torch::nn::ModuleList());
+  for (int i = 0; i < c.vit_layers; ++i) {
+    BlockOptions bo;
+    bo.width = W;
+    bo.heads = c.vit_heads;
+    bo.mlp_hidden = c.vit_mlp;
+    bo.lora_rank = r;
+    bo.lora_alpha = a;
+    bo.llama = false;
+    bo.norm_eps = 1e-6;
+    vit_blocks_->push_back(Block(bo));
+  }
+  vit_norm_ = register_module("vit_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({W})));
+  // projector (OFT "fused-gelu-mlp"): W -> 4W -> D -> D
+  proj1_ = register_module("proj1", LoraLinear(Lin(W, 4 * W, r, a)));
+  proj2_ = register_module("proj2", LoraLinear(Lin(4 * W, D, r, a)));
+  proj3_ = register_module("proj3", LoraLinear(Lin(D, D, r, a)));
+  // proprio projector: P -> D -> D (trained fully, no adapter)
+  proprio1_ = register_module("proprio1", LoraLinear(Lin(c.proprio_dim, D, 0, a)));
+  proprio2_ = register_module("proprio2", LoraLinear(Lin(D, D, 0, a)));
+  embed_ = register_module("embed", torch::nn::Embedding(c.vocab_size, D));
+  {
+    torch::NoGradGuard g;
+    embed_->weight.normal_(0.0, 0.02);
+  }
+  memory_init_ = register_parameter("memory_init", torch::randn({c.memory_tokens, D}) * c.memory_init_std);
+  blocks_ = register_module("blocks", torch::nn::ModuleList());
+  for (int i = 0; i < c.layers; ++i) {
+    BlockOptions bo;
+    bo.width = D;
+    bo.heads = c.heads;
+    bo.mlp_hidden = c.mlp_hidden;
+    bo.lora_rank = r;
+    bo.lora_alpha = a;
+    bo.llama = true;
+    bo.norm_eps = c.norm_eps;
+    bo.rope_theta = c.rope_theta;
+    Block b(bo);
+    blocks_->push_back(b);
+    block_list_.push_back(b);
+  }
+  final_norm_ = register_module("final_norm", RmsNorm(D, c.norm_eps));
+  // L1 head: MLPResNet (trained fully)
+  const int64_t in = int64_t(c.action_dim) * D;
+  head_in_norm_ = register_module("head_in_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({in})));
+  head_in_ = register_module("head_in", LoraLinear(Lin(in, D, 0, a)));
+  head_norms_ = register_module("head_norms", torch::nn::ModuleList());
+  head_fcs_ = register_module("head_fcs", torch::nn::ModuleList());
+  for (int i = 0; i < c.head_blocks; ++i) {
+    head_norms_->push_back(torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+    head_fcs_->push_back(LoraLinear(Lin(D, D, 0, a)));
+  }
+  head_out_norm_ = register_module("head_out_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+  head_out_ = register_module("head_out", LoraLinear(Lin(D, c.action_dim, 0, a)));
+  ConfigureTrainable();
+}
+
+int64_t VlaImpl::sequence_length(int64_t text_tokens) const {
+  return config_.prefix_tokens() + config_.memory_tokens + text_tokens + config_.action_tokens() + 1;
+}
+
+torch::Tensor VlaImpl::InitialMemory(int64_t batch) const {
+  return memory_init_.unsqueeze(0).expand({batch, config_.memory_tokens, config_.width});
+}
+
+torch::Tensor VlaImpl::EncodeImages(const torch::Tensor& images) {
+  const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
+                p = config_.patch_size, g = S / p;
+  // (B·N, 3, g, p, g, p) -> (B·N, g, g, 3, p, p) -> (B·N, g·g, 3·p·p)
+  torch::Tensor x = (images.reshape({B * N, 3, g, p, g, p}) - 0.5) / 0.5;
+  x = x.permute({0, 2, 4, 1, 3, 5}).reshape({B * N, g * g, 3 * p * p});
+  x = patch_embed_(x) + vit_pos_;
+  for (const auto& blk : *vit_blocks_) x = blk->as<BlockImpl>()->forward(x, torch::Tensor());
+  x = vit_norm_(x);
+  x = proj3_(torch::gelu(proj2_(torch::gelu(proj1_(x)))));
+  return x.reshape({B, N * g * g, config_.width});
+}
+
+torch::Tensor VlaImpl::Head(const torch::Tensor& x) {
+  torch::Tensor h = torch::relu(head_in_(head_in_norm_(x)));
+  for (size_t i = 0; i < head_fcs_->size(); ++i) {
+    auto* norm = head_norms_[i]->as<torch::nn::LayerNormImpl>();
+    auto* fc = head_fcs_[i]->as<LoraLinearImpl>();
+    h = h + torch::relu(fc->forward(norm->forward(h)));
+  }
+  return head_out_(head_out_norm_(h));
+}
+
+torch::Tensor VlaImpl::BuildMask(const torch::Tensor& text_len, int64_t text_tokens) const {
+  const int64_t B = text_len.size(0), L = sequence_length(text_tokens);
+  const int64_t before_text = config_.prefix_tokens() + config_.memory_tokens;
+  auto dev = text_len.device();
+  torch::Tensor ctx = (text_len.to(torch::kLong) + before_text).view({B, 1, 1});  // num_context_i
+  torch::Tensor valid = ctx + config_.action_tokens() + 1;                      // unpadded length
+  torch::Tensor rows = torch::arange(L, torch::TensorOptions().dtype(torch::kLong).device(dev)).view({1, L, 1});
+  torch::Tensor cols = rows.view({1, 1, L});
+  torch::Tensor blocked = cols >= valid;  // pad columns
+  if (config_.mask_mode == MaskMode::kCustom) blocked = blocked | ((rows < ctx) & (cols >= ctx));
+  torch::Tensor mask = torch::zeros({B, L, L}, torch::TensorOptions().dtype(torch::kFloat32).device(dev));
+  mask.masked_fill_(blocked, -std::numeric_limits<float>::infinity());
+  return mask.unsqueeze(1);
+}
+
+VlaOutput VlaImpl::forward(const VlaInput& in) {
+  const ModelConfig& c = config_;
+  const int64_t B = in.images.size(0), D = c.width, m = c.memory_tokens, HA = c.action_tokens();
+  MUVLA_CHECK(in.images.dim() == 5 && in.images.size(1) == c.num_images() && in.images.size(2) == 3 &&
+                  in.images.size(3) == c.image_size && in.images.size(4) == c.image_size,
+              "Vla::forward: images must be (B, {}, 3, {}, {}), got {}", c.num_images(),
+              c.image_size, c.image_size, Shape(in.images));
+  MUVLA_CHECK(in.proprio.dim() == 2 && in.proprio.size(0) == B && in.proprio.size(1) == c.proprio_dim,
+              "Vla::forward: proprio must be (B={}, {}), got {}", B, c.proprio_dim, Shape(in.proprio));
+  MUVLA_CHECK(in.text.dim() == 2 && in.text.size(0) == B && in.text_len.dim() == 1 &&
+                  in.text_len.size(0) == B,
+              "Vla::forward: text must be (B={}, T) and text_len (B), got {} and {}", B,
+              Shape(in.text), Shape(in.text_len));
+  MUVLA_CHECK(in.memory.dim() == 3 && in.memory.size(0) == B && in.memory.size(1) == m &&
+                  in.memory.size(2) == D,
+              "Vla::forward: memory must be (B={}, m={}, D={}), got {}", B, m, D, Shape(in.memory));
+  const int64_t T = in.text.size(1);
+  MUVLA_CHECK(T >= 1, "Vla::forward: empty prompt");
+  {
+    auto lens = in.text_len.to(torch::kCPU);
+    MUVLA_CHECK(lens.min().item<int64_t>() >= 1 && lens.max().item<int64_t>() <= T,
+                "Vla::forward: text_len must be in [1, {}]", T);
+  }
+  auto fopts = torch::TensorOptions().dtype(memory_init_.scalar_type()).device(memory_init_.device());
+  auto lopts = torch::TensorOptions().dtype(torch::kLong).device(memory_init_.device());
+
+  // prefix: BOS | vision | proprio
+  torch::Tensor bos = embed_->weight[Tokenizer::kBos].view({1, 1, D}).expand({B, 1, D});
+  torch::Tensor vision = EncodeImages(in.images.to(fopts));
+  torch::Tensor proprio = proprio2_(torch::gelu(proprio1_(in.proprio.to(fopts)))).unsqueeze(1);
+
+  // suffix (length T + H·A + 1): text at [0, n_i), action zeros at [n_i, n_i + HA), STOP at
+  // n_i + HA, padding after
+  const int64_t Ls = T + HA + 1;
+  torch::Tensor j = torch::arange(Ls, lopts).view({1, Ls});
+  torch::Tensor n = in.text_len.to(lopts).view({B, 1});
+  torch::Tensor ids = torch::constant_pad_nd(in.text.to(lopts), {0, HA + 1}, Tokenizer::kPad);
+  torch::Tensor text_mask = (j < n).unsqueeze(-1).to(fopts);
+  torch::Tensor stop_mask = (j == n + HA).unsqueeze(-1).to(fopts);
+  torch::Tensor suffix = embed_(ids) * text_mask +
+                         embed_->weight[Tokenizer::kStop].view({1, 1, D}) * stop_mask;
+  torch::Tensor action_pos = n + torch::arange(HA, lopts).view({1, HA});  // (B, HA) in suffix
+  if (in.action_inputs.defined()) {
+    MUVLA_CHECK(in.action_inputs.dim() == 3 && in.action_inputs.size(0) == B &&
+                    in.action_inputs.size(1) == HA && in.action_inputs.size(2) == D,
+                "Vla::forward: action_inputs must be (B, {}, {}), got {}", HA, D,
+                Shape(in.action_inputs));
+    torch::Tensor idx = action_pos.unsqueeze(-1).expand({B, HA, D});
+    suffix = suffix.scatter(1, idx, in.action_inputs.to(fopts));
+  }
+
+  torch::Tensor x = torch::cat({bos, vision, proprio, in.memory.to(fopts), suffix}, 1);
+  torch::Tensor mask = BuildMask(in.text_len.to(lopts), T).to(fopts);
+  for (Block& blk : block_list_) x = blk->forward(x, mask);
+  torch::Tensor hidden = final_norm_(x);
+
+  VlaOutput out;
+  const int64_t before_text = c.prefix_tokens() + m;
+  out.memory = hidden.slice(1, c.prefix_tokens(), before_text) * c.memory_write_scale;
+  // read-out: one position left of each action placeholder
+  torch::Tensor read_idx = (action_pos + before_text - 1).unsqueeze(-1).expand({B, HA, D});
+  torch::Tensor feats = hidden.gather(1, read_idx).reshape({B, c.chunk, c.action_dim * D});
+  out.actions = Head(feats).to(torch::kFloat32);
+  out.hidden = hidden;
+  out.context_length = n.view({B}) + before_text;
+  return out;
+}
+
+void VlaImpl::ConfigureTrainable() {
+  if (config_.lora_rank == 0) {
+    for (auto& p : parameters()) p.set_requires_grad(true);
+    return;
+  }
+  for (auto& item : named_parameters()) {
+    const std::string& name = item.key();
+    const bool adapter = name.find("lora_") != std::string::npos;
+    const bool full = name.rfind("head_", 0) == 0 || name.rfind("proprio", 0) == 0 ||
+                      name == "memory_init";
+    item.value().set_requires_grad(adapter || full);
+  }
+}
+
+void VlaImpl::MergeLora() {
+  ForEachLora(*this, [](LoraLinearImpl& l) { l.Merge(); });
+}
+
+void VlaImpl::KeepAttention(bool keep) {
+  for (Block& b : block_list_) b->keep_attention = keep;
+}
+
+std::vector<torch::Tensor> VlaImpl::LastAttention() const {
+  std::vector<torch::Tensor> out;
+  for (const Block& b : block_list_) out.push_back(b->last_attention);
+  return out;
+}
+
+torch::Tensor ApplyReset(const torch::Tensor& memory, const torch::Tensor& is_first,
+                         const torch::Tensor& memory_init_batch) {
+  MUVLA_CHECK(memory.sizes() == memory_init_batch.sizes(),
+              "ApplyReset: memory {} and M_init batch {} differ", Shape(memory),
+              Shape(memory_init_batch));
+  MUVLA_CHECK(is_first.dim() == 1 && is_first.size(0) == memory.size(0),
+              "ApplyReset: is_first must be (B={}), got {}", memory.size(0), Shape(is_first));
+  torch::Tensor sel = is_first.to(torch::kBool).to(memory.device()).view({-1, 1, 1});
+  return torch::where(sel, memory_init_batch, memory);
+}
+
+}  // namespace muvla::model

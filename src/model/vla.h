@@ -1,0 +1,97 @@
+// Vla: the OpenVLA-OFT-style policy with μVLA memory tokens (vla-model.md §2, §4, §10).
+//
+// Per-step sequence (per sample i, n_i = its number of prompt tokens):
+//   BOS | vision: N_img × (S/p)² patch tokens | PROPRIO | MEM × m | TEXT × n_i |
+//   ACTION × H·A (zero vectors) | STOP | pad ...
+// positions 0..L−1 (RoPE). Attention mask (MaskMode::kCustom, the memory-action guard): every
+// context row (BOS … TEXT) is blocked from the ACTION and STOP columns; ACTION/STOP rows see
+// everything; pad columns are blocked for every row; the boundary is computed per sample.
+// MaskMode::kFull: key padding only (OFT). The head reads the final-norm hidden states one
+// position left of each action placeholder (last prompt token, placeholders 1..H·A−1), groups
+// them per chunk step (B, H, A·D) and maps them through an MLPResNet to (B, H, A).
+// The new memory is the final-norm hidden state at the memory positions × memory_write_scale.
+//
+// Memory is an explicit value: forward takes M (B, m, D) and returns M' (B, m, D); the module
+// only owns the learnable M_init (m, D). m = 0 gives the memoryless baseline.
+#pragma once
+
+#include <torch/torch.h>
+
+#include "model/config.h"
+#include "model/layers.h"
+
+namespace muvla::model {
+
+struct VlaInput {
+  torch::Tensor images;    // (B, N_img, 3, S, S) float in [0, 1]; the first frame (R3) last
+  torch::Tensor proprio;   // (B, P) normalised
+  torch::Tensor text;      // (B, T) int64 prompt ids (no BOS), right-padded with Tokenizer::kPad
+  torch::Tensor text_len;  // (B) int64, 1 <= n_i <= T
+  torch::Tensor memory;    // (B, m, D) recurrent state (M_init after a reset)
+  torch::Tensor action_inputs;  // optional (B, H·A, D) replacing the zero placeholders (tests)
+};
+
+struct VlaOutput {
+  torch::Tensor actions;  // (B, H, A) normalised
+  torch::Tensor memory;   // (B, m, D) the write for the next step
+  torch::Tensor hidden;   // (B, L, D) final-norm hidden states
+  torch::Tensor context_length;  // (B) int64 num_context_i (BOS … TEXT)
+};
+
+class VlaImpl : public torch::nn::Module {
+ public:
+  explicit VlaImpl(const ModelConfig& config);
+  VlaOutput forward(const VlaInput& input);
+
+  // M_init broadcast to (B, m, D), in the graph (the only path of its gradient).
+  torch::Tensor InitialMemory(int64_t batch) const;
+  // The additive attention mask (B, 1, L, L) for the given per-sample text lengths.
+  torch::Tensor BuildMask(const torch::Tensor& text_len, int64_t text_tokens) const;
+  // Sequence layout helpers.
+  int64_t sequence_length(int64_t text_tokens) const;
+  int64_t memory_offset() const { return config_.prefix_tokens(); }
+
+  // LoRA: with lora_rank > 0 only adapters, the action head, the proprio projector and M_init
+  // train; everything else is frozen. MergeLora folds every adapter into its base weight.
+  void ConfigureTrainable();
+  void MergeLora();
+  void KeepAttention(bool keep);
+  std::vector<torch::Tensor> LastAttention() const;  // per backbone layer (B, h, L, L)
+
+  const ModelConfig& config() const { return config_; }
+
+ private:
+  torch::Tensor EncodeImages(const torch::Tensor& images);  // (B, N, 3, S, S) -> (B, N·np, D)
+  torch::Tensor Head(const torch::Tensor& x);                // (B, H, A·D) -> (B, H, A)
+
+  ModelConfig config_;
+  // vision
+  LoraLinear patch_embed_{nullptr};
+  torch::Tensor vit_pos_;  // (np, vit_width) learned 2-D positions (flattened grid)
+  torch::nn::ModuleList vit_blocks_;
+  torch::nn::LayerNorm vit_norm_{nullptr};
+  LoraLinear proj1_{nullptr}, proj2_{nullptr}, proj3_{nullptr};
+  // proprio, text, memory
+  LoraLinear proprio1_{nullptr}, proprio2_{nullptr};
+  torch::nn::Embedding embed_{nullptr};
+  torch::Tensor memory_init_;  // (m, D)
+  // backbone
+  torch::nn::ModuleList blocks_;
+  std::vector<Block> block_list_;
+  RmsNorm final_norm_{nullptr};
+  // head
+  torch::nn::LayerNorm head_in_norm_{nullptr};
+  LoraLinear head_in_{nullptr};
+  torch::nn::ModuleList head_norms_, head_fcs_;
+  torch::nn::LayerNorm head_out_norm_{nullptr};
+  LoraLinear head_out_{nullptr};
+};
+TORCH_MODULE(Vla);
+
+// Applies the reset operator (paper Eq. "ApplyReset"): slot b gets M_init if is_first[b],
+// else memory[b]. memory (B, m, D), is_first (B) bool; gradient reaches M_init only through
+// the reset slots.
+torch::Tensor ApplyReset(const torch::Tensor& memory, const torch::Tensor& is_first,
+                         const torch::Tensor& memory_init_batch);
+
+}  // namespace muvla::model

@@ -1,0 +1,105 @@
+#include "train/train_config.h"
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "core/config.h"
+#include "core/error.h"
+
+namespace muvla::train {
+
+#define MUVLA_TRAIN_FIELDS(X)                                                                  \
+  X(data) X(loader) X(batch) X(seed) X(augment) X(gripper_normalized) X(write_rule) X(tbptt_k)  \
+  X(ema_alpha) X(steps) X(grad_accum) X(lr) X(schedule) X(warmup_steps) X(warmup_start)         \
+  X(lr_min_ratio) X(decay_step) X(weight_decay) X(beta1) X(beta2) X(adam_eps) X(grad_clip)      \
+  X(log_every) X(checkpoint_every) X(threads) X(out) X(init)
+
+void TrainConfig::Validate() const {
+  MUVLA_CHECK(loader == "episodic" || loader == "shuffled",
+              "train config: loader must be episodic or shuffled, got '{}'", loader);
+  MUVLA_CHECK(write_rule == "tbptt" || write_rule == "ema",
+              "train config: write_rule must be tbptt or ema, got '{}'", write_rule);
+  MUVLA_CHECK(schedule == "cosine" || schedule == "multistep" || schedule == "constant",
+              "train config: schedule must be cosine, multistep or constant, got '{}'", schedule);
+  MUVLA_CHECK(batch >= 1, "train config: batch must be >= 1, got {}", batch);
+  MUVLA_CHECK(tbptt_k >= 1, "train config: tbptt_k must be >= 1, got {}", tbptt_k);
+  MUVLA_CHECK(ema_alpha >= 0 && ema_alpha <= 1, "train config: ema_alpha must be in [0, 1]");
+  MUVLA_CHECK(steps >= 1 && grad_accum >= 1, "train config: steps and grad_accum must be >= 1");
+  MUVLA_CHECK(lr > 0, "train config: lr must be > 0");
+  MUVLA_CHECK(warmup_steps >= 0 && lr_min_ratio >= 0 && lr_min_ratio <= 1,
+              "train config: warmup_steps >= 0 and lr_min_ratio in [0, 1] required");
+  MUVLA_CHECK(log_every >= 1 && checkpoint_every >= 0, "train config: log_every >= 1 required");
+  MUVLA_CHECK(!(loader == "shuffled" && write_rule == "tbptt" && tbptt_k > 1),
+              "train config: the shuffled loader has no temporal order; use tbptt_k = 1");
+}
+
+std::string TrainConfig::ToJson() const {
+  nlohmann::ordered_json j;
+#define X(f) j[#f] = f;
+  MUVLA_TRAIN_FIELDS(X)
+#undef X
+  return j.dump(2);
+}
+
+TrainConfig TrainConfig::FromJson(const std::string& text, const std::string& source) {
+  TrainConfig c;
+  try {
+    auto j = nlohmann::json::parse(text);
+#define X(f) \
+  if (j.contains(#f)) j.at(#f).get_to(c.f);
+    MUVLA_TRAIN_FIELDS(X)
+#undef X
+  } catch (const std::exception& e) {
+    MUVLA_FAIL("{}: bad train config: {}", source, e.what());
+  }
+  c.Validate();
+  return c;
+}
+
+namespace {
+void Read(const core::Config& cfg, const std::string& k, int& v) { v = int(cfg.GetInt(k, v)); }
+void Read(const core::Config& cfg, const std::string& k, int64_t& v) { v = cfg.GetInt(k, v); }
+void Read(const core::Config& cfg, const std::string& k, uint64_t& v) {
+  v = uint64_t(cfg.GetInt(k, int64_t(v)));
+}
+void Read(const core::Config& cfg, const std::string& k, float& v) {
+  v = float(cfg.GetDouble(k, v));
+}
+void Read(const core::Config& cfg, const std::string& k, bool& v) { v = cfg.GetBool(k, v); }
+void Read(const core::Config& cfg, const std::string& k, std::string& v) {
+  v = cfg.GetString(k, v);
+}
+void Read(const core::Config& cfg, const std::string& k, std::vector<std::string>& v) {
+  v = cfg.GetStrings(k, v);
+}
+}  // namespace
+
+TrainConfig TrainConfig::FromConfig(const core::Config& cfg, const TrainConfig& base) {
+  TrainConfig c = base;
+#define X(f) Read(cfg, "train." #f, c.f);
+  MUVLA_TRAIN_FIELDS(X)
+#undef X
+  c.Validate();
+  return c;
+}
+
+double LearningRate(const TrainConfig& c, int64_t step) {
+  const double peak = c.lr;
+  if (c.schedule == "constant") return peak;
+  if (c.schedule == "multistep") {
+    const int64_t decay = c.decay_step > 0 ? c.decay_step : int64_t(0.8 * double(c.steps));
+    return step >= decay ? 0.1 * peak : peak;
+  }
+  // cosine with linear warmup from warmup_start·peak, decaying to lr_min_ratio·peak
+  if (step < c.warmup_steps) {
+    const double f = double(step) / double(c.warmup_steps);
+    return peak * (c.warmup_start + (1.0 - c.warmup_start) * f);
+  }
+  const double span = double(std::max<int64_t>(1, c.steps - c.warmup_steps));
+  const double progress = std::min(1.0, double(step - c.warmup_steps) / span);
+  const double cosine = 0.5 * (1.0 + std::cos(M_PI * progress));
+  return peak * (c.lr_min_ratio + (1.0 - c.lr_min_ratio) * cosine);
+}
+
+}  // namespace muvla::train

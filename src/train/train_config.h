@@ -1,0 +1,55 @@
+// TrainConfig: the run knobs of `muvla train` ([train] and [data] tables of a run file).
+// Torch-free. Every field has its default here, stated once; --help and the resolved config
+// printed at start-up come from it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace muvla::core { class Config; }
+
+namespace muvla::train {
+
+struct TrainConfig {
+  // data
+  std::vector<std::string> data;  // episode directories pooled together
+  std::string loader = "episodic";  // episodic (μVLA streams) | shuffled (OFT steps, R1)
+  int batch = 16;                   // B streams / samples per batch (per rank)
+  uint64_t seed = 42;               // rank r uses DeriveSeed(seed, r)
+  bool augment = true;              // random 90%-area crop + colour jitter
+  bool gripper_normalized = false;  // OFT EEF-delta datasets leave the gripper raw
+  // write rule
+  std::string write_rule = "tbptt";  // tbptt | ema
+  int tbptt_k = 2;                   // K
+  float ema_alpha = 0.1f;            // α
+  // optimisation
+  int64_t steps = 1000;              // optimizer steps (each consumes K · grad_accum batches)
+  int grad_accum = 1;
+  float lr = 5e-4f;
+  std::string schedule = "cosine";   // cosine (μVLA) | multistep (OFT) | constant
+  int64_t warmup_steps = 100;
+  float warmup_start = 0.1f;         // warmup from warmup_start·lr to lr
+  float lr_min_ratio = 0.1f;
+  int64_t decay_step = 0;            // multistep: lr × 0.1 from this step (0 = 80% of steps)
+  float weight_decay = 0.01f;
+  float beta1 = 0.9f, beta2 = 0.999f, adam_eps = 1e-8f;
+  float grad_clip = 0.0f;            // 0 = no clipping (the paper's setting)
+  // bookkeeping
+  int64_t log_every = 25;
+  int64_t checkpoint_every = 0;      // 0 = only at the end
+  int threads = 0;                   // intra-op threads (0 = leave libtorch's default)
+  std::string out = "runs/default";
+  std::string init;                  // checkpoint to fine-tune from (--init)
+
+  int window() const { return write_rule == "ema" ? 1 : tbptt_k; }  // batches per backward
+  void Validate() const;
+  std::string ToJson() const;
+  static TrainConfig FromJson(const std::string& json, const std::string& source);
+  static TrainConfig FromConfig(const core::Config& config, const TrainConfig& base);
+};
+
+// Learning rate at optimizer step `step` (0-based).
+double LearningRate(const TrainConfig& config, int64_t step);
+
+}  // namespace muvla::train

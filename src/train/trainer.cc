@@ -1,0 +1,343 @@
+#include "train/trainer.h"
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include <unistd.h>
+
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "core/log.h"
+#include "core/progress.h"
+#include "core/safetensors.h"
+#include "model/inputs.h"
+#include "model/weights.h"
+#include "train/checkpoint.h"
+
+namespace muvla::train {
+
+namespace fs = std::filesystem;
+
+std::unique_ptr<WriteRule> MakeWriteRule(const std::string& name, int k, double alpha) {
+  if (name == "tbptt") return std::make_unique<TbpttRule>(k);
+  if (name == "ema") return std::make_unique<EmaRule>(alpha);
+  MUVLA_FAIL("unknown write rule '{}' (valid: tbptt, ema)", name);
+}
+
+torch::Tensor MaskedL1(const torch::Tensor& pred, const torch::Tensor& target,
+                       const torch::Tensor& mask, torch::Tensor* per_sample) {
+  const int64_t A = pred.size(2);
+  torch::Tensor err = (pred - target).abs().sum(-1) * mask;  // (B, H)
+  if (per_sample) *per_sample = (err.sum(-1) / (mask.sum(-1).clamp_min(1) * A)).detach();
+  return err.sum() / (mask.sum().clamp_min(1) * A);
+}
+
+model::VlaInput ToVlaInput(const data::StepBatch& b, const model::Tokenizer& tokenizer,
+                           const model::ModelConfig& c, torch::Device device) {
+  MUVLA_CHECK(b.num_cameras == c.num_cameras && b.image_size == c.image_size && b.chunk == c.chunk,
+              "batch has {} cameras at {} px with chunk {}, the model expects {} at {} px, chunk {}",
+              b.num_cameras, b.image_size, b.chunk, c.num_cameras, c.image_size, c.chunk);
+  const int64_t B = b.batch, S = b.image_size;
+  model::VlaInput in;
+  torch::Tensor images = model::TensorFromBuffer(b.images, {B, b.num_cameras, 3, S, S});
+  if (c.first_frame) {
+    MUVLA_CHECK(!b.first_frame.empty(), "the model needs the first frame; enable it in the loader");
+    images = torch::cat({images, model::TensorFromBuffer(b.first_frame, {B, 1, 3, S, S})}, 1);
+  }
+  in.images = images.to(device);
+  in.proprio = model::TensorFromBuffer(b.proprio, {B, c.proprio_dim}).to(device);
+  model::TextTensors text = model::EncodeTexts(tokenizer, b.instructions, c.max_text_tokens);
+  in.text = text.ids.to(device);
+  in.text_len = text.len.to(device);
+  return in;
+}
+
+Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& config,
+                 std::shared_ptr<const data::EpisodePool> pool, const data::NormStats& stats,
+                 const model::Tokenizer& tokenizer)
+    : model_config_(model_config),
+      config_(config),
+      pool_(std::move(pool)),
+      stats_(stats),
+      tokenizer_(tokenizer),
+      device_(model_config.device) {
+  config_.Validate();
+  torch::manual_seed(config_.seed);
+  model_ = model::Vla(model_config_);
+  if (!config_.init.empty()) {
+    const std::string dir = ResolveCheckpoint(config_.init);
+    model::LoadOptions lo;
+    lo.allow_missing_lora = model_config_.lora_rank > 0;
+    model::LoadModule(*model_, dir + "/model.safetensors", lo);
+    LOG_INF("initialised weights from {}", dir);
+  }
+  model_->to(device_, model_config_.dtype == "bfloat16" ? torch::kBFloat16 : torch::kFloat32);
+  model_->ConfigureTrainable();
+  model_->train();
+  for (const auto& p : model_->named_parameters()) {
+    if (!p.value().requires_grad()) continue;
+    trainable_.push_back(p.value());
+    trainable_names_.push_back(p.key());
+  }
+  torch::optim::AdamWOptions opt(config_.lr);
+  opt.betas({config_.beta1, config_.beta2}).eps(config_.adam_eps).weight_decay(config_.weight_decay);
+  optimizer_ = std::make_unique<torch::optim::AdamW>(trainable_, opt);
+  rule_ = MakeWriteRule(config_.write_rule, config_.tbptt_k, config_.ema_alpha);
+
+  data::LoaderOptions lo;
+  lo.batch = config_.batch;
+  lo.chunk = model_config_.chunk;
+  lo.seed = config_.seed;
+  lo.rank = 0;
+  lo.image.out_size = model_config_.image_size;
+  lo.augment = config_.augment;
+  lo.first_frame = model_config_.first_frame;
+  loader_ = config_.loader == "episodic" ? data::MakeEpisodicStreams(pool_, stats_, lo)
+                                         : data::MakeShuffledSteps(pool_, stats_, lo);
+  memory_ = model_->InitialMemory(config_.batch).detach().clone();
+}
+
+StepMetrics Trainer::TrainStep() {
+  auto t0 = std::chrono::steady_clock::now();
+  StepMetrics m;
+  const int window = rule_->window();
+  const double denom = double(window) * config_.grad_accum;
+  const double lr = LearningRate(config_, step_);
+  for (auto& group : optimizer_->param_groups())
+    static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
+
+  double loss_sum = 0, step0_sum = 0;
+  std::map<std::string, std::pair<double, int>> by_phase;
+  int batches = 0;
+  optimizer_->zero_grad();
+  for (int micro = 0; micro < config_.grad_accum; ++micro) {
+    torch::Tensor acc;
+    for (int k = 0; k < window; ++k) {
+      data::StepBatch batch = loader_->Next();
+      model::VlaInput in = ToVlaInput(batch, tokenizer_, model_config_, device_);
+      torch::Tensor is_first =
+          torch::from_blob(batch.is_first.data(), {batch.batch}, torch::kUInt8).clone();
+      torch::Tensor mem_in = model::ApplyReset(memory_, is_first, model_->InitialMemory(batch.batch));
+      in.memory = mem_in;
+      model::VlaOutput out = model_->forward(in);
+      const int64_t B = batch.batch, H = batch.chunk;
+      torch::Tensor target = model::TensorFromBuffer(batch.actions, {B, H, model_config_.action_dim}).to(device_);
+      torch::Tensor mask = model::TensorFromBuffer(batch.action_mask, {B, H}).to(device_);
+      torch::Tensor per_sample;
+      torch::Tensor loss = MaskedL1(out.actions, target, mask, &per_sample);
+      acc = acc.defined() ? acc + loss / denom : loss / denom;
+      memory_ = rule_->Next(out.memory, mem_in);
+
+      loss_sum += loss.item<double>();
+      step0_sum += MaskedL1(out.actions.slice(1, 0, 1), target.slice(1, 0, 1), mask.slice(1, 0, 1))
+                       .item<double>();
+      auto ps = per_sample.to(torch::kCPU);
+      for (int64_t b = 0; b < B; ++b) {
+        auto& e = by_phase[batch.phases[b]];
+        e.first += ps[b].item<double>();
+        e.second += 1;
+      }
+      ++batches;
+    }
+    acc.backward();
+    memory_ = memory_.detach();
+  }
+  if (config_.grad_clip > 0) {
+    m.grad_norm = torch::nn::utils::clip_grad_norm_(trainable_, config_.grad_clip);
+  } else {
+    double sq = 0;
+    for (const auto& p : trainable_)
+      if (p.grad().defined()) sq += p.grad().pow(2).sum().item<double>();
+    m.grad_norm = std::sqrt(sq);
+  }
+  optimizer_->step();
+  ++step_;
+  m.step = step_;
+  m.loss = loss_sum / batches;
+  m.loss_step0 = step0_sum / batches;
+  for (const auto& [phase, e] : by_phase) m.loss_by_phase[phase] = e.first / e.second;
+  m.lr = lr;
+  m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return m;
+}
+
+void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&)>& on_step) {
+  core::MakeDirs(config_.out);
+  const int64_t end = max_steps > 0 ? std::min(config_.steps, step_ + max_steps) : config_.steps;
+  std::ofstream metrics(config_.out + "/metrics.jsonl", std::ios::app);
+  core::Progress progress("train", end);
+  double loss_window = 0;
+  int64_t n_window = 0;
+  while (step_ < end) {
+    StepMetrics m = TrainStep();
+    loss_window += m.loss;
+    ++n_window;
+    nlohmann::json j;
+    j["step"] = m.step;
+    j["loss"] = m.loss;
+    j["loss_step0"] = m.loss_step0;
+    j["loss_by_phase"] = m.loss_by_phase;
+    j["grad_norm"] = m.grad_norm;
+    j["lr"] = m.lr;
+    j["seconds"] = m.seconds;
+    metrics << j.dump() << "\n";
+    if (m.step % config_.log_every == 0 || m.step == end) {
+      metrics.flush();
+      std::string phases;
+      for (const auto& [p, v] : m.loss_by_phase) phases += fmt::format(" {} {:.4f}", p, v);
+      progress.Update(m.step, fmt::format("loss {:.4f} (avg {:.4f}) step0 {:.4f}{} gnorm {:.3f} lr {:.2e}",
+                                          m.loss, loss_window / n_window, m.loss_step0, phases,
+                                          m.grad_norm, m.lr));
+      loss_window = 0;
+      n_window = 0;
+    }
+    if (on_step) on_step(m);
+    if (config_.checkpoint_every > 0 && m.step % config_.checkpoint_every == 0 && m.step != end)
+      SaveCheckpoint();
+  }
+  progress.Finish();
+  SaveCheckpoint();
+}
+
+namespace {
+
+nlohmann::json ReadJson(const std::string& path) {
+  try {
+    return nlohmann::json::parse(core::ReadFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    MUVLA_FAIL("{}: not valid JSON: {}", path, e.what());
+  }
+}
+
+}  // namespace
+
+std::string Trainer::SaveCheckpoint() {
+  core::MakeDirs(config_.out);
+  const std::string name = fmt::format("step-{:06d}", step_);
+  const std::string final_dir = config_.out + "/" + name;
+  const std::string tmp = final_dir + ".tmp." + std::to_string(getpid());
+  fs::remove_all(tmp);
+  core::MakeDirs(tmp);
+
+  std::map<std::string, std::string> meta = {{"format", kCheckpointFormat},
+                                             {"format_version", std::to_string(kCheckpointVersion)},
+                                             {"step", std::to_string(step_)}};
+  model::SaveModule(*model_, tmp + "/model.safetensors", meta);
+
+  // optimizer: AdamW per-parameter state, keyed by parameter name
+  core::SafetensorsFile opt;
+  opt.metadata = meta;
+  auto& state = optimizer_->state();
+  for (size_t i = 0; i < trainable_.size(); ++i) {
+    auto it = state.find(c10::guts::to_string(trainable_[i].unsafeGetTensorImpl()));
+    if (it == state.end()) continue;
+    auto& s = static_cast<torch::optim::AdamWParamState&>(*it->second);
+    opt.tensors[trainable_names_[i] + ".exp_avg"] = model::ToTensorData(s.exp_avg());
+    opt.tensors[trainable_names_[i] + ".exp_avg_sq"] = model::ToTensorData(s.exp_avg_sq());
+    opt.tensors[trainable_names_[i] + ".step"] = model::ToTensorData(torch::tensor({s.step()}, torch::kLong));
+  }
+  core::WriteSafetensors(tmp + "/optimizer.safetensors", opt);
+
+  core::SafetensorsFile st;
+  st.metadata = meta;
+  st.tensors["memory"] = model::ToTensorData(memory_);
+  core::WriteSafetensors(tmp + "/state.safetensors", st);
+
+  nlohmann::json trainer;
+  trainer["format"] = kCheckpointFormat;
+  trainer["format_version"] = kCheckpointVersion;
+  trainer["step"] = step_;
+  trainer["loader_state"] = loader_->SaveState();
+  core::WriteFileAtomic(tmp + "/trainer.json", trainer.dump(2));
+  nlohmann::json config;
+  config["model"] = nlohmann::json::parse(model_config_.ToJson());
+  config["train"] = nlohmann::json::parse(config_.ToJson());
+  core::WriteFileAtomic(tmp + "/config.json", config.dump(2));
+  core::WriteFileAtomic(tmp + "/stats.json", stats_.ToJson());
+  core::WriteFileAtomic(tmp + "/tokenizer.json", tokenizer_.ToJson());
+
+  fs::remove_all(final_dir);
+  fs::rename(tmp, final_dir);
+  core::WriteFileAtomic(config_.out + "/latest", name + "\n");
+  LOG_INF("checkpoint {}", final_dir);
+  return final_dir;
+}
+
+void Trainer::Resume(const std::string& path) {
+  const std::string dir = ResolveCheckpoint(path);
+  nlohmann::json config = ReadJson(dir + "/config.json");
+  const model::ModelConfig saved = model::ModelConfig::FromJson(config.at("model").dump(), dir + "/config.json");
+  MUVLA_CHECK(saved.ToJson() == model_config_.ToJson(),
+              "{}: the checkpoint's model config differs from this run's:\n{}\nvs\n{}", dir,
+              saved.ToJson(), model_config_.ToJson());
+  model::LoadModule(*model_, dir + "/model.safetensors");
+
+  const core::SafetensorsFile opt = core::ReadSafetensors(dir + "/optimizer.safetensors");
+  auto& state = optimizer_->state();
+  for (size_t i = 0; i < trainable_.size(); ++i) {
+    const std::string& n = trainable_names_[i];
+    if (!opt.has(n + ".exp_avg")) continue;
+    auto s = std::make_unique<torch::optim::AdamWParamState>();
+    torch::Tensor ea = model::FromTensorData(opt.at(n + ".exp_avg"));
+    MUVLA_CHECK(ea.sizes() == trainable_[i].sizes(), "{}/optimizer.safetensors: '{}.exp_avg' has the "
+                "wrong shape", dir, n);
+    s->exp_avg(ea.to(trainable_[i].options()));
+    s->exp_avg_sq(model::FromTensorData(opt.at(n + ".exp_avg_sq")).to(trainable_[i].options()));
+    s->step(model::FromTensorData(opt.at(n + ".step")).item<int64_t>());
+    state[c10::guts::to_string(trainable_[i].unsafeGetTensorImpl())] = std::move(s);
+  }
+  const core::SafetensorsFile st = core::ReadSafetensors(dir + "/state.safetensors");
+  torch::Tensor mem = model::FromTensorData(st.at("memory"));
+  MUVLA_CHECK(mem.sizes() == memory_.sizes(), "{}/state.safetensors: memory has shape {} but this run "
+              "needs {} (batch or memory size changed?)", dir, c10::str(mem.sizes()), c10::str(memory_.sizes()));
+  memory_ = mem.to(memory_.options());
+  nlohmann::json trainer = ReadJson(dir + "/trainer.json");
+  step_ = trainer.at("step").get<int64_t>();
+  loader_->LoadState(trainer.at("loader_state").get<std::string>());
+  LOG_INF("resumed from {} at step {}", dir, step_);
+}
+
+std::string ResolveCheckpoint(const std::string& path) {
+  if (core::FileExists(path + "/model.safetensors")) return path;
+  if (core::FileExists(path + "/latest")) {
+    std::string name = core::ReadFile(path + "/latest");
+    while (!name.empty() && (name.back() == '\n' || name.back() == ' ')) name.pop_back();
+    const std::string dir = path + "/" + name;
+    MUVLA_CHECK(core::FileExists(dir + "/model.safetensors"), "{}/latest names '{}' but {} has no "
+                "model.safetensors", path, name, dir);
+    return dir;
+  }
+  MUVLA_FAIL("'{}' is neither a checkpoint directory (model.safetensors) nor a run directory "
+             "(latest)", path);
+}
+
+LoadedCheckpoint LoadCheckpoint(const std::string& path) {
+  LoadedCheckpoint ck;
+  ck.dir = ResolveCheckpoint(path);
+  nlohmann::json config = ReadJson(ck.dir + "/config.json");
+  MUVLA_CHECK(config.contains("model") && config.contains("train"),
+              "{}/config.json lacks the 'model' or 'train' section", ck.dir);
+  ck.model_config = model::ModelConfig::FromJson(config["model"].dump(), ck.dir + "/config.json");
+  ck.train_config = TrainConfig::FromJson(config["train"].dump(), ck.dir + "/config.json");
+  ck.stats = data::NormStats::FromJson(core::ReadFile(ck.dir + "/stats.json"), ck.dir + "/stats.json");
+  ck.tokenizer = model::Tokenizer::FromJson(core::ReadFile(ck.dir + "/tokenizer.json"),
+                                            ck.dir + "/tokenizer.json");
+  const core::SafetensorsFile weights = core::ReadSafetensors(ck.dir + "/model.safetensors");
+  auto fmt_it = weights.metadata.find("format");
+  MUVLA_CHECK(fmt_it != weights.metadata.end() && fmt_it->second == kCheckpointFormat,
+              "{}/model.safetensors is not a muvla checkpoint (metadata 'format' missing)", ck.dir);
+  ck.model = model::Vla(ck.model_config);
+  model::LoadModule(*ck.model, weights, ck.dir + "/model.safetensors");
+  ck.model->to(torch::Device(ck.model_config.device),
+               ck.model_config.dtype == "bfloat16" ? torch::kBFloat16 : torch::kFloat32);
+  ck.model->eval();
+  ck.step = std::stoll(weights.metadata.count("step") ? weights.metadata.at("step") : "0");
+  ck.weights_sha256 = core::Sha256File(ck.dir + "/model.safetensors");
+  return ck;
+}
+
+}  // namespace muvla::train

@@ -1,0 +1,85 @@
+// Trainer: the TBPTT / EMA training loop of the paper (Algorithms "TBPTT training loop" and
+// "EMA training loop") over a Loader, with AdamW, warmup + cosine schedule, optional gradient
+// clipping and accumulation, checkpoints and exact resume.
+//
+// One optimizer step = grad_accum windows; one window = K batches (EMA: 1). Per batch:
+//   M ← ApplyReset(M, is_first, M_init)      (M_init kept in the graph)
+//   â, M' ← Vla(o, ℓ, M);  L_acc += L1(â, a; mask) / (K · grad_accum)
+//   M ← rule.Next(M', M)
+// After each window: L_acc.backward(); M ← M.detach().
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <torch/torch.h>
+
+#include "data/dataset.h"
+#include "model/tokenizer.h"
+#include "model/vla.h"
+#include "train/train_config.h"
+#include "train/write_rule.h"
+
+namespace muvla::train {
+
+struct StepMetrics {
+  int64_t step = 0;          // optimizer steps done
+  double loss = 0;           // mean masked L1 over the step's batches
+  double loss_step0 = 0;     // L1 of chunk step 0 only (the executed action)
+  std::map<std::string, double> loss_by_phase;  // mean per-sample L1 by observation phase
+  double grad_norm = 0;
+  double lr = 0;
+  double seconds = 0;        // wall time of this optimizer step
+};
+
+// Masked mean L1: pred, target (B, H, A), mask (B, H) -> scalar; also per-sample (B).
+torch::Tensor MaskedL1(const torch::Tensor& pred, const torch::Tensor& target,
+                       const torch::Tensor& mask, torch::Tensor* per_sample = nullptr);
+
+// Converts a loader batch into model inputs (memory left undefined).
+model::VlaInput ToVlaInput(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
+                           const model::ModelConfig& config, torch::Device device);
+
+class Trainer {
+ public:
+  Trainer(const model::ModelConfig& model_config, const TrainConfig& config,
+          std::shared_ptr<const data::EpisodePool> pool, const data::NormStats& stats,
+          const model::Tokenizer& tokenizer);
+
+  // Runs optimizer steps until `config.steps` (or `max_steps` more when > 0). Calls
+  // `on_step` after each. Writes metrics.jsonl and checkpoints under config.out.
+  void Run(int64_t max_steps = 0, const std::function<void(const StepMetrics&)>& on_step = {});
+  StepMetrics TrainStep();
+
+  // Checkpoint directory <out>/step-<N> (atomic: written as a temp dir, then renamed) and
+  // <out>/latest naming it. Only at optimizer-step boundaries (memory is detached there).
+  std::string SaveCheckpoint();
+  // Restores weights, optimizer state, loader state, memory and step from a checkpoint dir.
+  void Resume(const std::string& checkpoint_dir);
+
+  model::Vla& model() { return model_; }
+  int64_t step() const { return step_; }
+  const TrainConfig& config() const { return config_; }
+  torch::Tensor memory() const { return memory_; }
+
+ private:
+  model::ModelConfig model_config_;
+  TrainConfig config_;
+  std::shared_ptr<const data::EpisodePool> pool_;
+  data::NormStats stats_;
+  model::Tokenizer tokenizer_;
+  torch::Device device_;
+  model::Vla model_{nullptr};
+  std::unique_ptr<WriteRule> rule_;
+  std::unique_ptr<data::Loader> loader_;
+  std::unique_ptr<torch::optim::AdamW> optimizer_;
+  std::vector<torch::Tensor> trainable_;
+  std::vector<std::string> trainable_names_;
+  torch::Tensor memory_;  // (B, m, D) carried across batches
+  int64_t step_ = 0;
+};
+
+}  // namespace muvla::train

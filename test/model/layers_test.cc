@@ -1,0 +1,130 @@
+// Layers against slow, obvious references: attention by explicit loops, RoPE and RMSNorm by
+// hand-computed values, LoRA merged vs unmerged, finite-difference gradients in double.
+#include "model/layers.h"
+
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+namespace muvla::model {
+namespace {
+
+double MaxAbsDiff(const torch::Tensor& a, const torch::Tensor& b) {
+  return (a.to(torch::kFloat64) - b.to(torch::kFloat64)).abs().max().item<double>();
+}
+
+TEST(Attention, MatchesExplicitLoopsWithMask) {
+  torch::manual_seed(1);
+  const int64_t B = 2, h = 3, L = 5, dh = 4;
+  torch::Tensor q = torch::randn({B, h, L, dh}, torch::kFloat64);
+  torch::Tensor k = torch::randn({B, h, L, dh}, torch::kFloat64);
+  torch::Tensor v = torch::randn({B, h, L, dh}, torch::kFloat64);
+  torch::Tensor mask = torch::zeros({B, 1, L, L}, torch::kFloat64);
+  mask.index_put_({0, 0, 1, 3}, -std::numeric_limits<double>::infinity());
+  mask.index_put_({1, 0, 4, 0}, -std::numeric_limits<double>::infinity());
+  torch::Tensor fast = Attention(q, k, v, mask);
+  torch::Tensor ref = torch::zeros_like(fast);
+  auto qa = q.accessor<double, 4>(), ka = k.accessor<double, 4>(), va = v.accessor<double, 4>();
+  auto ma = mask.accessor<double, 4>();
+  auto ra = ref.accessor<double, 4>();
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t hh = 0; hh < h; ++hh)
+      for (int64_t i = 0; i < L; ++i) {
+        std::vector<double> s(L);
+        double mx = -1e300;
+        for (int64_t j = 0; j < L; ++j) {
+          double dot = 0;
+          for (int64_t d = 0; d < dh; ++d) dot += qa[b][hh][i][d] * ka[b][hh][j][d];
+          s[j] = dot / std::sqrt(double(dh)) + ma[b][0][i][j];
+          mx = std::max(mx, s[j]);
+        }
+        double z = 0;
+        for (int64_t j = 0; j < L; ++j) z += (s[j] = std::exp(s[j] - mx));
+        for (int64_t d = 0; d < dh; ++d) {
+          double acc = 0;
+          for (int64_t j = 0; j < L; ++j) acc += s[j] / z * va[b][hh][j][d];
+          ra[b][hh][i][d] = acc;
+        }
+      }
+  const double err = MaxAbsDiff(fast, ref);
+  EXPECT_LT(err, 1e-12) << "worst |fast - reference| = " << err;
+}
+
+TEST(Rope, HandComputedValues) {
+  // dh = 4, theta = 100: inv freq = [1, 100^-0.5 = 0.1]; position 2 angles = [2, 0.2]
+  torch::Tensor x = torch::tensor({1.0, 2.0, 3.0, 4.0}, torch::kFloat64).view({1, 1, 1, 4});
+  torch::Tensor x3 = torch::zeros({1, 1, 3, 4}, torch::kFloat64);
+  x3.index_put_({0, 0, 2}, x.view({4}));
+  torch::Tensor out = ApplyRope(x3, 100.0).index({0, 0, 2});
+  const double a0 = 2.0, a1 = 0.2;
+  // pairs (x0, x2) rotate by a0, (x1, x3) by a1
+  const double expect[4] = {1 * std::cos(a0) - 3 * std::sin(a0), 2 * std::cos(a1) - 4 * std::sin(a1),
+                            3 * std::cos(a0) + 1 * std::sin(a0), 4 * std::cos(a1) + 2 * std::sin(a1)};
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(out[i].item<double>(), expect[i], 1e-6) << "dim " << i;
+  // position 0 is the identity
+  EXPECT_LT(MaxAbsDiff(ApplyRope(x, 100.0), x), 1e-12);
+}
+
+TEST(RmsNorm, HandComputedValues) {
+  RmsNorm norm(4, 0.0);
+  torch::Tensor x = torch::tensor({1.0f, 2.0f, 3.0f, 4.0f}).view({1, 4});
+  torch::Tensor y = norm(x);
+  const double rms = std::sqrt((1 + 4 + 9 + 16) / 4.0);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(y[0][i].item<double>(), (i + 1) / rms, 1e-6);
+}
+
+TEST(LoraLinear, MergedEqualsUnmerged) {
+  torch::manual_seed(3);
+  LoraLinear lin(LoraLinearOptions(16, 8).rank(4).alpha(8));
+  {
+    torch::NoGradGuard g;
+    lin->lora_b.normal_(0, 0.5);  // B = 0 at init would make the check trivial
+  }
+  torch::Tensor x = torch::randn({5, 16});
+  torch::Tensor unmerged = lin(x);
+  lin->Merge();
+  torch::Tensor merged = lin(x);
+  const double err = MaxAbsDiff(unmerged, merged);
+  EXPECT_LT(err, 1e-5) << "worst |merged - unmerged| = " << err;
+  // the adapter must matter, or the comparison above proves nothing
+  torch::Tensor base_only = torch::nn::functional::linear(
+      x, lin->weight - torch::matmul(lin->lora_b, lin->lora_a) * lin->scaling(), lin->bias);
+  EXPECT_GT(MaxAbsDiff(unmerged, base_only), 1e-2);
+}
+
+TEST(LoraLinear, InitFollowsPeftGaussian) {
+  torch::manual_seed(4);
+  LoraLinear lin(LoraLinearOptions(256, 64).rank(32).alpha(16));
+  EXPECT_EQ(lin->lora_b.abs().max().item<float>(), 0.0f);
+  EXPECT_NEAR(lin->lora_a.std().item<double>(), 1.0 / 32, 0.003);
+  EXPECT_DOUBLE_EQ(lin->scaling(), 0.5);
+}
+
+TEST(Block, FiniteDifferenceGradient) {
+  torch::manual_seed(5);
+  BlockOptions o;
+  o.width = 8;
+  o.heads = 2;
+  o.mlp_hidden = 12;
+  o.lora_rank = 2;
+  Block blk(o);
+  blk->to(torch::kFloat64);
+  torch::Tensor x = torch::randn({1, 3, 8}, torch::kFloat64).requires_grad_(true);
+  auto loss_of = [&](const torch::Tensor& in) { return blk->forward(in, torch::Tensor()).pow(2).sum(); };
+  loss_of(x).backward();
+  torch::Tensor grad = x.grad().clone();
+  const double eps = 1e-6;
+  double worst = 0;
+  for (int64_t i = 0; i < x.numel(); ++i) {
+    torch::Tensor xp = x.detach().clone(), xm = x.detach().clone();
+    xp.view({-1})[i] += eps;
+    xm.view({-1})[i] -= eps;
+    const double fd = (loss_of(xp).item<double>() - loss_of(xm).item<double>()) / (2 * eps);
+    worst = std::max(worst, std::fabs(fd - grad.view({-1})[i].item<double>()) / (1.0 + std::fabs(fd)));
+  }
+  EXPECT_LT(worst, 1e-6) << "worst relative finite-difference error " << worst;
+}
+
+}  // namespace
+}  // namespace muvla::model

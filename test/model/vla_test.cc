@@ -1,0 +1,200 @@
+// The Vla: the memory-action guard (bit-identical context under perturbed action inputs, zero
+// gradient), the per-sample mask against a naive construction, m = 0, LoRA merge.
+#include "model/vla.h"
+
+#include <limits>
+
+#include <gtest/gtest.h>
+
+namespace muvla::model {
+namespace {
+
+ModelConfig Tiny(MaskMode mode, int m = 3) {
+  ModelConfig c;
+  c.image_size = 8;
+  c.patch_size = 4;
+  c.num_cameras = 2;
+  c.vit_width = 16;
+  c.vit_layers = 1;
+  c.vit_heads = 2;
+  c.vit_mlp = 32;
+  c.width = 16;
+  c.layers = 2;
+  c.heads = 2;
+  c.mlp_hidden = 24;
+  c.vocab_size = 32;
+  c.chunk = 2;
+  c.action_dim = 3;
+  c.memory_tokens = m;
+  c.mask_mode = mode;
+  return c;
+}
+
+VlaInput RandomInput(Vla& vla, int64_t B, std::vector<int64_t> lens) {
+  const ModelConfig& c = vla->config();
+  VlaInput in;
+  in.images = torch::rand({B, c.num_images(), 3, c.image_size, c.image_size});
+  in.proprio = torch::randn({B, c.proprio_dim});
+  const int64_t T = *std::max_element(lens.begin(), lens.end());
+  in.text = torch::randint(4, c.vocab_size, {B, T}, torch::kLong);
+  in.text_len = torch::tensor(lens, torch::kLong);
+  for (int64_t b = 0; b < B; ++b) in.text.index_put_({b, torch::indexing::Slice(lens[b])}, 0);
+  in.memory = torch::randn({B, c.memory_tokens, c.width}) * 0.5;
+  return in;
+}
+
+TEST(Vla, OutputShapes) {
+  torch::manual_seed(0);
+  Vla vla(Tiny(MaskMode::kCustom));
+  VlaInput in = RandomInput(vla, 2, {4, 6});
+  VlaOutput out = vla->forward(in);
+  EXPECT_EQ(out.actions.sizes(), (std::vector<int64_t>{2, 2, 3}));
+  EXPECT_EQ(out.memory.sizes(), (std::vector<int64_t>{2, 3, 16}));
+  EXPECT_EQ(out.hidden.size(1), vla->sequence_length(6));
+}
+
+TEST(Vla, MaskMatchesNaiveConstruction) {
+  Vla vla(Tiny(MaskMode::kCustom));
+  const ModelConfig& c = vla->config();
+  std::vector<int64_t> lens = {3, 5};
+  const int64_t T = 5, L = vla->sequence_length(T), HA = c.action_tokens();
+  torch::Tensor mask = vla->BuildMask(torch::tensor(lens, torch::kLong), T);
+  for (int64_t b = 0; b < 2; ++b) {
+    const int64_t ctx = c.prefix_tokens() + c.memory_tokens + lens[b];
+    const int64_t stop = ctx + HA;
+    for (int64_t r = 0; r < L; ++r)
+      for (int64_t col = 0; col < L; ++col) {
+        bool allowed = col <= stop;                      // pads blocked
+        if (r < ctx && col >= ctx) allowed = false;      // context rows never see action/STOP
+        const float v = mask[b][0][r][col].item<float>();
+        ASSERT_EQ(allowed, v == 0.0f) << "sample " << b << " row " << r << " col " << col;
+        if (!allowed) ASSERT_TRUE(std::isinf(v));
+      }
+  }
+}
+
+// Perturbing the action-placeholder inputs leaves memory read-out and context outputs
+// bit-identical with the custom mask, with an exactly zero gradient; with the full mask they
+// change.
+void CheckGuard(MaskMode mode, bool expect_identical) {
+  torch::manual_seed(7);
+  Vla vla(Tiny(mode));
+  VlaInput in = RandomInput(vla, 2, {4, 6});
+  const ModelConfig& c = vla->config();
+  const int64_t HA = c.action_tokens(), D = c.width;
+  VlaOutput base = vla->forward(in);
+  VlaInput perturbed = in;
+  perturbed.action_inputs = (torch::randn({2, HA, D}) * 3.0).requires_grad_(true);
+  VlaOutput out = vla->forward(perturbed);
+  bool memory_same = torch::equal(base.memory, out.memory);
+  bool context_same = true;
+  for (int64_t b = 0; b < 2; ++b) {
+    const int64_t ctx = out.context_length[b].item<int64_t>();
+    context_same = context_same && torch::equal(base.hidden[b].slice(0, 0, ctx),
+                                                out.hidden[b].slice(0, 0, ctx));
+  }
+  if (expect_identical) {
+    EXPECT_TRUE(memory_same);
+    EXPECT_TRUE(context_same);
+    // gradient of (memory + context outputs) w.r.t. the action inputs is exactly zero
+    torch::Tensor loss = out.memory.sum();
+    for (int64_t b = 0; b < 2; ++b)
+      loss = loss + out.hidden[b].slice(0, 0, out.context_length[b].item<int64_t>()).pow(2).sum();
+    loss.backward();
+    EXPECT_EQ(perturbed.action_inputs.grad().abs().max().item<float>(), 0.0f);
+  } else {
+    EXPECT_FALSE(memory_same);
+    EXPECT_FALSE(context_same);
+  }
+  // the actions themselves always depend on the action inputs
+  EXPECT_FALSE(torch::equal(base.actions, out.actions));
+}
+
+TEST(Vla, MemoryActionGuardCustomMask) { CheckGuard(MaskMode::kCustom, true); }
+TEST(Vla, FullMaskLetsActionsReachMemory) { CheckGuard(MaskMode::kFull, false); }
+
+TEST(Vla, PaddingDoesNotChangeASample) {
+  // sample 0 alone vs. sample 0 next to a longer prompt (padded): same outputs
+  torch::manual_seed(8);
+  Vla vla(Tiny(MaskMode::kCustom));
+  VlaInput two = RandomInput(vla, 2, {3, 7});
+  VlaInput one;
+  one.images = two.images.slice(0, 0, 1);
+  one.proprio = two.proprio.slice(0, 0, 1);
+  one.text = two.text.slice(0, 0, 1).slice(1, 0, 3);
+  one.text_len = two.text_len.slice(0, 0, 1);
+  one.memory = two.memory.slice(0, 0, 1);
+  VlaOutput a = vla->forward(one), b = vla->forward(two);
+  const double err_act = (a.actions[0] - b.actions[0]).abs().max().item<double>();
+  const double err_mem = (a.memory[0] - b.memory[0]).abs().max().item<double>();
+  EXPECT_LT(err_act, 1e-5) << "worst action difference " << err_act;
+  EXPECT_LT(err_mem, 1e-5) << "worst memory difference " << err_mem;
+}
+
+TEST(Vla, MemorylessBaselineThroughTheSameCode) {
+  torch::manual_seed(9);
+  Vla vla(Tiny(MaskMode::kCustom, /*m=*/0));
+  VlaInput in = RandomInput(vla, 2, {4, 5});
+  VlaOutput out = vla->forward(in);
+  EXPECT_EQ(out.memory.size(1), 0);
+  EXPECT_EQ(out.actions.sizes(), (std::vector<int64_t>{2, 2, 3}));
+}
+
+TEST(Vla, MemoryReadOutDependsOnMemoryInput) {
+  torch::manual_seed(10);
+  Vla vla(Tiny(MaskMode::kCustom));
+  VlaInput in = RandomInput(vla, 1, {4});
+  VlaOutput a = vla->forward(in);
+  in.memory = in.memory + 1.0;
+  VlaOutput b = vla->forward(in);
+  EXPECT_FALSE(torch::allclose(a.memory, b.memory));
+  EXPECT_FALSE(torch::allclose(a.actions, b.actions));
+}
+
+TEST(Vla, LoraMergedForwardEqualsUnmerged) {
+  torch::manual_seed(11);
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.lora_rank = 4;
+  Vla vla(c);
+  {
+    torch::NoGradGuard g;
+    for (auto& p : vla->named_parameters())
+      if (p.key().find("lora_b") != std::string::npos) p.value().normal_(0, 0.1);
+  }
+  VlaInput in = RandomInput(vla, 2, {4, 6});
+  VlaOutput a = vla->forward(in);
+  vla->MergeLora();
+  VlaOutput b = vla->forward(in);
+  const double err = (a.actions - b.actions).abs().max().item<double>();
+  EXPECT_LT(err, 1e-4) << "worst |merged - unmerged| action = " << err;
+  EXPECT_GT((a.actions).abs().max().item<double>(), 0.0);
+}
+
+TEST(Vla, LoraFreezesBaseKeepsHeadsAndMemory) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.lora_rank = 2;
+  Vla vla(c);
+  for (auto& p : vla->named_parameters()) {
+    const std::string& n = p.key();
+    const bool expect = n.find("lora_") != std::string::npos || n.rfind("head_", 0) == 0 ||
+                        n.rfind("proprio", 0) == 0 || n == "memory_init";
+    EXPECT_EQ(p.value().requires_grad(), expect) << n;
+  }
+}
+
+TEST(ApplyReset, InitReceivesGradientOnlyFromResetSlots) {
+  torch::Tensor init = torch::randn({2, 4}).requires_grad_(true);
+  torch::Tensor mem = torch::randn({3, 2, 4}).requires_grad_(true);
+  torch::Tensor is_first = torch::tensor({1, 0, 1}, torch::kUInt8);
+  torch::Tensor out = ApplyReset(mem, is_first, init.unsqueeze(0).expand({3, 2, 4}));
+  torch::Tensor w = torch::arange(3, torch::kFloat32).view({3, 1, 1}) + 1;  // slot weights 1, 2, 3
+  (out * w).sum().backward();
+  // init gets 1 + 3 (slots 0 and 2), mem gets gradient only at slot 1
+  EXPECT_TRUE(torch::allclose(init.grad(), torch::full({2, 4}, 4.0f)));
+  EXPECT_EQ(mem.grad()[0].abs().sum().item<float>(), 0.0f);
+  EXPECT_EQ(mem.grad()[2].abs().sum().item<float>(), 0.0f);
+  EXPECT_TRUE(torch::allclose(mem.grad()[1], torch::full({2, 4}, 2.0f)));
+}
+
+}  // namespace
+}  // namespace muvla::model
