@@ -1,0 +1,325 @@
+// Tests for data/dataset: the episodic-stream invariants of the paper's loader (slot identity,
+// is_first exactly at t = 0, determinism, rank offsets, chunk padding, exact resume), the
+// shuffled OFT loader's drop_tail, pool loading and joint statistics.
+#include "data/dataset.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "test_episodes.h"
+
+namespace muvla::data {
+namespace {
+
+using testing::MakeEpisode;
+using testing::MakeTempDir;
+
+std::shared_ptr<EpisodePool> MakePool() {
+  std::vector<Episode> eps;
+  const int lengths[] = {3, 7, 12, 5, 9};
+  for (int i = 0; i < 5; ++i) eps.push_back(MakeEpisode(i, lengths[i]));
+  return EpisodePool::FromEpisodes(std::move(eps));
+}
+
+LoaderOptions Options(int batch = 3, int chunk = 4) {
+  LoaderOptions o;
+  o.batch = batch;
+  o.chunk = chunk;
+  o.seed = 42;
+  o.image.out_size = 8;
+  return o;
+}
+
+void ExpectSameBatch(const StepBatch& a, const StepBatch& b, const std::string& what) {
+  EXPECT_EQ(a.episode, b.episode) << what;
+  EXPECT_EQ(a.step, b.step) << what;
+  EXPECT_EQ(a.is_first, b.is_first) << what;
+  EXPECT_EQ(a.is_last, b.is_last) << what;
+  EXPECT_EQ(a.images, b.images) << what;
+  EXPECT_EQ(a.first_frame, b.first_frame) << what;
+  EXPECT_EQ(a.proprio, b.proprio) << what;
+  EXPECT_EQ(a.actions, b.actions) << what;
+  EXPECT_EQ(a.action_mask, b.action_mask) << what;
+  EXPECT_EQ(a.instructions, b.instructions) << what;
+  EXPECT_EQ(a.phases, b.phases) << what;
+}
+
+TEST(EpisodicStreamsTest, SlotIdentityAndFlags) {
+  auto pool = MakePool();
+  NormStats stats = pool->ComputeStats(false, "test");
+  auto loader = MakeEpisodicStreams(pool, stats, Options());
+  std::vector<int64_t> prev_ep(3, -1);
+  std::vector<int> prev_t(3, -1);
+  std::vector<bool> prev_last(3, true);
+  std::set<int64_t> seen;
+  int starts = 0;
+  for (int n = 0; n < 120; ++n) {
+    StepBatch b = loader->Next();
+    ASSERT_EQ(b.batch, 3);
+    ASSERT_EQ(b.num_cameras, 2);
+    ASSERT_EQ(b.images.size(), size_t(3 * 2 * 3 * 8 * 8));
+    for (int s = 0; s < 3; ++s) {
+      const int T = pool->episodes()[b.episode[s]].length();
+      ASSERT_EQ(bool(b.is_first[s]), b.step[s] == 0) << "batch " << n << " slot " << s;
+      ASSERT_EQ(bool(b.is_last[s]), b.step[s] == T - 1) << "batch " << n << " slot " << s;
+      if (b.is_first[s]) {
+        // a new episode opens only after the previous one's last step
+        ASSERT_TRUE(prev_last[s]) << "batch " << n << " slot " << s;
+        ++starts;
+      } else {
+        ASSERT_EQ(b.episode[s], prev_ep[s]) << "batch " << n << " slot " << s;
+        ASSERT_EQ(b.step[s], prev_t[s] + 1) << "batch " << n << " slot " << s;
+      }
+      prev_ep[s] = b.episode[s];
+      prev_t[s] = b.step[s];
+      prev_last[s] = b.is_last[s];
+      seen.insert(b.episode[s]);
+      EXPECT_EQ(b.instructions[s], pool->episodes()[b.episode[s]].instruction);
+      EXPECT_EQ(b.phases[s], pool->episodes()[b.episode[s]].phases[b.step[s]]);
+    }
+  }
+  EXPECT_EQ(seen.size(), 5u) << "every episode should be drawn in 120 x 3 steps";
+  EXPECT_GT(starts, 20);
+}
+
+TEST(EpisodicStreamsTest, ContentChunkPaddingAndNormalisation) {
+  auto pool = MakePool();
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options(2, 5);
+  opt.augment = false;
+  opt.first_frame = true;
+  auto loader = MakeEpisodicStreams(pool, stats, opt);
+  const size_t img = 3 * 8 * 8;
+  int padded = 0;
+  for (int n = 0; n < 40; ++n) {
+    StepBatch b = loader->Next();
+    ASSERT_EQ(b.first_frame.size(), 2 * img);
+    for (int s = 0; s < 2; ++s) {
+      const Episode& ep = pool->episodes()[b.episode[s]];
+      const int t = b.step[s], T = ep.length();
+      // actions: t..t+H-1, past the end the last action again with mask 0
+      for (int k = 0; k < 5; ++k) {
+        const int idx = std::min(t + k, T - 1);
+        float expect[7];
+        stats.NormalizeAction(ep.actions[idx].data(), expect);
+        for (int d = 0; d < 7; ++d) {
+          ASSERT_EQ(b.actions[(s * 5 + k) * 7 + d], expect[d]) << "t " << t << " k " << k;
+        }
+        ASSERT_EQ(b.action_mask[s * 5 + k], t + k <= T - 1 ? 1.0f : 0.0f);
+        padded += t + k > T - 1;
+      }
+      float p[7];
+      stats.NormalizeProprio(ep.proprio[t].data(), p);
+      for (int d = 0; d < 7; ++d) ASSERT_EQ(b.proprio[s * 7 + d], p[d]);
+      // images: every camera through the eval path; first frame = base camera, frame 0
+      std::vector<float> ref(img);
+      for (int c = 0; c < 2; ++c) {
+        core::Image f = ep.Frame(c, t);
+        TransformImage(f.pixels.data(), f.height, f.width, opt.image, nullptr, ref.data());
+        ASSERT_TRUE(std::equal(ref.begin(), ref.end(), b.images.begin() + (s * 2 + c) * img));
+      }
+      core::Image f0 = ep.Frame(0, 0);
+      TransformImage(f0.pixels.data(), f0.height, f0.width, opt.image, nullptr, ref.data());
+      ASSERT_TRUE(std::equal(ref.begin(), ref.end(), b.first_frame.begin() + s * img));
+    }
+  }
+  EXPECT_GT(padded, 0);
+}
+
+TEST(EpisodicStreamsTest, AugmentedFirstFrameIsFixedPerEpisode) {
+  auto pool = MakePool();
+  LoaderOptions opt = Options(2, 2);
+  opt.first_frame = true;
+  auto loader = MakeEpisodicStreams(pool, pool->ComputeStats(false, "k"), opt);
+  const size_t img = 3 * 8 * 8;
+  std::vector<std::vector<float>> cached(2);
+  for (int n = 0; n < 30; ++n) {
+    StepBatch b = loader->Next();
+    for (int s = 0; s < 2; ++s) {
+      std::vector<float> ff(b.first_frame.begin() + s * img, b.first_frame.begin() + (s + 1) * img);
+      if (b.is_first[s]) {
+        cached[s] = ff;
+      } else {
+        ASSERT_EQ(ff, cached[s]) << "first frame changed within an episode";
+      }
+    }
+  }
+}
+
+TEST(EpisodicStreamsTest, DeterministicAndRankOffsets) {
+  auto pool = MakePool();
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options();
+  opt.first_frame = true;
+  auto a = MakeEpisodicStreams(pool, stats, opt);
+  auto b = MakeEpisodicStreams(pool, stats, opt);
+  LoaderOptions r1 = opt;
+  r1.rank = 1;
+  auto c = MakeEpisodicStreams(pool, stats, r1);
+  auto d = MakeEpisodicStreams(pool, stats, r1);
+  std::vector<int64_t> order0, order1;
+  bool images_differ = false;
+  for (int n = 0; n < 40; ++n) {
+    StepBatch x = a->Next(), y = b->Next(), z = c->Next(), w = d->Next();
+    ExpectSameBatch(x, y, "same seed, batch " + std::to_string(n));
+    ExpectSameBatch(z, w, "rank 1, batch " + std::to_string(n));
+    if (HasFailure()) return;
+    order0.insert(order0.end(), x.episode.begin(), x.episode.end());
+    order1.insert(order1.end(), z.episode.begin(), z.episode.end());
+    images_differ |= x.images != z.images;
+  }
+  EXPECT_NE(order0, order1) << "rank 1 should see a different episode order";
+  EXPECT_TRUE(images_differ);
+}
+
+TEST(EpisodicStreamsTest, SaveLoadStateResumesBitExactly) {
+  auto pool = MakePool();
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options();
+  opt.first_frame = true;
+  auto a = MakeEpisodicStreams(pool, stats, opt);
+  for (int n = 0; n < 17; ++n) a->Next();
+  std::string state = a->SaveState();
+  std::vector<StepBatch> expect;
+  for (int n = 0; n < 25; ++n) expect.push_back(a->Next());
+
+  auto b = MakeEpisodicStreams(pool, stats, opt);
+  b->Next();  // a different position first: LoadState must overwrite it entirely
+  b->LoadState(state);
+  EXPECT_EQ(b->SaveState(), state);
+  for (int n = 0; n < 25; ++n) ExpectSameBatch(b->Next(), expect[n], "resumed batch " + std::to_string(n));
+
+  // a state from a differently configured loader is refused with both settings named
+  LoaderOptions other = opt;
+  other.batch = 4;
+  auto c = MakeEpisodicStreams(pool, stats, other);
+  try {
+    c->LoadState(state);
+    FAIL() << "expected Error";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("batch 3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("batch 4"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(b->LoadState("garbage"), core::Error);
+  auto shuffled = MakeShuffledSteps(pool, stats, opt);
+  EXPECT_THROW(shuffled->LoadState(state), core::Error);
+}
+
+TEST(EpisodicStreamsTest, RejectsBadOptions) {
+  auto pool = MakePool();
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions bad = Options();
+  bad.batch = 0;
+  EXPECT_THROW(MakeEpisodicStreams(pool, stats, bad), core::Error);
+  NormStats empty;
+  EXPECT_THROW(MakeEpisodicStreams(pool, empty, Options()), core::Error);
+}
+
+TEST(ShuffledStepsTest, DropTailAndDeterminism) {
+  auto pool = MakePool();  // lengths 3, 7, 12, 5, 9
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options(4, 4);
+  opt.augment = false;
+  auto a = MakeShuffledSteps(pool, stats, opt);
+  auto b = MakeShuffledSteps(pool, stats, opt);
+  std::set<int64_t> episodes;
+  for (int n = 0; n < 200; ++n) {
+    StepBatch x = a->Next();
+    ExpectSameBatch(x, b->Next(), "shuffled batch " + std::to_string(n));
+    for (int s = 0; s < 4; ++s) {
+      const int T = pool->episodes()[x.episode[s]].length();
+      ASSERT_LE(x.step[s], T - 4) << "drop_tail: t must leave a full chunk";
+      for (int k = 0; k < 4; ++k) ASSERT_EQ(x.action_mask[s * 4 + k], 1.0f);
+      episodes.insert(x.episode[s]);
+    }
+  }
+  // episode 0 (T = 3 < H = 4) has T - (H - 1) = 0 eligible steps, so drop_tail never picks it
+  EXPECT_EQ(episodes, (std::set<int64_t>{1, 2, 3, 4}));
+  opt.drop_tail = false;
+  auto c = MakeShuffledSteps(pool, stats, opt);
+  bool tail_seen = false, padded = false;
+  for (int n = 0; n < 200; ++n) {
+    StepBatch x = c->Next();
+    for (int s = 0; s < 4; ++s) {
+      tail_seen |= x.step[s] > pool->episodes()[x.episode[s]].length() - 4;
+      padded |= x.action_mask[s * 4 + 3] == 0.0f;
+    }
+  }
+  EXPECT_TRUE(tail_seen);
+  EXPECT_TRUE(padded);
+
+  // resume
+  std::string state = a->SaveState();
+  StepBatch next = a->Next();
+  b->Next();
+  b->Next();
+  b->LoadState(state);
+  ExpectSameBatch(b->Next(), next, "shuffled resume");
+}
+
+TEST(ShuffledStepsTest, NoEligibleStep) {
+  std::vector<Episode> eps = {MakeEpisode(0, 2), MakeEpisode(1, 3)};
+  auto pool = EpisodePool::FromEpisodes(std::move(eps));
+  LoaderOptions opt = Options(2, 8);
+  EXPECT_THROW(MakeShuffledSteps(pool, pool->ComputeStats(false, "k"), opt), core::Error);
+  opt.drop_tail = false;
+  EXPECT_NO_THROW(MakeShuffledSteps(pool, pool->ComputeStats(false, "k"), opt));
+}
+
+TEST(EpisodePoolTest, LoadRecursiveSortedAndErrors) {
+  std::string dir = MakeTempDir("pool");
+  core::MakeDirs(dir + "/b/nested");
+  core::MakeDirs(dir + "/empty");
+  WriteEpisode(dir + "/b/nested/ep_2.safetensors", MakeEpisode(2, 4));
+  WriteEpisode(dir + "/a_ep_0.safetensors", MakeEpisode(0, 3));
+  WriteEpisode(dir + "/b/ep_1.safetensors", MakeEpisode(1, 5));
+  core::WriteFileAtomic(dir + "/notes.txt", std::string("ignored"));
+  auto pool = EpisodePool::Load({dir});
+  ASSERT_EQ(pool->episodes().size(), 3u);
+  EXPECT_EQ(pool->paths()[0], dir + "/a_ep_0.safetensors");
+  EXPECT_EQ(pool->paths()[1], dir + "/b/ep_1.safetensors");
+  EXPECT_EQ(pool->paths()[2], dir + "/b/nested/ep_2.safetensors");
+  EXPECT_EQ(pool->episodes()[2].seed, 1002u);
+  EXPECT_EQ(pool->num_steps(), 12);
+
+  auto error_of = [](const std::vector<std::string>& dirs) {
+    try {
+      EpisodePool::Load(dirs);
+    } catch (const core::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  std::string m = error_of({dir + "/missing"});
+  EXPECT_NE(m.find(dir + "/missing"), std::string::npos) << m;
+  m = error_of({dir + "/empty"});
+  EXPECT_NE(m.find("no *.safetensors"), std::string::npos) << m;
+
+  // an episode with other cameras does not join the pool
+  WriteEpisode(dir + "/empty/one_cam.safetensors", MakeEpisode(3, 3, 6, 8, 1));
+  m = error_of({dir});
+  EXPECT_NE(m.find("one_cam.safetensors"), std::string::npos) << m;
+}
+
+TEST(EpisodePoolTest, JointStatisticsAndGripperMask) {
+  auto pool = MakePool();
+  NormStats s = pool->ComputeStats(false, "muvla_combined");
+  EXPECT_EQ(s.key, "muvla_combined");
+  EXPECT_EQ(s.num_transitions, 3 + 7 + 12 + 5 + 9);
+  EXPECT_EQ(s.num_trajectories, 5);
+  EXPECT_EQ(s.action.mask, (std::vector<bool>{true, true, true, true, true, true, false}));
+  EXPECT_EQ(s.proprio.mask, std::vector<bool>(7, true));
+  // proprio dim 0 = id + 0.1 t: min over the pool is 0 (episode 0, t 0), max 4 + 0.8
+  EXPECT_FLOAT_EQ(s.proprio.min[0], 0.0f);
+  EXPECT_FLOAT_EQ(s.proprio.max[0], 4.8f);
+  NormStats g = pool->ComputeStats(true, "x");
+  EXPECT_TRUE(g.action.mask[6]);
+}
+
+}  // namespace
+}  // namespace muvla::data

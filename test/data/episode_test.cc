@@ -1,0 +1,175 @@
+// Tests for data/episode: Append/Frame/Truncate, the on-disk layout, the write/read round trip
+// and refusal of corrupt files with the file and field named.
+#include "data/episode.h"
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "core/safetensors.h"
+#include "test_episodes.h"
+
+namespace muvla::data {
+namespace {
+
+using testing::MakeEpisode;
+using testing::MakeTempDir;
+
+TEST(EpisodeTest, AppendFrameTruncate) {
+  Episode ep = MakeEpisode(3, 10);
+  EXPECT_EQ(ep.length(), 10);
+  EXPECT_EQ(ep.camera_names, (std::vector<std::string>{"base", "wrist1"}));
+  EXPECT_EQ(ep.image_height, 6);
+  EXPECT_EQ(ep.image_width, 8);
+  EXPECT_EQ(ep.instruction, "pick cube 3");
+  core::Image f = ep.Frame(1, 4);
+  EXPECT_EQ(f.at(2, 3)[1], uint8_t(3 * 31 + 4 * 7 + 50 + 6 + 15 + 1));
+  // actions are clipped to [-1, 1]: 0.04 * 7 * 10 - 0.5 = 2.3 -> 1
+  EXPECT_FLOAT_EQ(ep.actions[9][6], 1.0f);
+  EXPECT_THROW(ep.Frame(2, 0), core::Error);
+  EXPECT_THROW(ep.Frame(0, 10), core::Error);
+  ep.Truncate(4);
+  EXPECT_EQ(ep.length(), 4);
+  EXPECT_EQ(ep.images[0].size(), size_t(4 * 6 * 8 * 3));
+  EXPECT_EQ(ep.phases.size(), 4u);
+  EXPECT_THROW(ep.Truncate(5), core::Error);
+}
+
+TEST(EpisodeTest, AppendRejectsMismatchedObservation) {
+  Episode ep = MakeEpisode(0, 2);
+  core::Observation obs;
+  obs.cameras.emplace_back("base", core::Image(6, 8));
+  obs.cameras.emplace_back("wrist1", core::Image(5, 8));
+  EXPECT_THROW(ep.Append(obs, core::Action{}, 0.0f), core::Error);
+  obs.cameras.pop_back();
+  EXPECT_THROW(ep.Append(obs, core::Action{}, 0.0f), core::Error);  // a camera missing
+  EXPECT_EQ(ep.length(), 2);
+}
+
+TEST(EpisodeTest, WriteReadRoundTrip) {
+  std::string dir = MakeTempDir("episode_rt");
+  Episode ep = MakeEpisode(5, 9);
+  ep.seed = 18446744073709551615ULL;
+  ep.instruction = "put the r\xc3\xa9" "d cube, then wait";
+  ep.info["weird"] = 0.1 + 1e-17;
+  std::string path = dir + "/ep.safetensors";
+  WriteEpisode(path, ep);
+  Episode back = ReadEpisode(path);
+  EXPECT_EQ(back.task, ep.task);
+  EXPECT_EQ(back.instruction, ep.instruction);
+  EXPECT_EQ(back.seed, ep.seed);
+  EXPECT_EQ(back.success_once, ep.success_once);
+  EXPECT_EQ(back.camera_names, ep.camera_names);
+  EXPECT_EQ(back.image_height, ep.image_height);
+  EXPECT_EQ(back.image_width, ep.image_width);
+  EXPECT_EQ(back.images, ep.images);
+  EXPECT_EQ(back.proprio, ep.proprio);
+  EXPECT_EQ(back.actions, ep.actions);
+  EXPECT_EQ(back.phases, ep.phases);
+  EXPECT_EQ(back.rewards, ep.rewards);
+  EXPECT_EQ(back.info, ep.info);  // doubles round trip exactly through "%.17g"
+}
+
+TEST(EpisodeTest, OnDiskLayoutMatchesDocumentation) {
+  std::string dir = MakeTempDir("episode_layout");
+  std::string path = dir + "/ep.safetensors";
+  WriteEpisode(path, MakeEpisode(1, 6));
+  core::SafetensorsFile f = core::ReadSafetensors(path);
+  EXPECT_EQ(f.at("image.base").dtype, core::DType::kU8);
+  EXPECT_EQ(f.at("image.base").shape, (std::vector<int64_t>{6, 6, 8, 3}));
+  EXPECT_EQ(f.at("image.wrist1").shape, (std::vector<int64_t>{6, 6, 8, 3}));
+  EXPECT_EQ(f.at("proprio").dtype, core::DType::kF32);
+  EXPECT_EQ(f.at("proprio").shape, (std::vector<int64_t>{6, 7}));
+  EXPECT_EQ(f.at("action").shape, (std::vector<int64_t>{6, 7}));
+  EXPECT_EQ(f.at("phase").dtype, core::DType::kU8);
+  EXPECT_EQ(f.at("phase").bytes, (std::vector<uint8_t>{0, 0, 0, 1, 1, 1}));
+  EXPECT_EQ(f.at("reward").shape, (std::vector<int64_t>{6}));
+  EXPECT_EQ(f.tensors.size(), 6u);
+  EXPECT_EQ(f.metadata.at("format"), "muvla-episode");
+  EXPECT_EQ(f.metadata.at("format_version"), "1");
+  EXPECT_EQ(f.metadata.at("cameras"), "base,wrist1");
+  EXPECT_EQ(f.metadata.at("phase_names"), "cue,act");
+  EXPECT_EQ(f.metadata.at("success_once"), "false");
+  EXPECT_EQ(f.metadata.at("seed"), "1001");
+  EXPECT_EQ(f.metadata.at("info.cue_steps"), "3");
+  EXPECT_EQ(f.metadata.count("task"), 1u);
+  EXPECT_EQ(f.metadata.count("instruction"), 1u);
+}
+
+// Writes a valid episode, applies `corrupt` to its safetensors image and expects ReadEpisode to
+// fail with a message naming the file and every string in `expect`.
+void ExpectRefused(const std::string& name, const std::function<void(core::SafetensorsFile*)>& corrupt,
+                   const std::vector<std::string>& expect) {
+  std::string dir = MakeTempDir("episode_bad");
+  std::string path = dir + "/" + name + ".safetensors";
+  WriteEpisode(path, MakeEpisode(2, 5));
+  core::SafetensorsFile f = core::ReadSafetensors(path);
+  corrupt(&f);
+  core::WriteSafetensors(path, f);
+  try {
+    ReadEpisode(path);
+    FAIL() << name << ": expected Error";
+  } catch (const core::Error& e) {
+    std::string m = e.what();
+    EXPECT_NE(m.find(path), std::string::npos) << name << ": no path in: " << m;
+    for (const std::string& s : expect) {
+      EXPECT_NE(m.find(s), std::string::npos) << name << ": '" << s << "' not in: " << m;
+    }
+  }
+}
+
+TEST(EpisodeTest, CorruptFilesAreRefusedNamingTheField) {
+  ExpectRefused("proprio_shape", [](core::SafetensorsFile* f) {
+    std::vector<float> v(5 * 6);
+    f->tensors["proprio"] = core::MakeTensor(core::DType::kF32, {5, 6}, v.data());
+  }, {"'proprio'", "(5, 7)", "(5, 6)"});
+  ExpectRefused("action_dtype", [](core::SafetensorsFile* f) {
+    std::vector<double> v(5 * 7);
+    f->tensors["action"] = core::MakeTensor(core::DType::kF64, {5, 7}, v.data());
+  }, {"'action'", "F32", "F64"});
+  ExpectRefused("reward_missing", [](core::SafetensorsFile* f) { f->tensors.erase("reward"); },
+                {"'reward'", "missing"});
+  ExpectRefused("reward_length", [](core::SafetensorsFile* f) {
+    std::vector<float> v(4);
+    f->tensors["reward"] = core::MakeTensor(core::DType::kF32, {4}, v.data());
+  }, {"'reward'"});
+  ExpectRefused("version", [](core::SafetensorsFile* f) { f->metadata["format_version"] = "2"; },
+                {"format_version", "'2'", "regenerate"});
+  ExpectRefused("format", [](core::SafetensorsFile* f) { f->metadata["format"] = "lerobot"; },
+                {"'format'", "lerobot"});
+  ExpectRefused("no_format", [](core::SafetensorsFile* f) { f->metadata.erase("format"); },
+                {"'format'", "missing"});
+  ExpectRefused("phase_index", [](core::SafetensorsFile* f) { f->tensors["phase"].bytes[3] = 9; },
+                {"'phase'", "t = 3"});
+  ExpectRefused("image_size", [](core::SafetensorsFile* f) {
+    std::vector<uint8_t> v(5 * 6 * 7 * 3);
+    f->tensors["image.wrist1"] = core::MakeTensor(core::DType::kU8, {5, 6, 7, 3}, v.data());
+  }, {"'image.wrist1'"});
+  ExpectRefused("camera_missing", [](core::SafetensorsFile* f) { f->tensors.erase("image.base"); },
+                {"'image.base'", "missing"});
+  ExpectRefused("camera_unlisted", [](core::SafetensorsFile* f) { f->metadata["cameras"] = "base"; },
+                {"'image.wrist1'", "not listed"});
+  ExpectRefused("seed", [](core::SafetensorsFile* f) { f->metadata["seed"] = "-4"; },
+                {"'seed'"});
+  ExpectRefused("info", [](core::SafetensorsFile* f) { f->metadata["info.cue_steps"] = "3x"; },
+                {"'info.cue_steps'"});
+}
+
+TEST(EpisodeTest, TruncatedFileNamesPath) {
+  std::string dir = MakeTempDir("episode_trunc");
+  std::string path = dir + "/ep.safetensors";
+  WriteEpisode(path, MakeEpisode(0, 4));
+  std::string bytes = core::ReadFile(path);
+  core::WriteFileAtomic(path, bytes.substr(0, bytes.size() - 10));
+  try {
+    ReadEpisode(path);
+    FAIL();
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+  }
+  Episode empty;
+  EXPECT_THROW(WriteEpisode(dir + "/empty.safetensors", empty), core::Error);
+}
+
+}  // namespace
+}  // namespace muvla::data
