@@ -13,16 +13,26 @@ namespace {
 
 const char* NodeTypeName(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::table: return "table";
-    case toml::node_type::array: return "array";
-    case toml::node_type::string: return "string";
-    case toml::node_type::integer: return "integer";
-    case toml::node_type::floating_point: return "float";
-    case toml::node_type::boolean: return "boolean";
-    case toml::node_type::date: return "date";
-    case toml::node_type::time: return "time";
-    case toml::node_type::date_time: return "date-time";
-    default: return "none";
+    case toml::node_type::table:
+      return "table";
+    case toml::node_type::array:
+      return "array";
+    case toml::node_type::string:
+      return "string";
+    case toml::node_type::integer:
+      return "integer";
+    case toml::node_type::floating_point:
+      return "float";
+    case toml::node_type::boolean:
+      return "boolean";
+    case toml::node_type::date:
+      return "date";
+    case toml::node_type::time:
+      return "time";
+    case toml::node_type::date_time:
+      return "date-time";
+    default:
+      return "none";
   }
 }
 
@@ -30,7 +40,8 @@ const char* NodeTypeName(const toml::node& node) {
 void CollectLeaves(const toml::table& table, const std::string& prefix,
                    std::vector<std::string>* out) {
   for (const auto& [key, node] : table) {
-    std::string path = prefix.empty() ? std::string(key.str()) : prefix + "." + std::string(key.str());
+    std::string path =
+        prefix.empty() ? std::string(key.str()) : prefix + "." + std::string(key.str());
     if (const toml::table* sub = node.as_table()) {
       CollectLeaves(*sub, path, out);
     } else {
@@ -62,8 +73,8 @@ const toml::node* Config::Find(const std::string& dotted_key) const {
   size_t start = 0;
   while (true) {
     size_t dot = dotted_key.find('.', start);
-    std::string part = dotted_key.substr(start, dot == std::string::npos ? std::string::npos
-                                                                         : dot - start);
+    std::string part =
+        dotted_key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
     const toml::node* node = table->get(part);
     if (node == nullptr) return nullptr;
     if (dot == std::string::npos) return node;
@@ -76,9 +87,7 @@ const toml::node* Config::Find(const std::string& dotted_key) const {
   }
 }
 
-bool Config::Has(const std::string& key) const {
-  return Find(key) != nullptr;
-}
+bool Config::Has(const std::string& key) const { return Find(key) != nullptr; }
 
 double Config::GetDouble(const std::string& key, double fallback) const {
   const toml::node* node = Find(key);
@@ -115,13 +124,13 @@ std::vector<std::string> Config::GetStrings(const std::string& key,
   const toml::node* node = Find(key);
   if (node == nullptr) return fallback;
   const toml::array* array = node->as_array();
-  MUVLA_CHECK(array != nullptr, "{}: key '{}' must be an array of strings, got a {}", source_,
-              key, NodeTypeName(*node));
+  MUVLA_CHECK(array != nullptr, "{}: key '{}' must be an array of strings, got a {}", source_, key,
+              NodeTypeName(*node));
   std::vector<std::string> out;
   for (size_t i = 0; i < array->size(); ++i) {
     auto v = (*array)[i].value_exact<std::string>();
-    MUVLA_CHECK(v.has_value(), "{}: key '{}' element {} must be a string, got a {}", source_,
-                key, i, NodeTypeName((*array)[i]));
+    MUVLA_CHECK(v.has_value(), "{}: key '{}' element {} must be a string, got a {}", source_, key,
+                i, NodeTypeName((*array)[i]));
     out.push_back(*v);
   }
   return out;

@@ -16,8 +16,8 @@ void WritePng(const std::string& path, const Image& image) {
   MUVLA_CHECK(image.height > 0 && image.width > 0, "WritePng '{}': empty image {}x{}", path,
               image.height, image.width);
   MUVLA_CHECK(image.pixels.size() == size_t(image.height) * image.width * image.channels,
-              "WritePng '{}': {} pixel bytes for {}x{}x{}", path, image.pixels.size(),
-              image.height, image.width, image.channels);
+              "WritePng '{}': {} pixel bytes for {}x{}x{}", path, image.pixels.size(), image.height,
+              image.width, image.channels);
   png_image png;
   std::memset(&png, 0, sizeof(png));
   png.version = PNG_IMAGE_VERSION;

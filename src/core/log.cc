@@ -37,10 +37,19 @@ void LogLine(LogLevel level, const std::string& line) {
   const char* prefix = "";
   FILE* stream = stdout;
   switch (level) {
-    case LogLevel::kDebug: prefix = "debug: "; break;
-    case LogLevel::kInfo: break;
-    case LogLevel::kWarn: prefix = "warning: "; stream = stderr; break;
-    case LogLevel::kError: prefix = "error: "; stream = stderr; break;
+    case LogLevel::kDebug:
+      prefix = "debug: ";
+      break;
+    case LogLevel::kInfo:
+      break;
+    case LogLevel::kWarn:
+      prefix = "warning: ";
+      stream = stderr;
+      break;
+    case LogLevel::kError:
+      prefix = "error: ";
+      stream = stderr;
+      break;
   }
   std::string out = prefix + line;
   if (out.empty() || out.back() != '\n') out += '\n';

@@ -34,10 +34,10 @@ struct DTypeInfo {
 };
 
 constexpr DTypeInfo kDTypes[] = {
-    {DType::kBool, "BOOL", 1}, {DType::kU8, "U8", 1},     {DType::kI8, "I8", 1},
-    {DType::kI16, "I16", 2},   {DType::kU16, "U16", 2},   {DType::kF16, "F16", 2},
-    {DType::kBF16, "BF16", 2}, {DType::kI32, "I32", 4},   {DType::kU32, "U32", 4},
-    {DType::kF32, "F32", 4},   {DType::kF64, "F64", 8},   {DType::kI64, "I64", 8},
+    {DType::kBool, "BOOL", 1}, {DType::kU8, "U8", 1},   {DType::kI8, "I8", 1},
+    {DType::kI16, "I16", 2},   {DType::kU16, "U16", 2}, {DType::kF16, "F16", 2},
+    {DType::kBF16, "BF16", 2}, {DType::kI32, "I32", 4}, {DType::kU32, "U32", 4},
+    {DType::kF32, "F32", 4},   {DType::kF64, "F64", 8}, {DType::kI64, "I64", 8},
     {DType::kU64, "U64", 8},
 };
 
@@ -116,7 +116,8 @@ TensorData MakeTensor(DType dtype, std::vector<int64_t> shape, const void* data)
   TensorData t;
   t.dtype = dtype;
   t.shape = std::move(shape);
-  for (int64_t d : t.shape) MUVLA_CHECK(d >= 0, "MakeTensor: negative dim in shape {}", ShapeString(t.shape));
+  for (int64_t d : t.shape)
+    MUVLA_CHECK(d >= 0, "MakeTensor: negative dim in shape {}", ShapeString(t.shape));
   int64_t numel = CheckedNumel(t.shape);
   MUVLA_CHECK(numel >= 0, "MakeTensor: shape {} overflows", ShapeString(t.shape));
   size_t bytes = size_t(numel) * DTypeSize(dtype);
@@ -141,20 +142,28 @@ SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string
   static_assert(sizeof(uint64_t) == 8, "uint64_t must be 8 bytes");
 
   // 1. header size
-  MUVLA_CHECK(size >= 8, "{}: safetensors: truncated file: {} bytes, need at least 8 for the "
-              "header size", source, size);
+  MUVLA_CHECK(size >= 8,
+              "{}: safetensors: truncated file: {} bytes, need at least 8 for the "
+              "header size",
+              source, size);
   uint64_t n = 0;
   for (int i = 7; i >= 0; --i) n = (n << 8) | data[i];
-  MUVLA_CHECK(n <= kMaxHeaderSize, "{}: safetensors: header size {} exceeds the limit of {} "
-              "bytes (not a safetensors file?)", source, n, kMaxHeaderSize);
-  MUVLA_CHECK(8 + n <= size, "{}: safetensors: truncated file: header size says {} bytes but "
-              "only {} follow the 8-byte prefix", source, n, size - 8);
+  MUVLA_CHECK(n <= kMaxHeaderSize,
+              "{}: safetensors: header size {} exceeds the limit of {} "
+              "bytes (not a safetensors file?)",
+              source, n, kMaxHeaderSize);
+  MUVLA_CHECK(8 + n <= size,
+              "{}: safetensors: truncated file: header size says {} bytes but "
+              "only {} follow the 8-byte prefix",
+              source, n, size - 8);
   const size_t buffer_size = size - 8 - size_t(n);
   const char* header = reinterpret_cast<const char*>(data + 8);
 
   // 2. JSON object, duplicate keys detected while parsing
-  MUVLA_CHECK(n >= 2 && header[0] == '{', "{}: safetensors: header must be a JSON object "
-              "starting with '{{'", source);
+  MUVLA_CHECK(n >= 2 && header[0] == '{',
+              "{}: safetensors: header must be a JSON object "
+              "starting with '{{'",
+              source);
   std::vector<std::vector<std::string>> open_objects;
   std::string duplicate;
   auto callback = [&](int depth, json::parse_event_t event, json& parsed) {
@@ -188,11 +197,15 @@ SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string
     const std::string& name = it.key();
     const json& value = it.value();
     if (name == "__metadata__") {
-      MUVLA_CHECK(value.is_object(), "{}: safetensors: __metadata__ must be an object of "
-                  "strings, got {}", source, value.type_name());
+      MUVLA_CHECK(value.is_object(),
+                  "{}: safetensors: __metadata__ must be an object of "
+                  "strings, got {}",
+                  source, value.type_name());
       for (auto m = value.begin(); m != value.end(); ++m) {
-        MUVLA_CHECK(m.value().is_string(), "{}: safetensors: __metadata__ value for '{}' must be "
-                    "a string, got {}", source, m.key(), m.value().type_name());
+        MUVLA_CHECK(m.value().is_string(),
+                    "{}: safetensors: __metadata__ value for '{}' must be "
+                    "a string, got {}",
+                    source, m.key(), m.value().type_name());
         file.metadata[m.key()] = m.value().get<std::string>();
       }
       continue;
@@ -221,8 +234,10 @@ SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string
       uint64_t d = 0;
       bool ok = AsNonNegativeInt((*shape_it)[i], &d) &&
                 d <= uint64_t(std::numeric_limits<int64_t>::max());
-      MUVLA_CHECK(ok, "{}: safetensors: tensor '{}': shape entry {} is {}, expected a "
-                  "non-negative integer", source, name, i, (*shape_it)[i].dump());
+      MUVLA_CHECK(ok,
+                  "{}: safetensors: tensor '{}': shape entry {} is {}, expected a "
+                  "non-negative integer",
+                  source, name, i, (*shape_it)[i].dump());
       tensor.shape.push_back(int64_t(d));
     }
     auto off_it = value.find("data_offsets");
@@ -230,27 +245,31 @@ SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string
                 "{}: safetensors: tensor '{}': 'data_offsets' must be [begin, end]", source, name);
     Entry entry;
     entry.name = name;
-    MUVLA_CHECK(AsNonNegativeInt((*off_it)[0], &entry.begin) &&
-                    AsNonNegativeInt((*off_it)[1], &entry.end),
-                "{}: safetensors: tensor '{}': data_offsets {} must be non-negative integers",
-                source, name, off_it->dump());
+    MUVLA_CHECK(
+        AsNonNegativeInt((*off_it)[0], &entry.begin) && AsNonNegativeInt((*off_it)[1], &entry.end),
+        "{}: safetensors: tensor '{}': data_offsets {} must be non-negative integers", source, name,
+        off_it->dump());
 
     // 4. offsets against the buffer and the dtype/shape
-    MUVLA_CHECK(entry.begin <= entry.end, "{}: safetensors: tensor '{}': data_offsets [{}, {}] "
-                "have begin > end", source, name, entry.begin, entry.end);
-    MUVLA_CHECK(entry.end <= buffer_size, "{}: safetensors: tensor '{}': data_offsets [{}, {}] "
-                "run past the end of the {}-byte buffer (file truncated?)", source, name,
-                entry.begin, entry.end, buffer_size);
+    MUVLA_CHECK(entry.begin <= entry.end,
+                "{}: safetensors: tensor '{}': data_offsets [{}, {}] "
+                "have begin > end",
+                source, name, entry.begin, entry.end);
+    MUVLA_CHECK(entry.end <= buffer_size,
+                "{}: safetensors: tensor '{}': data_offsets [{}, {}] "
+                "run past the end of the {}-byte buffer (file truncated?)",
+                source, name, entry.begin, entry.end, buffer_size);
     int64_t numel = CheckedNumel(tensor.shape);
     size_t itemsize = DTypeSize(tensor.dtype);
     MUVLA_CHECK(numel >= 0 && uint64_t(numel) <= std::numeric_limits<uint64_t>::max() / itemsize,
                 "{}: safetensors: tensor '{}': shape {} overflows", source, name,
                 ShapeString(tensor.shape));
     uint64_t expect = uint64_t(numel) * itemsize;
-    MUVLA_CHECK(entry.end - entry.begin == expect, "{}: safetensors: tensor '{}': {} bytes in "
-                "data_offsets [{}, {}], but {} {} needs {} x {} = {} bytes", source, name,
-                entry.end - entry.begin, entry.begin, entry.end, DTypeName(tensor.dtype),
-                ShapeString(tensor.shape), numel, itemsize, expect);
+    MUVLA_CHECK(entry.end - entry.begin == expect,
+                "{}: safetensors: tensor '{}': {} bytes in "
+                "data_offsets [{}, {}], but {} {} needs {} x {} = {} bytes",
+                source, name, entry.end - entry.begin, entry.begin, entry.end,
+                DTypeName(tensor.dtype), ShapeString(tensor.shape), numel, itemsize, expect);
     entries.push_back(entry);
     file.tensors.emplace(name, std::move(tensor));
   }
@@ -266,15 +285,18 @@ SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string
       MUVLA_FAIL("{}: safetensors: tensor '{}' (bytes [{}, {})) overlaps tensor '{}' (ends at {})",
                  source, e.name, e.begin, e.end, entries[i - 1].name, cursor);
     }
-    MUVLA_CHECK(e.begin == cursor, "{}: safetensors: gap of {} bytes before tensor '{}' (bytes "
-                "[{}, {})); tensors must be packed", source, e.begin - cursor, e.name, e.begin,
-                e.end);
+    MUVLA_CHECK(e.begin == cursor,
+                "{}: safetensors: gap of {} bytes before tensor '{}' (bytes "
+                "[{}, {})); tensors must be packed",
+                source, e.begin - cursor, e.name, e.begin, e.end);
     cursor = e.end;
   }
 
   // 6. file size
-  MUVLA_CHECK(cursor == buffer_size, "{}: safetensors: file size mismatch: {} bytes, but "
-              "8 + header {} + tensor data {} = {}", source, size, n, cursor, 8 + n + cursor);
+  MUVLA_CHECK(cursor == buffer_size,
+              "{}: safetensors: file size mismatch: {} bytes, but "
+              "8 + header {} + tensor data {} = {}",
+              source, size, n, cursor, 8 + n + cursor);
 
   // copy the tensor bytes out of the file image
   const uint8_t* buffer = data + 8 + n;
@@ -305,7 +327,8 @@ std::string SerializeSafetensors(const SafetensorsFile& file) {
   json header = json::object();
   uint64_t offset = 0;
   for (const auto& [name, t] : file.tensors) {
-    MUVLA_CHECK(name != "__metadata__", "SerializeSafetensors: '__metadata__' is reserved and "
+    MUVLA_CHECK(name != "__metadata__",
+                "SerializeSafetensors: '__metadata__' is reserved and "
                 "cannot name a tensor");
     int64_t numel = CheckedNumel(t.shape);
     MUVLA_CHECK(numel >= 0, "SerializeSafetensors: tensor '{}': bad shape {}", name,
@@ -315,9 +338,10 @@ std::string SerializeSafetensors(const SafetensorsFile& file) {
                   ShapeString(t.shape));
     }
     size_t expect = size_t(numel) * DTypeSize(t.dtype);
-    MUVLA_CHECK(t.bytes.size() == expect, "SerializeSafetensors: tensor '{}': {} bytes, but {} "
-                "{} needs {}", name, t.bytes.size(), DTypeName(t.dtype), ShapeString(t.shape),
-                expect);
+    MUVLA_CHECK(t.bytes.size() == expect,
+                "SerializeSafetensors: tensor '{}': {} bytes, but {} "
+                "{} needs {}",
+                name, t.bytes.size(), DTypeName(t.dtype), ShapeString(t.shape), expect);
     header[name] = {{"dtype", DTypeName(t.dtype)},
                     {"shape", t.shape},
                     {"data_offsets", {offset, offset + expect}}};

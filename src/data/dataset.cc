@@ -41,9 +41,10 @@ void CheckPoolConsistent(const std::vector<Episode>& episodes,
                   "episode pool: '{}' has {} image bytes per camera, expected T*H*W*3", paths[i],
                   cam.size());
     }
-    MUVLA_CHECK(ep.camera_names == episodes[0].camera_names, "episode pool: '{}' has cameras "
-                "[{}], but '{}' has [{}]; all episodes of a pool must share cameras", paths[i],
-                fmt::join(ep.camera_names, ", "), paths[0],
+    MUVLA_CHECK(ep.camera_names == episodes[0].camera_names,
+                "episode pool: '{}' has cameras "
+                "[{}], but '{}' has [{}]; all episodes of a pool must share cameras",
+                paths[i], fmt::join(ep.camera_names, ", "), paths[0],
                 fmt::join(episodes[0].camera_names, ", "));
   }
 }
@@ -54,14 +55,16 @@ class SlotFiller {
   SlotFiller(std::shared_ptr<const EpisodePool> pool, const NormStats& stats,
              const LoaderOptions& options)
       : pool_(std::move(pool)), stats_(stats), options_(options) {
-    MUVLA_CHECK(pool_ != nullptr && !pool_->episodes().empty(), "loader: the episode pool is "
+    MUVLA_CHECK(pool_ != nullptr && !pool_->episodes().empty(),
+                "loader: the episode pool is "
                 "empty");
     MUVLA_CHECK(options_.batch >= 1, "loader: batch {} must be >= 1", options_.batch);
     MUVLA_CHECK(options_.chunk >= 1, "loader: chunk {} must be >= 1", options_.chunk);
     MUVLA_CHECK(options_.image.out_size >= 1, "loader: image out_size {} must be >= 1",
                 options_.image.out_size);
     num_cameras_ = int(pool_->episodes()[0].camera_names.size());
-    MUVLA_CHECK(!options_.first_frame || num_cameras_ > 0, "loader: first_frame needs a camera, "
+    MUVLA_CHECK(!options_.first_frame || num_cameras_ > 0,
+                "loader: first_frame needs a camera, "
                 "but the episodes have none");
     // fails early, naming the field, if the statistics do not have 7 dims
     float zero[core::kActionDim] = {}, tmp[core::kActionDim];
@@ -71,7 +74,9 @@ class SlotFiller {
 
   const Episode& episode(int64_t e) const { return pool_->episodes()[size_t(e)]; }
   int64_t num_episodes() const { return int64_t(pool_->episodes().size()); }
-  size_t image_floats() const { return 3 * size_t(options_.image.out_size) * options_.image.out_size; }
+  size_t image_floats() const {
+    return 3 * size_t(options_.image.out_size) * options_.image.out_size;
+  }
   const LoaderOptions& options() const { return options_; }
 
   void Prepare(StepBatch* batch) const {
@@ -148,8 +153,10 @@ void CheckStateHeader(std::istringstream& in, const char* magic, const std::stri
   std::string line;
   std::getline(in, line);
   const std::string expect = fmt::format("{} {}", magic, kStateVersion);
-  MUVLA_CHECK(line == expect, "loader state: header is '{}', expected '{}' (state from another "
-              "loader kind or version)", line.substr(0, 80), expect);
+  MUVLA_CHECK(line == expect,
+              "loader state: header is '{}', expected '{}' (state from another "
+              "loader kind or version)",
+              line.substr(0, 80), expect);
   std::getline(in, line);
   MUVLA_CHECK(line == fingerprint, "loader state was saved with '{}', this loader has '{}'",
               line.substr(0, 120), fingerprint);
@@ -195,8 +202,8 @@ class EpisodicStreams : public Loader {
   }
 
   std::string SaveState() const override {
-    std::string out = fmt::format("{} {}\n{}\n", kStreamsStateMagic, kStateVersion,
-                                  filler_.Fingerprint());
+    std::string out =
+        fmt::format("{} {}\n{}\n", kStreamsStateMagic, kStateVersion, filler_.Fingerprint());
     for (const Slot& s : slots_) {
       out += fmt::format("{} {} {}\n{}\n", s.episode, s.t, s.first_seed, s.rng.SaveState());
     }
@@ -214,8 +221,8 @@ class EpisodicStreams : public Loader {
       Slot& s = slots[b];
       std::istringstream ps(pos);
       ps >> s.episode >> s.t >> s.first_seed;
-      MUVLA_CHECK(!ps.fail() && s.episode >= -1 && s.episode < filler_.num_episodes() &&
-                      s.t >= 0 && (s.episode < 0 || s.t <= filler_.episode(s.episode).length()),
+      MUVLA_CHECK(!ps.fail() && s.episode >= -1 && s.episode < filler_.num_episodes() && s.t >= 0 &&
+                      (s.episode < 0 || s.t <= filler_.episode(s.episode).length()),
                   "loader state: slot {}: bad position line '{}'", b, pos.substr(0, 80));
       MUVLA_CHECK(s.rng.LoadState(rng), "loader state: slot {}: bad RNG state", b);
       s.first_frame = std::move(slots_[b].first_frame);
@@ -228,10 +235,10 @@ class EpisodicStreams : public Loader {
 
  private:
   struct Slot {
-    int64_t episode = -1;       // index into the pool; -1 before the first draw
-    int32_t t = 0;              // next step to yield
-    uint64_t first_seed = 0;    // augmentation seed of this episode's first frame
-    core::Rng rng;              // the stream's own random numbers
+    int64_t episode = -1;            // index into the pool; -1 before the first draw
+    int32_t t = 0;                   // next step to yield
+    uint64_t first_seed = 0;         // augmentation seed of this episode's first frame
+    core::Rng rng;                   // the stream's own random numbers
     std::vector<float> first_frame;  // 3×S×S cache of the transformed first frame
   };
   SlotFiller filler_;
@@ -252,8 +259,10 @@ class ShuffledSteps : public Loader {
       total += options.drop_tail ? std::max<int64_t>(0, T - (options.chunk - 1)) : T;
       cumulative_.push_back(total);
     }
-    MUVLA_CHECK(total > 0, "ShuffledSteps: no eligible step: with drop_tail every episode must "
-                "be longer than chunk - 1 = {} steps", options.chunk - 1);
+    MUVLA_CHECK(total > 0,
+                "ShuffledSteps: no eligible step: with drop_tail every episode must "
+                "be longer than chunk - 1 = {} steps",
+                options.chunk - 1);
   }
 
   StepBatch Next() override {
@@ -274,8 +283,8 @@ class ShuffledSteps : public Loader {
   }
 
   std::string SaveState() const override {
-    return fmt::format("{} {}\n{}\n{}\n", kShuffledStateMagic, kStateVersion,
-                       filler_.Fingerprint(), rng_.SaveState());
+    return fmt::format("{} {}\n{}\n{}\n", kShuffledStateMagic, kStateVersion, filler_.Fingerprint(),
+                       rng_.SaveState());
   }
 
   void LoadState(const std::string& state) override {
@@ -300,8 +309,10 @@ std::shared_ptr<EpisodePool> EpisodePool::Load(const std::vector<std::string>& d
   MUVLA_CHECK(!dirs.empty(), "EpisodePool::Load: no dataset directory given");
   auto pool = std::make_shared<EpisodePool>();
   for (const std::string& dir : dirs) {
-    MUVLA_CHECK(std::filesystem::is_directory(dir), "dataset directory '{}' does not exist or is "
-                "not a directory", dir);
+    MUVLA_CHECK(std::filesystem::is_directory(dir),
+                "dataset directory '{}' does not exist or is "
+                "not a directory",
+                dir);
     std::vector<std::string> files = core::ListFilesRecursive(dir, ".safetensors");
     MUVLA_CHECK(!files.empty(), "dataset directory '{}' holds no *.safetensors episode", dir);
     for (const std::string& f : files) {

@@ -94,8 +94,10 @@ void Episode::Append(const core::Observation& obs, const core::Action& action, f
               camera_names.size());
   for (size_t c = 0; c < camera_names.size(); ++c) {
     const auto& [name, img] = obs.cameras[c];
-    MUVLA_CHECK(name == camera_names[c], "Episode::Append: step {}: camera {} is '{}', expected "
-                "'{}'", length(), c, name, camera_names[c]);
+    MUVLA_CHECK(name == camera_names[c],
+                "Episode::Append: step {}: camera {} is '{}', expected "
+                "'{}'",
+                length(), c, name, camera_names[c]);
     MUVLA_CHECK(img.height == image_height && img.width == image_width && img.channels == 3 &&
                     img.pixels.size() == size_t(image_height) * image_width * 3,
                 "Episode::Append: step {}: camera '{}' is {}x{}x{}, expected {}x{}x3", length(),
@@ -114,8 +116,10 @@ void Episode::Append(const core::Observation& obs, const core::Action& action, f
 }
 
 core::Image Episode::Frame(int camera, int t) const {
-  MUVLA_CHECK(camera >= 0 && camera < int(images.size()), "Episode::Frame: camera {} out of "
-              "range [0, {})", camera, images.size());
+  MUVLA_CHECK(camera >= 0 && camera < int(images.size()),
+              "Episode::Frame: camera {} out of "
+              "range [0, {})",
+              camera, images.size());
   MUVLA_CHECK(t >= 0 && t < length(), "Episode::Frame: t {} out of range [0, {})", t, length());
   core::Image img(image_height, image_width, 3);
   const size_t frame = img.pixels.size();
@@ -124,8 +128,7 @@ core::Image Episode::Frame(int camera, int t) const {
 }
 
 void Episode::Truncate(int n) {
-  MUVLA_CHECK(n >= 0 && n <= length(), "Episode::Truncate: n {} out of range [0, {}]", n,
-              length());
+  MUVLA_CHECK(n >= 0 && n <= length(), "Episode::Truncate: n {} out of range [0, {}]", n, length());
   const size_t frame = size_t(image_height) * image_width * 3;
   for (auto& cam : images) cam.resize(size_t(n) * frame);
   proprio.resize(n);
@@ -137,26 +140,32 @@ void Episode::Truncate(int n) {
 void WriteEpisode(const std::string& path, const Episode& ep) {
   const int T = ep.length();
   MUVLA_CHECK(T > 0, "WriteEpisode '{}': episode has no steps", path);
-  MUVLA_CHECK(int(ep.proprio.size()) == T && int(ep.phases.size()) == T &&
-                  int(ep.rewards.size()) == T,
-              "WriteEpisode '{}': T disagrees: {} actions, {} proprio, {} phases, {} rewards",
-              path, T, ep.proprio.size(), ep.phases.size(), ep.rewards.size());
-  MUVLA_CHECK(ep.images.size() == ep.camera_names.size(), "WriteEpisode '{}': {} image streams "
-              "for {} cameras", path, ep.images.size(), ep.camera_names.size());
+  MUVLA_CHECK(
+      int(ep.proprio.size()) == T && int(ep.phases.size()) == T && int(ep.rewards.size()) == T,
+      "WriteEpisode '{}': T disagrees: {} actions, {} proprio, {} phases, {} rewards", path, T,
+      ep.proprio.size(), ep.phases.size(), ep.rewards.size());
+  MUVLA_CHECK(ep.images.size() == ep.camera_names.size(),
+              "WriteEpisode '{}': {} image streams "
+              "for {} cameras",
+              path, ep.images.size(), ep.camera_names.size());
   const size_t frame = size_t(ep.image_height) * ep.image_width * 3;
 
   core::SafetensorsFile file;
   for (size_t c = 0; c < ep.camera_names.size(); ++c) {
     const std::string& name = ep.camera_names[c];
-    MUVLA_CHECK(!name.empty() && name.find(',') == std::string::npos, "WriteEpisode '{}': bad "
-                "camera name '{}' (must be non-empty, without commas)", path, name);
-    MUVLA_CHECK(ep.images[c].size() == size_t(T) * frame, "WriteEpisode '{}': camera '{}' has "
-                "{} bytes, expected T*H*W*3 = {}*{}*{}*3", path, name, ep.images[c].size(), T,
-                ep.image_height, ep.image_width);
+    MUVLA_CHECK(!name.empty() && name.find(',') == std::string::npos,
+                "WriteEpisode '{}': bad "
+                "camera name '{}' (must be non-empty, without commas)",
+                path, name);
+    MUVLA_CHECK(ep.images[c].size() == size_t(T) * frame,
+                "WriteEpisode '{}': camera '{}' has "
+                "{} bytes, expected T*H*W*3 = {}*{}*{}*3",
+                path, name, ep.images[c].size(), T, ep.image_height, ep.image_width);
     file.tensors["image." + name] =
         core::MakeTensor(DType::kU8, {T, ep.image_height, ep.image_width, 3}, ep.images[c].data());
   }
-  file.tensors["proprio"] = core::MakeTensor(DType::kF32, {T, core::kProprioDim}, ep.proprio.data());
+  file.tensors["proprio"] =
+      core::MakeTensor(DType::kF32, {T, core::kProprioDim}, ep.proprio.data());
   file.tensors["action"] = core::MakeTensor(DType::kF32, {T, core::kActionDim}, ep.actions.data());
   file.tensors["reward"] = core::MakeTensor(DType::kF32, {T}, ep.rewards.data());
 
@@ -165,8 +174,10 @@ void WriteEpisode(const std::string& path, const Episode& ep) {
   std::vector<uint8_t> phase_index(T);
   for (int t = 0; t < T; ++t) {
     const std::string& p = ep.phases[t];
-    MUVLA_CHECK(p.find(',') == std::string::npos, "WriteEpisode '{}': phase name '{}' contains "
-                "a comma", path, p);
+    MUVLA_CHECK(p.find(',') == std::string::npos,
+                "WriteEpisode '{}': phase name '{}' contains "
+                "a comma",
+                path, p);
     auto it = std::find(phase_names.begin(), phase_names.end(), p);
     if (it == phase_names.end()) {
       MUVLA_CHECK(phase_names.size() < 256, "WriteEpisode '{}': more than 256 phase names", path);
@@ -196,12 +207,16 @@ Episode ReadEpisode(const std::string& path) {
 
   // format and version first, so a foreign file gets the clearest message
   const std::string& format = Meta(file, path, "format");
-  MUVLA_CHECK(format == kEpisodeFormat, "episode '{}': metadata field 'format' is '{}', expected "
-              "'{}' (not a muvla episode file)", path, format, kEpisodeFormat);
+  MUVLA_CHECK(format == kEpisodeFormat,
+              "episode '{}': metadata field 'format' is '{}', expected "
+              "'{}' (not a muvla episode file)",
+              path, format, kEpisodeFormat);
   const std::string& version = Meta(file, path, "format_version");
-  MUVLA_CHECK(version == std::to_string(kEpisodeFormatVersion), "episode '{}': metadata field "
+  MUVLA_CHECK(version == std::to_string(kEpisodeFormatVersion),
+              "episode '{}': metadata field "
               "'format_version' is '{}', this build reads version {}; regenerate the dataset "
-              "with `muvla collect`", path, version, kEpisodeFormatVersion);
+              "with `muvla collect`",
+              path, version, kEpisodeFormatVersion);
 
   Episode ep;
   ep.task = Meta(file, path, "task");
@@ -214,15 +229,19 @@ Episode ReadEpisode(const std::string& path) {
               "episode '{}': metadata field 'seed' is '{}', expected an unsigned integer", path,
               seed);
   const std::string& success = Meta(file, path, "success_once");
-  MUVLA_CHECK(success == "true" || success == "false", "episode '{}': metadata field "
-              "'success_once' is '{}', expected 'true' or 'false'", path, success);
+  MUVLA_CHECK(success == "true" || success == "false",
+              "episode '{}': metadata field "
+              "'success_once' is '{}', expected 'true' or 'false'",
+              path, success);
   ep.success_once = success == "true";
   for (const auto& [key, value] : file.metadata) {
     if (key.rfind("info.", 0) != 0) continue;
     errno = 0;
     double v = std::strtod(value.c_str(), &end);
-    MUVLA_CHECK(!value.empty() && errno == 0 && *end == '\0', "episode '{}': metadata field '{}' "
-                "is '{}', expected a number", path, key, value);
+    MUVLA_CHECK(!value.empty() && errno == 0 && *end == '\0',
+                "episode '{}': metadata field '{}' "
+                "is '{}', expected a number",
+                path, key, value);
     ep.info[key.substr(5)] = v;
   }
 
@@ -230,7 +249,8 @@ Episode ReadEpisode(const std::string& path) {
   const TensorData& action = CheckTensor(file, path, "action", DType::kF32, {-1, core::kActionDim});
   const int64_t T = action.shape[0];
   MUVLA_CHECK(T > 0, "episode '{}': field 'action' has T = 0 steps", path);
-  const TensorData& proprio = CheckTensor(file, path, "proprio", DType::kF32, {T, core::kProprioDim});
+  const TensorData& proprio =
+      CheckTensor(file, path, "proprio", DType::kF32, {T, core::kProprioDim});
   const TensorData& reward = CheckTensor(file, path, "reward", DType::kF32, {T});
   const TensorData& phase = CheckTensor(file, path, "phase", DType::kU8, {T});
   ep.actions.resize(T);
@@ -243,8 +263,10 @@ Episode ReadEpisode(const std::string& path) {
   ep.phases.resize(T);
   for (int64_t t = 0; t < T; ++t) {
     uint8_t idx = phase.bytes[t];
-    MUVLA_CHECK(idx < phase_names.size(), "episode '{}': field 'phase' at t = {} is {}, but "
-                "metadata 'phase_names' lists only {} names", path, t, idx, phase_names.size());
+    MUVLA_CHECK(idx < phase_names.size(),
+                "episode '{}': field 'phase' at t = {} is {}, but "
+                "metadata 'phase_names' lists only {} names",
+                path, t, idx, phase_names.size());
     ep.phases[t] = phase_names[idx];
   }
 
@@ -253,9 +275,9 @@ Episode ReadEpisode(const std::string& path) {
   if (!cameras.empty()) ep.camera_names = SplitCommas(cameras);
   for (size_t c = 0; c < ep.camera_names.size(); ++c) {
     const std::string name = "image." + ep.camera_names[c];
-    const TensorData& img = CheckTensor(file, path, name, DType::kU8,
-                                        {T, c == 0 ? -1 : ep.image_height,
-                                         c == 0 ? -1 : ep.image_width, 3});
+    const TensorData& img =
+        CheckTensor(file, path, name, DType::kU8,
+                    {T, c == 0 ? -1 : ep.image_height, c == 0 ? -1 : ep.image_width, 3});
     if (c == 0) {
       ep.image_height = int(img.shape[1]);
       ep.image_width = int(img.shape[2]);
@@ -265,8 +287,10 @@ Episode ReadEpisode(const std::string& path) {
   for (const auto& [name, t] : file.tensors) {
     if (name.rfind("image.", 0) != 0) continue;
     auto it = std::find(ep.camera_names.begin(), ep.camera_names.end(), name.substr(6));
-    MUVLA_CHECK(it != ep.camera_names.end(), "episode '{}': field '{}' is not listed in metadata "
-                "'cameras' ('{}')", path, name, cameras);
+    MUVLA_CHECK(it != ep.camera_names.end(),
+                "episode '{}': field '{}' is not listed in metadata "
+                "'cameras' ('{}')",
+                path, name, cameras);
   }
   return ep;
 }

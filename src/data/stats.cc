@@ -45,12 +45,12 @@ void CheckDims(const DimStats& s, size_t dims, const char* what) {
   MUVLA_CHECK(s.q01.size() == dims && s.q99.size() == dims && s.min.size() == dims &&
                   s.max.size() == dims && s.mask.size() == dims,
               "NormStats: {} statistics have {} q01 / {} q99 / {} min / {} max / {} mask entries, "
-              "expected {}", what, s.q01.size(), s.q99.size(), s.min.size(), s.max.size(),
-              s.mask.size(), dims);
+              "expected {}",
+              what, s.q01.size(), s.q99.size(), s.min.size(), s.max.size(), s.mask.size(), dims);
 }
 
 json DimToJson(const DimStats& s) {
-  return json{{"q01", s.q01}, {"q99", s.q99}, {"min", s.min}, {"max", s.max},
+  return json{{"q01", s.q01},   {"q99", s.q99}, {"min", s.min},  {"max", s.max},
               {"mean", s.mean}, {"std", s.std}, {"mask", s.mask}};
 }
 
@@ -90,8 +90,8 @@ DimStats ComputeDimStats(const std::vector<std::vector<float>>& rows,
                          const std::vector<bool>& mask) {
   MUVLA_CHECK(!rows.empty(), "ComputeDimStats: no rows");
   const size_t dims = rows[0].size();
-  MUVLA_CHECK(mask.size() == dims, "ComputeDimStats: mask has {} entries for {} dims",
-              mask.size(), dims);
+  MUVLA_CHECK(mask.size() == dims, "ComputeDimStats: mask has {} entries for {} dims", mask.size(),
+              dims);
   for (size_t r = 0; r < rows.size(); ++r) {
     MUVLA_CHECK(rows[r].size() == dims, "ComputeDimStats: row {} has {} values, row 0 has {}", r,
                 rows[r].size(), dims);
@@ -154,8 +154,10 @@ NormStats NormStats::FromJson(const std::string& text, const std::string& source
   } catch (const json::exception& e) {
     MUVLA_FAIL("{}: normalisation statistics are not valid JSON: {}", source, e.what());
   }
-  MUVLA_CHECK(root.is_object() && root.size() == 1, "{}: expected one object keyed by the "
-              "dataset name, e.g. {{\"muvla_combined\": {{...}}}}", source);
+  MUVLA_CHECK(root.is_object() && root.size() == 1,
+              "{}: expected one object keyed by the "
+              "dataset name, e.g. {{\"muvla_combined\": {{...}}}}",
+              source);
   NormStats stats;
   stats.key = root.begin().key();
   const json& entry = root.begin().value();
@@ -166,13 +168,17 @@ NormStats NormStats::FromJson(const std::string& text, const std::string& source
   stats.action = DimFromJson(entry["action"], where + ".action", core::kActionDim);
   stats.proprio = DimFromJson(entry["proprio"], where + ".proprio", core::kProprioDim);
   if (entry.contains("num_transitions")) {
-    MUVLA_CHECK(entry["num_transitions"].is_number_integer(), "{}.num_transitions: expected an "
-                "integer", where);
+    MUVLA_CHECK(entry["num_transitions"].is_number_integer(),
+                "{}.num_transitions: expected an "
+                "integer",
+                where);
     stats.num_transitions = entry["num_transitions"].get<int64_t>();
   }
   if (entry.contains("num_trajectories")) {
-    MUVLA_CHECK(entry["num_trajectories"].is_number_integer(), "{}.num_trajectories: expected "
-                "an integer", where);
+    MUVLA_CHECK(entry["num_trajectories"].is_number_integer(),
+                "{}.num_trajectories: expected "
+                "an integer",
+                where);
     stats.num_trajectories = entry["num_trajectories"].get<int64_t>();
   }
   return stats;

@@ -39,13 +39,20 @@ TEST(Sha256Test, KnownVectors) {
 
 // lengths around the 55/56 and 64-byte padding boundaries (expected values from hashlib)
 TEST(Sha256Test, PaddingBoundaries) {
-  EXPECT_EQ(Sha256(Pattern(55)), "e7313d333c272e639f790978283f9eb392e843d0f29b7016828bb1daa4aac70b");
-  EXPECT_EQ(Sha256(Pattern(56)), "4324d65f3c103567f5589c710bc08f8523f929a9272e3af36fc968e52abc6c27");
-  EXPECT_EQ(Sha256(Pattern(63)), "81c80242132f230c3bd41b3e63bbcff16107339549214a99614ff26664625055");
-  EXPECT_EQ(Sha256(Pattern(64)), "39e3d7b6b5d075d37d053ad89b24b41bef4f3c29760c84447cab3f3be1882241");
-  EXPECT_EQ(Sha256(Pattern(65)), "aacca6ff74fdbb296d165a45cecfa04e5127bc008770fbbdd48006f2d2fae95e");
-  EXPECT_EQ(Sha256(Pattern(119)), "9ce7368e4daf32341631b492e80359dc9f594b48453cd0dd5bf0b19279cc177e");
-  EXPECT_EQ(Sha256(Pattern(120)), "7836b787757e95e58b3ca5aec90b1b004e8deba1e50e9675af9cabf1a13a04b5");
+  EXPECT_EQ(Sha256(Pattern(55)),
+            "e7313d333c272e639f790978283f9eb392e843d0f29b7016828bb1daa4aac70b");
+  EXPECT_EQ(Sha256(Pattern(56)),
+            "4324d65f3c103567f5589c710bc08f8523f929a9272e3af36fc968e52abc6c27");
+  EXPECT_EQ(Sha256(Pattern(63)),
+            "81c80242132f230c3bd41b3e63bbcff16107339549214a99614ff26664625055");
+  EXPECT_EQ(Sha256(Pattern(64)),
+            "39e3d7b6b5d075d37d053ad89b24b41bef4f3c29760c84447cab3f3be1882241");
+  EXPECT_EQ(Sha256(Pattern(65)),
+            "aacca6ff74fdbb296d165a45cecfa04e5127bc008770fbbdd48006f2d2fae95e");
+  EXPECT_EQ(Sha256(Pattern(119)),
+            "9ce7368e4daf32341631b492e80359dc9f594b48453cd0dd5bf0b19279cc177e");
+  EXPECT_EQ(Sha256(Pattern(120)),
+            "7836b787757e95e58b3ca5aec90b1b004e8deba1e50e9675af9cabf1a13a04b5");
 }
 
 TEST(Sha256Test, FileMatchesBytes) {

@@ -39,7 +39,8 @@ def save(path, tensors, meta):
     for name, arr in tensors:  # deliberately not sorted by name
         raw = np.ascontiguousarray(arr).astype(arr.dtype.newbyteorder("<")).tobytes()
         code = [k for k, v in DTYPES.items() if np.dtype(v) == arr.dtype][0]
-        header[name] = {"dtype": code, "shape": list(arr.shape), "data_offsets": [off, off + len(raw)]}
+        header[name] = {"dtype": code, "shape": list(arr.shape),
+                        "data_offsets": [off, off + len(raw)]}
         blobs.append(raw)
         off += len(raw)
     header["__metadata__"] = meta
@@ -56,7 +57,8 @@ def main():
     assert set(t) == {"a", "b", "c.img", "h"}, sorted(t)
     np.testing.assert_array_equal(t["a"], (0.5 * np.arange(12, dtype=np.float32) - 2).reshape(3, 4))
     np.testing.assert_array_equal(t["b"], np.arange(6, dtype=np.int64) * 1000000007 - 3)
-    np.testing.assert_array_equal(t["c.img"], (np.arange(24) * 11).astype(np.uint8).reshape(2, 3, 4))
+    expect_img = (np.arange(24) * 11).astype(np.uint8).reshape(2, 3, 4)
+    np.testing.assert_array_equal(t["c.img"], expect_img)
     np.testing.assert_array_equal(t["h"], np.array([1, -2, 65504], dtype=np.float16))
     save(d + "/from_numpy.safetensors",
          [("z", (0.25 * np.arange(4) + 1.0).reshape(2, 2)),

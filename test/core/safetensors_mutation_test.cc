@@ -36,7 +36,9 @@ void Mutate(Rng& rng, size_t header_end, std::string* s) {
   static const char kJsonChars[] = "{}[]\":,-0123456789 eE.tfn\\u\x80\xff";
   const int op = int(rng.UniformInt(0, 8));
   const size_t size = s->size();
-  auto pos_in_header = [&] { return size_t(rng.UniformInt(0, int64_t(std::min(header_end, size)) - 1)); };
+  auto pos_in_header = [&] {
+    return size_t(rng.UniformInt(0, int64_t(std::min(header_end, size)) - 1));
+  };
   auto pos_any = [&] { return size_t(rng.UniformInt(0, int64_t(size) - 1)); };
   switch (op) {
     case 0: {  // flip 1-4 bits anywhere
@@ -73,8 +75,8 @@ void Mutate(Rng& rng, size_t header_end, std::string* s) {
       break;
     }
     case 6: {  // replace a digit run in the header with a big, negative or float number
-      static const char* kNumbers[] = {"18446744073709551615", "-1", "1.5", "1e3",
-                                       "9223372036854775808", "0", "99999999999"};
+      static const char* kNumbers[] = {"18446744073709551615", "-1", "1.5",        "1e3",
+                                       "9223372036854775808",  "0",  "99999999999"};
       size_t p = pos_in_header();
       size_t b = s->find_first_of("0123456789", p);
       if (b == std::string::npos || b >= header_end) break;
@@ -116,8 +118,8 @@ TEST(SafetensorsMutationTest, ParsesOrThrowsError) {
     int rounds = int(rng.UniformInt(1, 3));
     for (int r = 0; r < rounds && !s.empty(); ++r) Mutate(rng, header_end, &s);
     try {
-      SafetensorsFile f = ParseSafetensors(reinterpret_cast<const uint8_t*>(s.data()), s.size(),
-                                           "mutant");
+      SafetensorsFile f =
+          ParseSafetensors(reinterpret_cast<const uint8_t*>(s.data()), s.size(), "mutant");
       ++parsed;
       // what parses must be internally consistent: it re-serialises and parses back equal
       std::string again = SerializeSafetensors(f);

@@ -18,9 +18,9 @@
 namespace muvla::core {
 namespace {
 
-const DType kAllDTypes[] = {DType::kBool, DType::kU8,  DType::kI8,  DType::kI16, DType::kU16,
+const DType kAllDTypes[] = {DType::kBool, DType::kU8,   DType::kI8,  DType::kI16, DType::kU16,
                             DType::kF16,  DType::kBF16, DType::kI32, DType::kU32, DType::kF32,
-                            DType::kF64,  DType::kI64, DType::kU64};
+                            DType::kF64,  DType::kI64,  DType::kU64};
 
 // 8-byte little-endian N, then `header` verbatim, then `buffer`.
 std::string Build(const std::string& header, const std::string& buffer) {
@@ -44,14 +44,14 @@ std::string ParseError(const std::string& bytes) {
   return "";
 }
 
-#define EXPECT_MESSAGE(msg, ...)                                                          \
-  do {                                                                                    \
-    std::string m_ = (msg);                                                               \
-    ASSERT_FALSE(m_.empty()) << "expected an Error";                                      \
-    EXPECT_NE(m_.find("test.safetensors"), std::string::npos) << "no source in: " << m_;  \
-    for (const char* s_ : {__VA_ARGS__}) {                                                \
-      EXPECT_NE(m_.find(s_), std::string::npos) << "'" << s_ << "' not in: " << m_;       \
-    }                                                                                     \
+#define EXPECT_MESSAGE(msg, ...)                                                         \
+  do {                                                                                   \
+    std::string m_ = (msg);                                                              \
+    ASSERT_FALSE(m_.empty()) << "expected an Error";                                     \
+    EXPECT_NE(m_.find("test.safetensors"), std::string::npos) << "no source in: " << m_; \
+    for (const char* s_ : {__VA_ARGS__}) {                                               \
+      EXPECT_NE(m_.find(s_), std::string::npos) << "'" << s_ << "' not in: " << m_;      \
+    }                                                                                    \
   } while (0)
 
 SafetensorsFile SampleFile() {
@@ -153,8 +153,8 @@ TEST(SafetensorsTest, WriterRejectsInconsistentTensor) {
 }
 
 TEST(SafetensorsTest, TruncatedFile) {
-  std::string good = Build(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})",
-                           std::string(8, '\1'));
+  std::string good =
+      Build(R"({"a":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})", std::string(8, '\1'));
   ASSERT_EQ(ParseError(good), "");
   EXPECT_MESSAGE(ParseError(good.substr(0, 5)), "truncated", "at least 8");
   EXPECT_MESSAGE(ParseError(good.substr(0, 20)), "truncated", "header size");
@@ -181,8 +181,8 @@ TEST(SafetensorsTest, BadHeaderJson) {
 }
 
 TEST(SafetensorsTest, NonStringMetadata) {
-  EXPECT_MESSAGE(ParseError(Build(R"({"__metadata__": {"k": "v", "n": 1}})", "")),
-                 "__metadata__", "'n'", "must be a string");
+  EXPECT_MESSAGE(ParseError(Build(R"({"__metadata__": {"k": "v", "n": 1}})", "")), "__metadata__",
+                 "'n'", "must be a string");
   EXPECT_MESSAGE(ParseError(Build(R"({"__metadata__": ["x"]})", "")), "__metadata__");
 }
 

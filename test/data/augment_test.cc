@@ -18,7 +18,8 @@ std::vector<uint8_t> TestImage(int h, int w) {
   std::vector<uint8_t> img(size_t(h) * w * 3);
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
-      for (int c = 0; c < 3; ++c) img[(size_t(y) * w + x) * 3 + c] = uint8_t((y * 17 + x * 29 + c * 80) % 256);
+      for (int c = 0; c < 3; ++c)
+        img[(size_t(y) * w + x) * 3 + c] = uint8_t((y * 17 + x * 29 + c * 80) % 256);
     }
   }
   return img;
@@ -82,7 +83,8 @@ TEST(AugmentTest, NoCropSameSizeIsIdentity) {
   for (int c = 0; c < 3; ++c) {
     for (int y = 0; y < n; ++y) {
       for (int x = 0; x < n; ++x) {
-        ASSERT_FLOAT_EQ(out[(size_t(c) * n + y) * n + x], img[(size_t(y) * n + x) * 3 + c] / 255.0f);
+        ASSERT_FLOAT_EQ(out[(size_t(c) * n + y) * n + x],
+                        img[(size_t(y) * n + x) * 3 + c] / 255.0f);
       }
     }
   }

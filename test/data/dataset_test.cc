@@ -192,7 +192,8 @@ TEST(EpisodicStreamsTest, SaveLoadStateResumesBitExactly) {
   b->Next();  // a different position first: LoadState must overwrite it entirely
   b->LoadState(state);
   EXPECT_EQ(b->SaveState(), state);
-  for (int n = 0; n < 25; ++n) ExpectSameBatch(b->Next(), expect[n], "resumed batch " + std::to_string(n));
+  for (int n = 0; n < 25; ++n)
+    ExpectSameBatch(b->Next(), expect[n], "resumed batch " + std::to_string(n));
 
   // a state from a differently configured loader is refused with both settings named
   LoaderOptions other = opt;

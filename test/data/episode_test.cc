@@ -50,7 +50,9 @@ TEST(EpisodeTest, WriteReadRoundTrip) {
   std::string dir = MakeTempDir("episode_rt");
   Episode ep = MakeEpisode(5, 9);
   ep.seed = 18446744073709551615ULL;
-  ep.instruction = "put the r\xc3\xa9" "d cube, then wait";
+  ep.instruction =
+      "put the r\xc3\xa9"
+      "d cube, then wait";
   ep.info["weird"] = 0.1 + 1e-17;
   std::string path = dir + "/ep.safetensors";
   WriteEpisode(path, ep);
@@ -98,7 +100,8 @@ TEST(EpisodeTest, OnDiskLayoutMatchesDocumentation) {
 
 // Writes a valid episode, applies `corrupt` to its safetensors image and expects ReadEpisode to
 // fail with a message naming the file and every string in `expect`.
-void ExpectRefused(const std::string& name, const std::function<void(core::SafetensorsFile*)>& corrupt,
+void ExpectRefused(const std::string& name,
+                   const std::function<void(core::SafetensorsFile*)>& corrupt,
                    const std::vector<std::string>& expect) {
   std::string dir = MakeTempDir("episode_bad");
   std::string path = dir + "/" + name + ".safetensors";
@@ -119,20 +122,26 @@ void ExpectRefused(const std::string& name, const std::function<void(core::Safet
 }
 
 TEST(EpisodeTest, CorruptFilesAreRefusedNamingTheField) {
-  ExpectRefused("proprio_shape", [](core::SafetensorsFile* f) {
-    std::vector<float> v(5 * 6);
-    f->tensors["proprio"] = core::MakeTensor(core::DType::kF32, {5, 6}, v.data());
-  }, {"'proprio'", "(5, 7)", "(5, 6)"});
-  ExpectRefused("action_dtype", [](core::SafetensorsFile* f) {
-    std::vector<double> v(5 * 7);
-    f->tensors["action"] = core::MakeTensor(core::DType::kF64, {5, 7}, v.data());
-  }, {"'action'", "F32", "F64"});
+  ExpectRefused("proprio_shape",
+                [](core::SafetensorsFile* f) {
+                  std::vector<float> v(5 * 6);
+                  f->tensors["proprio"] = core::MakeTensor(core::DType::kF32, {5, 6}, v.data());
+                },
+                {"'proprio'", "(5, 7)", "(5, 6)"});
+  ExpectRefused("action_dtype",
+                [](core::SafetensorsFile* f) {
+                  std::vector<double> v(5 * 7);
+                  f->tensors["action"] = core::MakeTensor(core::DType::kF64, {5, 7}, v.data());
+                },
+                {"'action'", "F32", "F64"});
   ExpectRefused("reward_missing", [](core::SafetensorsFile* f) { f->tensors.erase("reward"); },
                 {"'reward'", "missing"});
-  ExpectRefused("reward_length", [](core::SafetensorsFile* f) {
-    std::vector<float> v(4);
-    f->tensors["reward"] = core::MakeTensor(core::DType::kF32, {4}, v.data());
-  }, {"'reward'"});
+  ExpectRefused("reward_length",
+                [](core::SafetensorsFile* f) {
+                  std::vector<float> v(4);
+                  f->tensors["reward"] = core::MakeTensor(core::DType::kF32, {4}, v.data());
+                },
+                {"'reward'"});
   ExpectRefused("version", [](core::SafetensorsFile* f) { f->metadata["format_version"] = "2"; },
                 {"format_version", "'2'", "regenerate"});
   ExpectRefused("format", [](core::SafetensorsFile* f) { f->metadata["format"] = "lerobot"; },
@@ -141,16 +150,19 @@ TEST(EpisodeTest, CorruptFilesAreRefusedNamingTheField) {
                 {"'format'", "missing"});
   ExpectRefused("phase_index", [](core::SafetensorsFile* f) { f->tensors["phase"].bytes[3] = 9; },
                 {"'phase'", "t = 3"});
-  ExpectRefused("image_size", [](core::SafetensorsFile* f) {
-    std::vector<uint8_t> v(5 * 6 * 7 * 3);
-    f->tensors["image.wrist1"] = core::MakeTensor(core::DType::kU8, {5, 6, 7, 3}, v.data());
-  }, {"'image.wrist1'"});
+  ExpectRefused(
+      "image_size",
+      [](core::SafetensorsFile* f) {
+        std::vector<uint8_t> v(5 * 6 * 7 * 3);
+        f->tensors["image.wrist1"] = core::MakeTensor(core::DType::kU8, {5, 6, 7, 3}, v.data());
+      },
+      {"'image.wrist1'"});
   ExpectRefused("camera_missing", [](core::SafetensorsFile* f) { f->tensors.erase("image.base"); },
                 {"'image.base'", "missing"});
-  ExpectRefused("camera_unlisted", [](core::SafetensorsFile* f) { f->metadata["cameras"] = "base"; },
+  ExpectRefused("camera_unlisted",
+                [](core::SafetensorsFile* f) { f->metadata["cameras"] = "base"; },
                 {"'image.wrist1'", "not listed"});
-  ExpectRefused("seed", [](core::SafetensorsFile* f) { f->metadata["seed"] = "-4"; },
-                {"'seed'"});
+  ExpectRefused("seed", [](core::SafetensorsFile* f) { f->metadata["seed"] = "-4"; }, {"'seed'"});
   ExpectRefused("info", [](core::SafetensorsFile* f) { f->metadata["info.cue_steps"] = "3x"; },
                 {"'info.cue_steps'"});
 }

@@ -77,7 +77,8 @@ TEST(StatsTest, NormalizeUnnormalizeRoundTrip) {
   s.NormalizeAction(a, n);
   s.UnnormalizeAction(n, back);
   for (int d = 0; d < 5; ++d) {
-    float expect = 2.0f * (a[d] - s.action.q01[d]) / (s.action.q99[d] - s.action.q01[d] + 1e-8f) - 1.0f;
+    float expect =
+        2.0f * (a[d] - s.action.q01[d]) / (s.action.q99[d] - s.action.q01[d] + 1e-8f) - 1.0f;
     EXPECT_NEAR(n[d], std::clamp(expect, -1.0f, 1.0f), 1e-6) << d;
     if (std::fabs(expect) < 1.0f) {
       EXPECT_NEAR(back[d], a[d], 1e-5) << d;
