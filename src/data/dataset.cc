@@ -179,6 +179,12 @@ class EpisodicStreams : public Loader {
 
   StepBatch Next() override {
     StepBatch batch;
+    NextInto(&batch);
+    return batch;
+  }
+
+  void NextInto(StepBatch* out) override {
+    StepBatch& batch = *out;
     filler_.Prepare(&batch);
     const LoaderOptions& opt = filler_.options();
     for (int b = 0; b < opt.batch; ++b) {
@@ -198,7 +204,6 @@ class EpisodicStreams : public Loader {
       }
       ++s.t;
     }
-    return batch;
   }
 
   std::string SaveState() const override {
@@ -267,6 +272,12 @@ class ShuffledSteps : public Loader {
 
   StepBatch Next() override {
     StepBatch batch;
+    NextInto(&batch);
+    return batch;
+  }
+
+  void NextInto(StepBatch* out) override {
+    StepBatch& batch = *out;
     filler_.Prepare(&batch);
     const LoaderOptions& opt = filler_.options();
     for (int b = 0; b < opt.batch; ++b) {
@@ -279,7 +290,6 @@ class ShuffledSteps : public Loader {
         filler_.FirstFrame(e, first_seed, &batch.first_frame[size_t(b) * filler_.image_floats()]);
       }
     }
-    return batch;
   }
 
   std::string SaveState() const override {

@@ -56,6 +56,9 @@ class Loader {
  public:
   virtual ~Loader() = default;
   virtual StepBatch Next() = 0;
+  // As Next(), but fills `out` in place, reusing its buffers: once `out` has been sized by a
+  // first call, later calls do not allocate (strings aside). Same sequence as Next().
+  virtual void NextInto(StepBatch* out) { *out = Next(); }
   // Exact resume: the state after n calls of Next() (stream positions and RNG state).
   virtual std::string SaveState() const = 0;
   virtual void LoadState(const std::string& state) = 0;

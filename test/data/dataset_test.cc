@@ -324,3 +324,31 @@ TEST(EpisodePoolTest, JointStatisticsAndGripperMask) {
 
 }  // namespace
 }  // namespace muvla::data
+
+namespace muvla::data {
+namespace {
+
+TEST(EpisodicStreamsTest, NextIntoMatchesNextAndReusesBuffers) {
+  auto pool = MakePool();
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options();
+  opt.first_frame = true;
+  for (int kind = 0; kind < 2; ++kind) {
+    auto a = kind ? MakeShuffledSteps(pool, stats, opt) : MakeEpisodicStreams(pool, stats, opt);
+    auto b = kind ? MakeShuffledSteps(pool, stats, opt) : MakeEpisodicStreams(pool, stats, opt);
+    StepBatch into;
+    b->NextInto(&into);
+    ExpectSameBatch(a->Next(), into, "first");
+    const float* images = into.images.data();
+    const float* actions = into.actions.data();
+    for (int n = 0; n < 10; ++n) {
+      b->NextInto(&into);
+      ExpectSameBatch(a->Next(), into, "NextInto " + std::to_string(n));
+    }
+    EXPECT_EQ(into.images.data(), images) << "image buffer was reallocated";
+    EXPECT_EQ(into.actions.data(), actions) << "action buffer was reallocated";
+  }
+}
+
+}  // namespace
+}  // namespace muvla::data
