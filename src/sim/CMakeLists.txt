@@ -8,6 +8,7 @@ set(MUVLA_SIM_SOURCES
   gl_context.cc
   renderer.cc
   scene.cc
+  task_util.cc
   panda.cc
   tasks/common/shapes.cc
   tasks/common/cue_recall.cc

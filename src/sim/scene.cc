@@ -89,7 +89,7 @@ constexpr const char* kHeader = R"(<mujoco model="muvla_tabletop">
   <statistic extent="1" center="0 0 0.2"/>
   <visual>
     <global offwidth="128" offheight="128"/>
-    <quality offsamples="4" shadowsize="0"/>
+    <quality offsamples="4" shadowsize="0" numslices="16" numstacks="8"/>
     <map znear="0.01" zfar="100"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
   </visual>
@@ -99,7 +99,7 @@ constexpr const char* kHeader = R"(<mujoco model="muvla_tabletop">
       <joint type="hinge" axis="0 0 1" damping="100" armature="0.1"/>
     </default>
     <default class="finger">
-      <joint type="slide" axis="0 1 0" range="0 0.04" damping="100" armature="0.01"/>
+      <joint type="slide" axis="0 1 0" range="0 0.04" damping="100" armature="0.5"/>
     </default>
     <default class="visual_arm">
       <geom contype="0" conaffinity="0" rgba="0.92 0.92 0.95 1" mass="0"/>
@@ -124,7 +124,7 @@ constexpr const char* kHeader = R"(<mujoco model="muvla_tabletop">
            specular="0.1 0.1 0.1" castshadow="false"/>
     <light name="side" directional="true" pos="1 1 1.5" dir="-0.5 -0.5 -1"
            diffuse="0.2 0.2 0.2" specular="0 0 0" castshadow="false"/>
-    <geom name="ground" type="plane" size="0 0 1" pos="0 0 -0.9196" material="ground"
+    <geom name="ground" type="plane" size="4 4 1" pos="0 0 -0.9196" material="ground"
           contype="1" conaffinity="3"/>
     <geom name="table" type="box" size="0.6045 1.209 0.4598" pos="-0.12 0 -0.4598"
           material="table" contype="1" conaffinity="3"/>

@@ -1,0 +1,87 @@
+#include "eval/collect.h"
+
+#include <algorithm>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "core/progress.h"
+#include "data/episode.h"
+#include "eval/benchmark.h"
+#include "eval/policies.h"
+#include "eval/rollout.h"
+
+namespace muvla::eval {
+
+CollectStats CollectDemonstrations(const CollectConfig& config) {
+  MUVLA_CHECK(config.episodes >= 1, "collect: --episodes {} < 1", config.episodes);
+  MUVLA_CHECK(!config.out_dir.empty(), "collect: no output directory");
+  const uint64_t eval_end = kEvalSeedBase + 100000;
+  const int max_attempts =
+      config.max_attempts > 0 ? config.max_attempts : 4 * config.episodes + 100;
+  MUVLA_CHECK(config.seed + uint64_t(max_attempts) <= kEvalSeedBase || config.seed >= eval_end,
+              "collect: seeds {}…{} overlap the evaluation seeds starting at {}; pick another "
+              "--seed", config.seed, config.seed + max_attempts, kEvalSeedBase);
+  const std::string task_name = sim::FindTask(config.task).name;
+  const std::string dir = config.out_dir + "/" + task_name;
+  core::MakeDirs(dir);
+
+  CollectStats stats;
+  ExpertPolicy expert;
+  core::Progress progress("collect " + task_name, config.episodes);
+  double length_sum = 0;
+  int written = 0;
+  RolloutConfig rc{task_name, config.params, 1};
+  uint64_t seed = config.seed;
+  while (stats.kept < config.episodes && stats.attempts < max_attempts) {
+    ++stats.attempts;
+    const std::string path = dir + "/ep_" + std::to_string(seed) + ".safetensors";
+    if (core::FileExists(path)) {
+      ++stats.kept;
+      ++stats.resumed;
+      ++seed;
+      continue;
+    }
+    data::Episode ep;
+    ep.task = task_name;
+    ep.seed = seed;
+    int first_success = -1;
+    RunEpisodes(rc, &expert, {seed},
+                [&](int, const core::Observation& obs, const core::Action& a,
+                    const sim::StepResult& r) {
+                  if (first_success >= 0) return;  // cut at the first success
+                  core::Action clipped = a;
+                  for (float& v : clipped) v = std::min(1.0f, std::max(-1.0f, v));
+                  ep.Append(obs, clipped, r.reward);
+                  if (r.success) first_success = ep.length();
+                },
+                [&](const EpisodeRecord& r) {
+                  ep.success_once = r.success_once;
+                  ep.info = r.info;
+                });
+    if (first_success < 0) {
+      ++stats.failed;
+    } else if (ep.length() < config.min_length) {
+      ++stats.too_short;
+    } else {
+      data::WriteEpisode(path, ep);
+      ++stats.kept;
+      ++written;
+      length_sum += ep.length();
+    }
+    ++seed;
+    if (config.progress) {
+      progress.Update(stats.kept, fmt::format("failed {} short {}", stats.failed,
+                                              stats.too_short));
+    }
+  }
+  if (config.progress) progress.Finish();
+  stats.next_seed = seed;
+  stats.mean_length = written ? length_sum / written : 0;
+  MUVLA_CHECK(stats.kept >= config.episodes,
+              "collect: only {} of {} episodes kept after {} attempts ({} failed, {} too short); "
+              "the expert is below the bar for {}", stats.kept, config.episodes, stats.attempts,
+              stats.failed, stats.too_short, task_name);
+  return stats;
+}
+
+}  // namespace muvla::eval

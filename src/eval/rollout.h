@@ -1,0 +1,52 @@
+// The rollout loop: runs episodes of one task with a batched Policy over `num_envs` Task
+// instances. Every step, all running environments are answered by one Policy::Act call (so a
+// VLA can batch its forward pass); the environments are then stepped one after another on
+// the calling thread (stepping them on worker threads is a later change confined to this file:
+// Task instances are independent, see sim/task.h).
+//
+// Protocol: episode i uses seed seeds[i]; success_once is the headline metric; an episode runs
+// until Task::done() (horizon, or termination for tasks whose success terminates).
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/observation.h"
+#include "eval/policy.h"
+#include "sim/task.h"
+
+namespace muvla::eval {
+
+struct EpisodeRecord {
+  int index = 0;             // position in the seed list
+  uint64_t seed = 0;
+  bool success_once = false;
+  int length = 0;            // env steps taken
+  int first_success = -1;    // env steps after which success first held (-1: never)
+  double episode_return = 0;
+  std::map<std::string, double> info;  // Task::episode_info()
+};
+
+// Called for every transition (env slot, o_t, a_t, result of the step).
+using StepObserver = std::function<void(int env, const core::Observation& obs,
+                                        const core::Action& action, const sim::StepResult& r)>;
+using EpisodeObserver = std::function<void(const EpisodeRecord& record)>;
+
+struct RolloutConfig {
+  std::string task;           // registry id
+  sim::TaskParams params;     // task parameter overrides
+  int num_envs = 1;
+};
+
+// Runs one episode per seed (in order of completion when num_envs > 1) and returns the records
+// sorted by index. `on_step` / `on_episode` may be empty. Errors from tasks or policies
+// propagate (a policy returning the wrong number of actions is an Error).
+std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* policy,
+                                       const std::vector<uint64_t>& seeds,
+                                       const StepObserver& on_step = {},
+                                       const EpisodeObserver& on_episode = {});
+
+}  // namespace muvla::eval

@@ -1,0 +1,124 @@
+#include "eval/vla_policy.h"
+
+#include <algorithm>
+
+#include "core/error.h"
+#include "data/augment.h"
+#include "model/inputs.h"
+
+namespace muvla::eval {
+
+VlaPolicy::VlaPolicy(std::shared_ptr<train::LoadedCheckpoint> checkpoint,
+                     const VlaPolicyOptions& options)
+    : ck_(std::move(checkpoint)), options_(options) {
+  MUVLA_CHECK(options_.chunk_exec >= 1 && options_.chunk_exec <= ck_->model_config.chunk,
+              "VlaPolicy: chunk_exec must be in [1, {}] (the model's chunk), got {}",
+              ck_->model_config.chunk, options_.chunk_exec);
+}
+
+std::string VlaPolicy::name() const { return "vla:" + ck_->dir; }
+
+void VlaPolicy::Reset(int num_envs) {
+  torch::NoGradGuard g;
+  memory_ = ck_->model->InitialMemory(num_envs).clone();
+  queues_.assign(size_t(num_envs), {});
+  first_frames_.assign(size_t(num_envs), {});
+}
+
+void VlaPolicy::BeginEpisode(int env) {
+  MUVLA_CHECK(env >= 0 && env < int(queues_.size()), "VlaPolicy: env {} out of range [0, {})",
+              env, queues_.size());
+  torch::NoGradGuard g;
+  memory_[env].copy_(ck_->model->InitialMemory(1)[0]);
+  queues_[size_t(env)].clear();
+  first_frames_[size_t(env)].clear();
+}
+
+std::vector<core::Action> VlaPolicy::Act(const std::vector<PolicyInput>& inputs) {
+  const model::ModelConfig& c = ck_->model_config;
+  const int S = c.image_size, plane = 3 * S * S;
+  data::ImageTransform transform;
+  transform.out_size = S;
+
+  // 1. environments whose queue is empty are queried together in one forward
+  std::vector<size_t> query;
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const int env = inputs[i].env;
+    MUVLA_CHECK(env >= 0 && env < int(queues_.size()), "VlaPolicy: env {} out of range", env);
+    const core::Observation& obs = *inputs[i].observation;
+    if (c.first_frame && first_frames_[size_t(env)].empty()) {
+      const core::Image& base = obs.cameras.at(0).second;
+      first_frames_[size_t(env)].resize(size_t(plane));
+      data::TransformImage(base.pixels.data(), base.height, base.width, transform, nullptr,
+                           first_frames_[size_t(env)].data());
+    }
+    if (queues_[size_t(env)].empty()) query.push_back(i);
+  }
+  if (!query.empty()) {
+    torch::NoGradGuard no_grad;
+    const int64_t B = int64_t(query.size());
+    std::vector<float> images(size_t(B) * c.num_images() * plane);
+    std::vector<float> proprio(size_t(B) * c.proprio_dim);
+    std::vector<std::string> texts;
+    std::vector<int64_t> envs;
+    for (int64_t b = 0; b < B; ++b) {
+      const PolicyInput& in = inputs[query[size_t(b)]];
+      const core::Observation& obs = *in.observation;
+      MUVLA_CHECK(int(obs.cameras.size()) == c.num_cameras,
+                  "VlaPolicy: the model expects {} cameras, the observation has {}", c.num_cameras,
+                  obs.cameras.size());
+      for (int cam = 0; cam < c.num_cameras; ++cam) {
+        const core::Image& img = obs.cameras[size_t(cam)].second;
+        data::TransformImage(img.pixels.data(), img.height, img.width, transform, nullptr,
+                             &images[(size_t(b) * c.num_images() + cam) * plane]);
+      }
+      if (c.first_frame)
+        std::copy(first_frames_[size_t(in.env)].begin(), first_frames_[size_t(in.env)].end(),
+                  &images[(size_t(b) * c.num_images() + c.num_cameras) * plane]);
+      ck_->stats.NormalizeProprio(obs.proprio.data(), &proprio[size_t(b) * c.proprio_dim]);
+      texts.push_back(obs.instruction);
+      envs.push_back(in.env);
+    }
+    torch::Device device(c.device);
+    model::VlaInput vin;
+    vin.images = model::TensorFromBuffer(images, {B, c.num_images(), 3, S, S}).to(device);
+    vin.proprio = model::TensorFromBuffer(proprio, {B, c.proprio_dim}).to(device);
+    model::TextTensors text = model::EncodeTexts(ck_->tokenizer, texts, c.max_text_tokens);
+    vin.text = text.ids.to(device);
+    vin.text_len = text.len.to(device);
+    torch::Tensor idx = torch::tensor(envs, torch::kLong).to(device);
+    torch::Tensor mem_in = memory_.index_select(0, idx);
+    vin.memory = mem_in;
+    model::VlaOutput out = ck_->model->forward(vin);
+    torch::Tensor next = out.memory;
+    if (ck_->train_config.write_rule == "ema") {
+      const double a = ck_->train_config.ema_alpha;
+      next = a * out.memory + (1.0 - a) * mem_in;
+    }
+    memory_.index_copy_(0, idx, next.to(memory_.scalar_type()));
+    torch::Tensor actions = out.actions.to(torch::kCPU).contiguous();  // (B, H, A)
+    auto acc = actions.accessor<float, 3>();
+    for (int64_t b = 0; b < B; ++b) {
+      auto& q = queues_[size_t(envs[size_t(b)])];
+      for (int h = 0; h < options_.chunk_exec; ++h) {
+        float norm[core::kActionDim], raw[core::kActionDim];
+        for (int a = 0; a < core::kActionDim; ++a) norm[a] = acc[b][h][a];
+        ck_->stats.UnnormalizeAction(norm, raw);
+        core::Action act;
+        for (int a = 0; a < core::kActionDim; ++a) act[a] = std::clamp(raw[a], -1.0f, 1.0f);
+        q.push_back(act);
+      }
+    }
+  }
+  // 2. every env pops its next action
+  std::vector<core::Action> result;
+  result.reserve(inputs.size());
+  for (const PolicyInput& in : inputs) {
+    auto& q = queues_[size_t(in.env)];
+    result.push_back(q.front());
+    q.pop_front();
+  }
+  return result;
+}
+
+}  // namespace muvla::eval

@@ -1,0 +1,48 @@
+// VlaPolicy: a trained checkpoint as an eval::Policy, batched over environments.
+//
+// Receding horizon (default, chunk_exec = 1): one forward per env step, execute action 0 of
+// the predicted chunk, update the memory every step. chunk_exec = N > 1: execute N actions
+// open-loop; the memory then advances once per query (as in the paper's chunked mode).
+// Memory update: TBPTT checkpoints overwrite with the read-out, EMA checkpoints blend with α.
+// Images go through the evaluation path of the training pipeline (centre crop, no jitter);
+// proprio is normalised with the checkpoint's statistics; actions are un-normalised and
+// clipped to [-1, 1]. The recurrent state is an explicit value (memory()) that can be saved
+// and restored.
+#pragma once
+
+#include <deque>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "eval/policy.h"
+#include "train/checkpoint.h"
+
+namespace muvla::eval {
+
+struct VlaPolicyOptions {
+  int chunk_exec = 1;  // actions executed per query (1 = receding horizon)
+};
+
+class VlaPolicy final : public Policy {
+ public:
+  VlaPolicy(std::shared_ptr<train::LoadedCheckpoint> checkpoint, const VlaPolicyOptions& options);
+  std::string name() const override;
+  void Reset(int num_envs) override;
+  void BeginEpisode(int env) override;
+  std::vector<core::Action> Act(const std::vector<PolicyInput>& inputs) override;
+
+  // (num_envs, m, D) recurrent state; settable (interventions, resuming an episode).
+  torch::Tensor memory() const { return memory_; }
+  void set_memory(const torch::Tensor& memory) { memory_ = memory.clone(); }
+  const train::LoadedCheckpoint& checkpoint() const { return *ck_; }
+
+ private:
+  std::shared_ptr<train::LoadedCheckpoint> ck_;
+  VlaPolicyOptions options_;
+  torch::Tensor memory_;
+  std::vector<std::deque<core::Action>> queues_;
+  std::vector<std::vector<float>> first_frames_;  // per env, 3×S×S (R3 models)
+};
+
+}  // namespace muvla::eval

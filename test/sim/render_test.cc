@@ -1,0 +1,90 @@
+// Rendering tests: images are upright (table at the bottom of the base view, spec §1.4 flip),
+// deterministic, the cue object is visible during the cue phase, absent in the empty phase,
+// and all candidates are visible after the reveal.
+#include <array>
+#include <cmath>
+#include <cstdlib>
+
+#include "sim/tasks/common/shapes.h"
+#include "sim_fixture.h"
+
+namespace muvla::sim {
+namespace {
+
+using testing::StrictMujocoTest;
+
+// Pixels whose colour is close to `rgb` in the image (object faces are shaded, so the test
+// accepts the hue at any brightness above a floor: the channel pattern must match).
+int CountColour(const core::Image& img, const std::array<int, 3>& rgb) {
+  int count = 0;
+  for (int y = 0; y < img.height; ++y) {
+    for (int x = 0; x < img.width; ++x) {
+      const uint8_t* p = img.at(y, x);
+      bool match = true;
+      for (int c = 0; c < 3; ++c) {
+        if (rgb[c] == 255 && p[c] < 90) match = false;
+        if (rgb[c] == 0 && p[c] > 40) match = false;
+      }
+      const int hi = std::max({int(p[0]), int(p[1]), int(p[2])});
+      if (match && hi >= 90) ++count;
+    }
+  }
+  return count;
+}
+
+class RenderTest : public StrictMujocoTest {};
+
+TEST_F(RenderTest, CueVisibleDuringCueAbsentAfterAndCandidatesRevealed) {
+  auto task = MakeTask("RememberColor3-VLA-v0");  // Red, Lime, Blue: pure channel colours
+  const auto& palette = RememberColorPalette();
+  for (uint64_t seed : {21u, 22u, 23u}) {
+    core::Observation obs = task->Reset(seed);
+    const int target = int(task->episode_info().at("target"));
+    const int cue = int(task->episode_info().at("cue_steps"));
+    const int empty = int(task->episode_info().at("empty_steps"));
+    std::vector<core::Observation> frames{obs};
+    while (!task->done()) frames.push_back(task->Step({}).observation);
+    for (int t = 0; t < int(frames.size()); ++t) {
+      const core::Image& base = frames[t].camera("base");
+      for (int k = 0; k < 3; ++k) {
+        const int n = CountColour(base, palette[k].rgb);
+        const bool visible = t < cue ? k == target : t >= cue + empty;
+        if (visible) {
+          EXPECT_GE(n, 6) << palette[k].name << " should be visible at t=" << t;
+        } else {
+          EXPECT_EQ(n, 0) << palette[k].name << " should be hidden at t=" << t;
+        }
+      }
+    }
+  }
+}
+
+TEST_F(RenderTest, ImagesAreUprightAndDeterministic) {
+  auto a = MakeTask("RememberShape5-VLA-v0");
+  auto b = MakeTask("RememberShape5-VLA-v0");
+  const core::Observation oa = a->Reset(31), ob = b->Reset(31);
+  EXPECT_TRUE(oa.camera("base") == ob.camera("base"));
+  EXPECT_TRUE(oa.camera("wrist") == ob.camera("wrist"));
+  // Base camera: the bottom rows look straight down at the table (wood: R > B), the top rows
+  // look far past the robot at the darker ground/background.
+  const core::Image& base = oa.camera("base");
+  auto row_mean = [&](int y, int c) {
+    double s = 0;
+    for (int x = 0; x < base.width; ++x) s += base.at(y, x)[c];
+    return s / base.width;
+  };
+  EXPECT_GT(row_mean(base.height - 1, 0) - row_mean(base.height - 1, 2), 30);
+  EXPECT_GT(row_mean(base.height - 1, 0), row_mean(0, 0) + 20);
+  // the wrist camera looks down at the table too: wood colour dominates its lower half
+  const core::Image& wrist = oa.camera("wrist");
+  double r = 0, bl = 0;
+  for (int y = wrist.height / 2; y < wrist.height; ++y)
+    for (int x = 0; x < wrist.width; ++x) {
+      r += wrist.at(y, x)[0];
+      bl += wrist.at(y, x)[2];
+    }
+  EXPECT_GT(r, bl);
+}
+
+}  // namespace
+}  // namespace muvla::sim
