@@ -56,6 +56,32 @@ model::VlaInput ToVlaInput(const data::StepBatch& b, const model::Tokenizer& tok
   return in;
 }
 
+TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& tokenizer,
+                          const model::ModelConfig& c, torch::Device device) {
+  TrainBatch t;
+  t.input = ToVlaInput(b, tokenizer, c, device);
+  const int64_t B = b.batch, H = b.chunk;
+  t.is_first = torch::from_blob(const_cast<uint8_t*>(b.is_first.data()), {B}, torch::kUInt8).clone();
+  t.target = model::TensorFromBuffer(b.actions, {B, H, c.action_dim}).to(device);
+  t.mask = model::TensorFromBuffer(b.action_mask, {B, H}).to(device);
+  t.phases = b.phases;
+  return t;
+}
+
+RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
+                          torch::Tensor& memory) {
+  RecurrentStep s;
+  const int64_t B = batch.is_first.size(0);
+  s.memory_in = model::ApplyReset(memory, batch.is_first, model.InitialMemory(B));
+  model::VlaInput in = batch.input;
+  in.memory = s.memory_in;
+  model::VlaOutput out = model.forward(in);
+  s.loss = MaskedL1(out.actions, batch.target, batch.mask, &s.per_sample);
+  s.actions = out.actions;
+  memory = rule.Next(out.memory, s.memory_in);
+  return s;
+}
+
 Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& config,
                  std::shared_ptr<const data::EpisodePool> pool, const data::NormStats& stats,
                  const model::Tokenizer& tokenizer)
@@ -117,28 +143,16 @@ StepMetrics Trainer::TrainStep() {
   for (int micro = 0; micro < config_.grad_accum; ++micro) {
     torch::Tensor acc;
     for (int k = 0; k < window; ++k) {
-      data::StepBatch batch = loader_->Next();
-      model::VlaInput in = ToVlaInput(batch, tokenizer_, model_config_, device_);
-      torch::Tensor is_first =
-          torch::from_blob(batch.is_first.data(), {batch.batch}, torch::kUInt8).clone();
-      torch::Tensor mem_in = model::ApplyReset(memory_, is_first, model_->InitialMemory(batch.batch));
-      in.memory = mem_in;
-      model::VlaOutput out = model_->forward(in);
-      const int64_t B = batch.batch, H = batch.chunk;
-      torch::Tensor target = model::TensorFromBuffer(batch.actions, {B, H, model_config_.action_dim}).to(device_);
-      torch::Tensor mask = model::TensorFromBuffer(batch.action_mask, {B, H}).to(device_);
-      torch::Tensor per_sample;
-      torch::Tensor loss = MaskedL1(out.actions, target, mask, &per_sample);
-      acc = acc.defined() ? acc + loss / denom : loss / denom;
-      memory_ = rule_->Next(out.memory, mem_in);
-
-      loss_sum += loss.item<double>();
-      step0_sum += MaskedL1(out.actions.slice(1, 0, 1), target.slice(1, 0, 1), mask.slice(1, 0, 1))
-                       .item<double>();
-      auto ps = per_sample.to(torch::kCPU);
-      for (int64_t b = 0; b < B; ++b) {
+      TrainBatch batch = MakeTrainBatch(loader_->Next(), tokenizer_, model_config_, device_);
+      RecurrentStep r = ForwardStep(*model_, *rule_, batch, memory_);
+      acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
+      loss_sum += r.loss.item<double>();
+      step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
+                            batch.mask.slice(1, 0, 1)).item<double>();
+      auto ps = r.per_sample.to(torch::kCPU);
+      for (size_t b = 0; b < batch.phases.size(); ++b) {
         auto& e = by_phase[batch.phases[b]];
-        e.first += ps[b].item<double>();
+        e.first += ps[int64_t(b)].item<double>();
         e.second += 1;
       }
       ++batches;

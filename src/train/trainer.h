@@ -43,6 +43,28 @@ torch::Tensor MaskedL1(const torch::Tensor& pred, const torch::Tensor& target,
 model::VlaInput ToVlaInput(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
                            const model::ModelConfig& config, torch::Device device);
 
+// One loader batch as tensors.
+struct TrainBatch {
+  model::VlaInput input;    // memory left undefined
+  torch::Tensor is_first;   // (B) uint8
+  torch::Tensor target;     // (B, H, A) normalised actions
+  torch::Tensor mask;       // (B, H)
+  std::vector<std::string> phases;
+};
+TrainBatch MakeTrainBatch(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
+                          const model::ModelConfig& config, torch::Device device);
+
+// One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
+// memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
+struct RecurrentStep {
+  torch::Tensor memory_in;   // (B, m, D) what the model read
+  torch::Tensor loss;        // scalar masked L1
+  torch::Tensor per_sample;  // (B) detached
+  torch::Tensor actions;     // (B, H, A)
+};
+RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
+                          torch::Tensor& memory);
+
 class Trainer {
  public:
   Trainer(const model::ModelConfig& model_config, const TrainConfig& config,

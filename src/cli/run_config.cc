@@ -1,0 +1,97 @@
+#include "cli/run_config.h"
+
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+#include <toml++/toml.h>
+
+#include "core/config.h"
+#include "core/error.h"
+#include "core/files.h"
+
+namespace muvla::cli {
+
+namespace {
+
+// Inserts `value_text` (a TOML value) at the dotted `key` of `table`.
+void ApplyOverride(toml::table& table, const std::string& assignment, const std::string& source) {
+  const size_t eq = assignment.find('=');
+  MUVLA_CHECK(eq != std::string::npos && eq > 0,
+              "--set '{}': expected key=value, e.g. train.tbptt_k=8", assignment);
+  const std::string key = assignment.substr(0, eq), value = assignment.substr(eq + 1);
+  toml::table parsed;
+  try {
+    parsed = toml::parse("v = " + value);
+  } catch (const toml::parse_error&) {
+    // bare words are strings: --set train.write_rule=ema
+    parsed = toml::parse("v = \"" + value + "\"");
+  }
+  toml::table* t = &table;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (dot == std::string::npos) {
+      t->insert_or_assign(part, *parsed.get("v"));
+      return;
+    }
+    if (!t->contains(part)) t->insert(part, toml::table{});
+    t = t->get(part)->as_table();
+    MUVLA_CHECK(t != nullptr, "--set '{}': '{}' is not a table in {}", assignment, part, source);
+    start = dot + 1;
+  }
+}
+
+}  // namespace
+
+RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>& overrides) {
+  std::string text = core::ReadFile(path);
+  if (!overrides.empty()) {
+    toml::table table;
+    try {
+      table = toml::parse(text, path);
+    } catch (const toml::parse_error& e) {
+      MUVLA_FAIL("{}:{}:{}: TOML parse error: {}", path, e.source().begin.line,
+                 e.source().begin.column, std::string(e.description()));
+    }
+    for (const std::string& o : overrides) ApplyOverride(table, o, path);
+    std::ostringstream os;
+    os << table;
+    text = os.str();
+  }
+  core::Config cfg = core::Config::Parse(text, path);
+  RunConfig rc;
+  rc.source = path;
+  rc.name = cfg.GetString("run.name", std::filesystem::path(path).stem().string());
+  cfg.GetString("run.description", "");
+  rc.model = model::ModelConfig::FromConfig(cfg, model::ModelConfig());
+  rc.train = train::TrainConfig::FromConfig(cfg, train::TrainConfig());
+  cfg.CheckAllKeysUsed();
+  return rc;
+}
+
+std::string RunConfigJson(const RunConfig& rc) {
+  nlohmann::ordered_json j;
+  j["source"] = rc.source;
+  j["name"] = rc.name;
+  j["model"] = nlohmann::json::parse(rc.model.ToJson());
+  j["train"] = nlohmann::json::parse(rc.train.ToJson());
+  return j.dump(2);
+}
+
+void PrintResolvedConfig(const RunConfig& rc, size_t episodes, int64_t steps) {
+  std::printf("run %s (%s): %zu episodes, %lld steps in the pool\n", rc.name.c_str(),
+              rc.source.c_str(), episodes, (long long)steps);
+  for (const char* section : {"model", "train"}) {
+    auto j = nlohmann::ordered_json::parse(std::string(section) == std::string("model")
+                                               ? rc.model.ToJson()
+                                               : rc.train.ToJson());
+    for (auto it = j.begin(); it != j.end(); ++it)
+      std::printf("  %-6s %-20s %s\n", section, it.key().c_str(), it.value().dump().c_str());
+  }
+  std::fflush(stdout);
+}
+
+}  // namespace muvla::cli

@@ -1,0 +1,2 @@
+muvla_add_test(train_write_rule_test SOURCES write_rule_test.cc LIBS muvla::train muvla::sim)
+muvla_add_test(train_trainer_test SOURCES trainer_test.cc LIBS muvla::train muvla::sim)
