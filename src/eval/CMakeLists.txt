@@ -8,3 +8,6 @@ set(MUVLA_EVAL_SOURCES
   contact_sheet.cc
 )
 muvla_add_library(eval SOURCES ${MUVLA_EVAL_SOURCES} DEPS muvla::core muvla::sim muvla::data)
+# the trained-checkpoint policy: needs the model and the checkpoint reader (train layer)
+target_sources(muvla_eval PRIVATE vla_policy.cc)
+target_link_libraries(muvla_eval PUBLIC muvla::train)
