@@ -1,4 +1,6 @@
-// muvla eval --policy expert|random|zero --task NAME [--task ...] --episodes N [--out FILE]:
+// muvla eval --policy expert|random|zero --task NAME [--task ...] --episodes N [--out FILE]
+// muvla eval --checkpoint RUN_OR_CKPT [--chunk N] --task NAME ...: a trained VLA (receding
+// horizon by default; --chunk N executes N actions open-loop per query).
 // success rates under the benchmark protocol (episode i seeded 4242424242 + i, success_once).
 // With --out the results JSON is written after every episode and an interrupted run resumes.
 #include <cstdio>
@@ -6,6 +8,7 @@
 #include "cli/commands.h"
 #include "eval/benchmark.h"
 #include "eval/policies.h"
+#include "eval/vla_policy.h"
 #include "sim/task_util.h"
 
 namespace muvla::cli {
@@ -21,10 +24,24 @@ struct EvalArgs {
   uint64_t policy_seed = 0;
   std::vector<std::string> params;
   bool json = false;
+  std::string checkpoint;
+  int chunk = 1;
+  int threads = 0;
 };
 
 void RunEval(const EvalArgs& args) {
-  auto policy = eval::MakeReferencePolicy(args.policy, args.policy_seed);
+  if (args.threads > 0) torch::set_num_threads(args.threads);
+  std::unique_ptr<eval::Policy> policy;
+  std::string policy_name = args.policy;
+  if (!args.checkpoint.empty()) {
+    auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(args.checkpoint));
+    eval::VlaPolicyOptions options;
+    options.chunk_exec = args.chunk;
+    policy = std::make_unique<eval::VlaPolicy>(ck, options);
+    policy_name = ck->dir;
+  } else {
+    policy = eval::MakeReferencePolicy(args.policy, args.policy_seed);
+  }
   eval::BenchmarkConfig config;
   config.tasks = args.tasks;
   config.episodes = args.episodes;
@@ -41,7 +58,7 @@ void RunEval(const EvalArgs& args) {
     std::printf("%-34s %8d %8.3f %10.1f\n", name.c_str(), t["episodes_done"].get<int>(),
                 t["success_rate"].get<double>(), t["mean_length"].get<double>());
   }
-  std::printf("mean success rate (%s): %.3f\n", args.policy.c_str(),
+  std::printf("mean success rate (%s): %.3f\n", policy_name.c_str(),
               doc["mean_success_rate"].get<double>());
 }
 
@@ -49,7 +66,7 @@ void RunEval(const EvalArgs& args) {
 
 void AddEvalCommand(CLI::App& app) {
   auto args = std::make_shared<EvalArgs>();
-  CLI::App* cmd = app.add_subcommand("eval", "Benchmark a reference policy on tasks");
+  CLI::App* cmd = app.add_subcommand("eval", "Benchmark a policy (reference or trained VLA) on tasks");
   cmd->add_option("--policy", args->policy, "expert | random | zero")->capture_default_str();
   cmd->add_option("--task", args->tasks, "Task id (repeatable)")->required();
   cmd->add_option("--episodes", args->episodes, "Episodes per task")->capture_default_str();
@@ -60,6 +77,11 @@ void AddEvalCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--param", args->params, "Task parameter override key=value (repeatable)");
   cmd->add_flag("--json", args->json, "Print the whole results document");
+  cmd->add_option("--checkpoint", args->checkpoint,
+                  "Evaluate a trained VLA (checkpoint dir or run dir with 'latest')");
+  cmd->add_option("--chunk", args->chunk,
+                  "VLA: actions executed per query (1 = receding horizon)")->capture_default_str();
+  cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward");
   cmd->callback([args] { RunEval(*args); });
 }
 
