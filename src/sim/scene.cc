@@ -91,7 +91,7 @@ constexpr const char* kHeader = R"(<mujoco model="muvla_tabletop">
     <global offwidth="128" offheight="128"/>
     <quality offsamples="4" shadowsize="0" numslices="16" numstacks="8"/>
     <map znear="0.01" zfar="100"/>
-    <headlight ambient="0.35 0.35 0.35" diffuse="0.45 0.45 0.45" specular="0.05 0.05 0.05"/>
+    <headlight ambient="0.25 0.25 0.25" diffuse="0.3 0.3 0.3" specular="0.05 0.05 0.05"/>
   </visual>
   <default>
     <geom friction="0.3 0.005 0.0001" condim="3" density="1000" solref="0.01 1"/>
@@ -116,11 +116,11 @@ constexpr const char* kHeader = R"(<mujoco model="muvla_tabletop">
     </default>
   </default>
   <asset>
-    <material name="table" rgba="0.72 0.58 0.42 1" specular="0.1" shininess="0.1"/>
+    <material name="table" rgba="0.62 0.47 0.33 1" specular="0.1" shininess="0.1"/>
     <material name="ground" rgba="0.3 0.3 0.32 1"/>
   </asset>
   <worldbody>
-    <light name="top" directional="true" pos="0 0 2" dir="0 0 -1" diffuse="0.55 0.55 0.55"
+    <light name="top" directional="true" pos="0 0 2" dir="0 0 -1" diffuse="0.45 0.45 0.45"
            specular="0.1 0.1 0.1" castshadow="false"/>
     <light name="side" directional="true" pos="1 1 1.5" dir="-0.5 -0.5 -1"
            diffuse="0.2 0.2 0.2" specular="0 0 0" castshadow="false"/>

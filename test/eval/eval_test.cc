@@ -1,0 +1,161 @@
+// Eval layer: reference policies, the batched rollout loop, the benchmark protocol (seeds,
+// success_once, incremental + resumable results JSON), demonstration collection (filter, cut,
+// min length, resume) and contact sheets.
+#include <cstdio>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "data/episode.h"
+#include "eval/benchmark.h"
+#include "eval/collect.h"
+#include "eval/contact_sheet.h"
+#include "eval/policies.h"
+#include "eval/rollout.h"
+
+namespace muvla::eval {
+namespace {
+
+const char* kTask = "RememberColor3-VLA-v0";
+
+std::string TempDir(const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "/muvla_eval_test_" + name;
+  std::filesystem::remove_all(dir);
+  core::MakeDirs(dir);
+  return dir;
+}
+
+TEST(BenchmarkTest, SeedsFollowTheProtocol) {
+  const auto seeds = BenchmarkSeeds(100);
+  EXPECT_EQ(seeds[0], 4242424242ULL);
+  EXPECT_EQ(seeds[99], 4242424341ULL);  // beyond int32, kept as uint64
+}
+
+TEST(RolloutTest, BatchedRolloutMatchesSingleEnv) {
+  ExpertPolicy expert;
+  const std::vector<uint64_t> seeds = {5, 6, 7};
+  RolloutConfig one{kTask, {{"render", 0}}, 1};
+  RolloutConfig three{kTask, {{"render", 0}}, 3};
+  const auto a = RunEpisodes(one, &expert, seeds);
+  const auto b = RunEpisodes(three, &expert, seeds);
+  ASSERT_EQ(a.size(), 3u);
+  ASSERT_EQ(b.size(), 3u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(a[i].seed, seeds[i]);
+    EXPECT_EQ(a[i].success_once, b[i].success_once);
+    EXPECT_EQ(a[i].first_success, b[i].first_success);
+    EXPECT_DOUBLE_EQ(a[i].episode_return, b[i].episode_return);
+    EXPECT_EQ(a[i].length, 25);
+    EXPECT_TRUE(a[i].success_once);
+  }
+}
+
+class WrongCountPolicy : public Policy {
+ public:
+  std::string name() const override { return "wrong"; }
+  void Reset(int) override {}
+  void BeginEpisode(int) override {}
+  std::vector<core::Action> Act(const std::vector<PolicyInput>& in) override {
+    return std::vector<core::Action>(in.size() + 1);
+  }
+};
+
+TEST(RolloutTest, PolicyAnsweringTheWrongCountIsAnError) {
+  WrongCountPolicy p;
+  EXPECT_THROW(RunEpisodes({kTask, {{"render", 0}}, 1}, &p, {1}), core::Error);
+  EXPECT_THROW(MakeReferencePolicy("clever"), core::Error);
+}
+
+TEST(RolloutTest, ZeroAndRandomPoliciesRarelySucceed) {
+  ZeroPolicy zero;
+  RandomPolicy random(1);
+  const std::vector<uint64_t> seeds = {1, 2, 3, 4};
+  for (Policy* p : std::vector<Policy*>{&zero, &random}) {
+    int successes = 0;
+    for (const auto& r : RunEpisodes({kTask, {{"render", 0}}, 2}, p, seeds)) successes += r.success_once;
+    EXPECT_LE(successes, 1) << p->name();
+  }
+}
+
+TEST(BenchmarkTest, WritesIncrementallyAndResumes) {
+  const std::string out = TempDir("bench") + "/results.json";
+  ExpertPolicy expert;
+  BenchmarkConfig config;
+  config.tasks = {"remembercolor3-vla-v0"};  // case-insensitive, stored under the canonical id
+  config.episodes = 2;
+  config.params = {{"render", 0}};
+  config.out_path = out;
+  config.progress = false;
+  const nlohmann::json first = RunBenchmark(config, &expert);
+  ASSERT_TRUE(core::FileExists(out));
+  EXPECT_EQ(first["tasks"][kTask]["episodes"].size(), 2u);
+  EXPECT_EQ(first["tasks"][kTask]["episodes"][1]["seed"].get<uint64_t>(), 4242424243ULL);
+  // a resumed run with more episodes only runs the missing ones; the first two are kept
+  nlohmann::json edited = nlohmann::json::parse(core::ReadFile(out));
+  edited["episodes_per_task"] = 3;
+  edited["tasks"][kTask]["episodes"][0]["length"] = 999;  // marker: must survive the resume
+  core::WriteFileAtomic(out, edited.dump());
+  config.episodes = 3;
+  const nlohmann::json second = RunBenchmark(config, &expert);
+  const auto& eps = second["tasks"][kTask]["episodes"];
+  ASSERT_EQ(eps.size(), 3u);
+  EXPECT_EQ(eps[0]["length"].get<int>(), 999);
+  EXPECT_EQ(eps[2]["i"].get<int>(), 2);
+  EXPECT_EQ(eps[2]["seed"].get<uint64_t>(), 4242424244ULL);
+  EXPECT_DOUBLE_EQ(second["tasks"][kTask]["success_rate"].get<double>(), 1.0);
+  // resuming with another policy is refused
+  ZeroPolicy zero;
+  EXPECT_THROW(RunBenchmark(config, &zero), core::Error);
+}
+
+TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
+  const std::string dir = TempDir("collect");
+  CollectConfig config;
+  config.task = kTask;
+  config.episodes = 2;
+  config.seed = 100;
+  config.out_dir = dir;
+  config.progress = false;
+  const CollectStats s = CollectDemonstrations(config);
+  EXPECT_EQ(s.kept, 2);
+  EXPECT_EQ(s.resumed, 0);
+  const auto files = core::ListFiles(dir + "/" + kTask, ".safetensors");
+  ASSERT_EQ(files.size(), 2u);
+  const data::Episode ep = data::ReadEpisode(files[0]);
+  EXPECT_EQ(ep.task, kTask);
+  EXPECT_TRUE(ep.success_once);
+  EXPECT_GE(ep.length(), 10);
+  EXPECT_LT(ep.length(), 25);  // cut at the first success
+  EXPECT_EQ(ep.camera_names, (std::vector<std::string>{"base", "wrist"}));
+  EXPECT_EQ(ep.phases.front(), "cue");
+  EXPECT_EQ(ep.phases.back(), "act");
+  EXPECT_FLOAT_EQ(ep.rewards.back(), 1.0f);  // the success step is the last one kept
+  EXPECT_GT(ep.info.at("cue_steps"), 0);
+  // resume: nothing is re-run
+  const CollectStats again = CollectDemonstrations(config);
+  EXPECT_EQ(again.kept, 2);
+  EXPECT_EQ(again.resumed, 2);
+  // evaluation seeds are refused
+  config.seed = kEvalSeedBase;
+  EXPECT_THROW(CollectDemonstrations(config), core::Error);
+}
+
+TEST(ContactSheetTest, TilesEveryFrameWithLabels) {
+  std::vector<core::Observation> frames(7);
+  for (int t = 0; t < 7; ++t) {
+    frames[t].step = t;
+    frames[t].phase = t < 2 ? "cue" : "act";
+    frames[t].cameras = {{"base", core::Image(16, 16)}, {"wrist", core::Image(16, 16)}};
+  }
+  ContactSheetOptions options;
+  options.columns = 3;
+  const core::Image sheet = BuildContactSheet(frames, options);
+  EXPECT_EQ(sheet.width, 2 + 3 * (16 * 2 + 2 + 2));
+  EXPECT_EQ(sheet.height, 2 + 3 * (14 + 16 + 2));
+  EXPECT_THROW(BuildContactSheet({}), core::Error);
+}
+
+}  // namespace
+}  // namespace muvla::eval
