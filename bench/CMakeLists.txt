@@ -4,5 +4,5 @@ foreach(src ${MUVLA_BENCH_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE benchmark::benchmark muvla::core muvla::sim muvla::data
-                        muvla::model muvla::train muvla_warnings)
+                        muvla::model muvla::train muvla::eval muvla_warnings ${CMAKE_DL_LIBS})
 endforeach()

@@ -5,7 +5,7 @@ target_include_directories(muvla_cli PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(muvla_cli PUBLIC CLI11::CLI11 muvla::core muvla::sim muvla::data
                       muvla::eval muvla::train PRIVATE muvla_warnings)
 add_executable(muvla main.cc)
-target_link_libraries(muvla PRIVATE muvla_cli muvla_warnings)
+target_link_libraries(muvla PRIVATE muvla_cli muvla_warnings ${CMAKE_DL_LIBS})
 if(MUVLA_USE_PCH)
   target_precompile_headers(muvla_cli REUSE_FROM muvla_model)
 endif()

@@ -44,24 +44,53 @@ void ApplyOverride(toml::table& table, const std::string& assignment, const std:
   }
 }
 
+toml::table ParseFile(const std::string& path) {
+  try {
+    return toml::parse(core::ReadFile(path), path);
+  } catch (const toml::parse_error& e) {
+    MUVLA_FAIL("{}:{}:{}: TOML parse error: {}", path, e.source().begin.line,
+               e.source().begin.column, std::string(e.description()));
+  }
+}
+
+// Recursively copies `over` onto `base` (tables merge, values replace).
+void Merge(toml::table& base, const toml::table& over) {
+  for (const auto& [key, node] : over) {
+    const toml::table* sub = node.as_table();
+    toml::table* dst = base.get(key) ? base.get(key)->as_table() : nullptr;
+    if (sub && dst) {
+      Merge(*dst, *sub);
+    } else {
+      base.insert_or_assign(key, node);
+    }
+  }
+}
+
+// Loads a run file; "[run] base = 'other.toml'" (relative to the file) is loaded first and
+// overridden by this file.
+toml::table LoadWithBase(const std::string& path, int depth) {
+  MUVLA_CHECK(depth < 8, "{}: run-file 'base' chain is deeper than 8 (a cycle?)", path);
+  toml::table table = ParseFile(path);
+  const toml::node* base = table.at_path("run.base").node();
+  if (!base) return table;
+  const auto* name = base->as_string();
+  MUVLA_CHECK(name, "{}: run.base must be a string (a file name)", path);
+  const std::string base_path =
+      (std::filesystem::path(path).parent_path() / name->get()).string();
+  toml::table merged = LoadWithBase(base_path, depth + 1);
+  Merge(merged, table);
+  merged.at_path("run").as_table()->erase("base");
+  return merged;
+}
+
 }  // namespace
 
 RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>& overrides) {
-  std::string text = core::ReadFile(path);
-  if (!overrides.empty()) {
-    toml::table table;
-    try {
-      table = toml::parse(text, path);
-    } catch (const toml::parse_error& e) {
-      MUVLA_FAIL("{}:{}:{}: TOML parse error: {}", path, e.source().begin.line,
-                 e.source().begin.column, std::string(e.description()));
-    }
-    for (const std::string& o : overrides) ApplyOverride(table, o, path);
-    std::ostringstream os;
-    os << table;
-    text = os.str();
-  }
-  core::Config cfg = core::Config::Parse(text, path);
+  toml::table table = LoadWithBase(path, 0);
+  for (const std::string& o : overrides) ApplyOverride(table, o, path);
+  std::ostringstream os;
+  os << table;
+  core::Config cfg = core::Config::Parse(os.str(), path);
   RunConfig rc;
   rc.source = path;
   rc.name = cfg.GetString("run.name", std::filesystem::path(path).stem().string());

@@ -1,6 +1,7 @@
 // Run files: one TOML file per training condition with [model] and [train] tables (see
 // configs/). --set key=value overrides any value (the value is TOML: 8, 0.1, "ema", true).
-// Unknown keys are an error naming the file and the key.
+// Unknown keys are an error naming the file and the key. "[run] base = 'file.toml'" loads that
+// file (relative to this one) first; this file's values override it.
 #pragma once
 
 #include <cstdint>

@@ -139,3 +139,24 @@ ModelConfig Llama7bConfig() {
 }
 
 }  // namespace muvla::model
+
+namespace muvla::model {
+
+double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
+  const double np = c.patches_per_image(), W = c.vit_width, D = c.width;
+  const double p_in = 3.0 * c.patch_size * c.patch_size;
+  // vision, per image: patch embedding, blocks (qkvo + GELU MLP + attention), projector
+  double vit = np * p_in * W;
+  vit += c.vit_layers * (np * (4 * W * W + 2 * W * c.vit_mlp) + 2 * np * np * W);
+  vit += np * (W * 4 * W + 4 * W * D + D * D);
+  double flops = c.num_images() * vit;
+  flops += c.proprio_dim * D + D * D;  // proprio projector
+  const double L = 1 + c.num_images() * np + 1 + c.memory_tokens + text_tokens +
+                   c.action_tokens() + 1;
+  flops += c.layers * (L * (4 * D * D + 3 * D * c.mlp_hidden) + 2 * L * L * D);
+  // head: per chunk step A·D -> D, blocks D -> D, D -> A
+  flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
+  return 2.0 * flops;
+}
+
+}  // namespace muvla::model

@@ -68,3 +68,12 @@ const char* MaskModeName(MaskMode mode);
 MaskMode MaskModeFromName(const std::string& name);
 
 }  // namespace muvla::model
+
+namespace muvla::model {
+
+// Multiply-add FLOPs (2 per MAC) of one forward pass for one sample with `text_tokens` prompt
+// tokens: every linear (ViT per image, projector, proprio, backbone, head) plus attention
+// scores and weighted sums. Norms, softmax and activations are not counted.
+double ForwardFlops(const ModelConfig& config, int64_t text_tokens);
+
+}  // namespace muvla::model

@@ -1,0 +1,100 @@
+// Integration: on the procedural delayed-cue task, a small μVLA with memory (TBPTT) beats the
+// memoryless reference (m = 0, same code, same data, same budget) in closed-loop success under
+// the benchmark protocol, by a wide margin. A few minutes on 2 cores at most.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "eval/benchmark.h"
+#include "eval/vla_policy.h"
+#include "synthetic_episodes.h"
+#include "train/checkpoint.h"
+#include "train/trainer.h"
+
+namespace muvla::train {
+namespace {
+
+namespace fs = std::filesystem;
+
+// DelayedCue3 with the cue and empty phases fixed to 1 step each and 16 px images, so the
+// task is cheap; the decision (which of 3 squares) still needs the cue seen 2 steps earlier.
+const sim::TaskParams kParams = {{"image_size", 16}, {"cue_steps", 1}, {"empty_steps", 1}};
+
+std::vector<data::Episode> Episodes(int n) {
+  std::vector<data::Episode> out;
+  auto task = sim::MakeTask("DelayedCue3-v0", kParams);
+  for (uint64_t seed = 0; int(out.size()) < n; ++seed) {
+    data::Episode ep;
+    ep.task = task->spec().name;
+    ep.seed = seed;
+    core::Observation obs = task->Reset(seed);
+    ep.instruction = task->instruction();
+    while (!task->done()) {
+      core::Action a = task->ExpertAction();
+      sim::StepResult r = task->Step(a);
+      ep.Append(obs, a, r.reward);
+      obs = r.observation;
+      if (r.success) break;
+    }
+    ep.success_once = task->success_once();
+    out.push_back(std::move(ep));
+  }
+  return out;
+}
+
+double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
+  auto pool = data::EpisodePool::FromEpisodes(Episodes(200));
+  data::NormStats stats = pool->ComputeStats(false, "test");
+  model::Tokenizer tok = model::Tokenizer::Build({pool->episodes()[0].instruction}, 64);
+  model::ModelConfig mc;
+  mc.image_size = 16;
+  mc.patch_size = 8;
+  mc.vit_width = 32;
+  mc.vit_layers = 1;
+  mc.vit_heads = 2;
+  mc.vit_mlp = 64;
+  mc.width = 64;
+  mc.layers = 2;
+  mc.heads = 4;
+  mc.mlp_hidden = 128;
+  mc.vocab_size = 64;
+  mc.memory_tokens = memory_tokens;
+  TrainConfig tc;
+  tc.batch = 16;
+  tc.tbptt_k = k;
+  tc.steps = 900 / k;  // the same number of batches for every K
+  tc.lr = 1e-3f;
+  tc.warmup_steps = 20;
+  tc.augment = false;
+  tc.log_every = 1000;
+  tc.out = out;
+  {
+    Trainer trainer(mc, tc, pool, stats, tok);
+    trainer.Run();
+  }
+  auto ck = std::make_shared<LoadedCheckpoint>(LoadCheckpoint(out));
+  eval::VlaPolicy policy(ck, {});
+  eval::BenchmarkConfig bc;
+  bc.tasks = {"DelayedCue3-v0"};
+  bc.episodes = 60;
+  bc.params = kParams;
+  bc.num_envs = 12;
+  bc.progress = false;
+  nlohmann::json doc = eval::RunBenchmark(bc, &policy);
+  fs::remove_all(out);
+  return doc["mean_success_rate"].get<double>();
+}
+
+TEST(MemoryLearns, TbpttBeatsNoMemoryOnDelayedCue) {
+  const std::string base = (fs::temp_directory_path() / ("muvla_learns_" + std::to_string(getpid()))).string();
+  const double with_memory = TrainAndEvaluate(/*memory_tokens=*/4, /*k=*/3, base + "_m4");
+  const double without = TrainAndEvaluate(/*memory_tokens=*/0, /*k=*/1, base + "_m0");
+  std::printf("success: memory (m=4, K=3) %.3f, no memory (m=0) %.3f, chance 0.333\n", with_memory,
+              without);
+  EXPECT_GE(with_memory, 0.8);
+  EXPECT_LE(without, 0.5);
+  EXPECT_GE(with_memory - without, 0.35);
+}
+
+}  // namespace
+}  // namespace muvla::train
