@@ -1,11 +1,13 @@
 # muvla_eval: Policy interface, reference policies, rollout loop, benchmark protocol, results
-# JSON, demonstration collection and contact sheets.
+# JSON, demonstration collection, contact sheets, Table 1 splits and table formatting.
 set(MUVLA_EVAL_SOURCES
   policies.cc
   rollout.cc
   benchmark.cc
   collect.cc
   contact_sheet.cc
+  splits.cc
+  table.cc
 )
 muvla_add_library(eval SOURCES ${MUVLA_EVAL_SOURCES} DEPS muvla::core muvla::sim muvla::data)
 # the trained-checkpoint policy: needs the model and the checkpoint reader (train layer)

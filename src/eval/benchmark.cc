@@ -40,6 +40,24 @@ void Summarise(nlohmann::json* doc) {
 
 }  // namespace
 
+bool BenchmarkComplete(const std::string& path, const std::vector<std::string>& tasks,
+                       int episodes) {
+  if (!core::FileExists(path)) return false;
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(core::ReadFile(path));
+  } catch (const nlohmann::json::exception&) {
+    return false;
+  }
+  if (doc.value("episodes_per_task", -1) != episodes || !doc.contains("tasks")) return false;
+  for (const std::string& task : tasks) {
+    const std::string id = sim::FindTask(task).name;
+    if (!doc["tasks"].contains(id) || doc["tasks"][id].value("episodes_done", 0) < episodes)
+      return false;
+  }
+  return true;
+}
+
 std::vector<uint64_t> BenchmarkSeeds(int episodes) {
   MUVLA_CHECK(episodes >= 0, "BenchmarkSeeds: episodes {} < 0", episodes);
   std::vector<uint64_t> seeds(episodes);
@@ -53,8 +71,18 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
   MUVLA_CHECK(config.episodes >= 1, "RunBenchmark: episodes {} < 1", config.episodes);
   nlohmann::json doc;
   const nlohmann::json params = ParamsJson(config.params);
+  MUVLA_CHECK(config.eval_mode == "receding" || config.eval_mode == "chunk",
+              "RunBenchmark: eval_mode must be 'receding' or 'chunk', got '{}'", config.eval_mode);
+  const std::string sha = config.checkpoint.is_object()
+                              ? config.checkpoint.value("weights_sha256", std::string())
+                              : std::string();
   if (!config.out_path.empty() && core::FileExists(config.out_path)) {
-    doc = nlohmann::json::parse(core::ReadFile(config.out_path));
+    try {
+      doc = nlohmann::json::parse(core::ReadFile(config.out_path));
+    } catch (const nlohmann::json::exception& e) {
+      MUVLA_FAIL("{}: cannot resume: not valid JSON ({}); delete the file or choose another --out",
+                 config.out_path, e.what());
+    }
     const auto expect = [&](const char* key, const nlohmann::json& value) {
       MUVLA_CHECK(doc.value(key, nlohmann::json()) == value,
                   "{}: cannot resume: '{}' is {} in the file but {} now; delete the file or "
@@ -62,13 +90,32 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
                   value.dump());
     };
     expect("format", "muvla-eval");
+    const nlohmann::json file_ck = doc.value("checkpoint", nlohmann::json());
+    const std::string file_sha = file_ck.is_object()
+                                     ? file_ck.value("weights_sha256", std::string())
+                                     : std::string();
+    MUVLA_CHECK(file_sha == sha,
+                "{}: cannot resume: the file was written by checkpoint {} (weights SHA-256 {}) but "
+                "this run evaluates {} (weights SHA-256 {}); delete the file or choose another --out",
+                config.out_path, file_ck.is_object() ? file_ck.value("dir", "?") : "none",
+                file_sha.empty() ? "none" : file_sha,
+                config.checkpoint.is_object() ? config.checkpoint.value("dir", "?") : "none",
+                sha.empty() ? "none" : sha);
+    expect("eval_mode", config.eval_mode);
+    expect("chunk", config.chunk);
     expect("policy", policy->name());
     expect("episodes_per_task", config.episodes);
     expect("params", params);
   } else {
     doc["format"] = "muvla-eval";
-    doc["format_version"] = 1;
+    doc["format_version"] = 2;
     doc["policy"] = policy->name();
+    if (!config.condition.empty()) doc["condition"] = config.condition;
+    doc["eval_mode"] = config.eval_mode;
+    doc["chunk"] = config.chunk;
+    doc["checkpoint"] = config.checkpoint;
+    doc["config"] = config.config;
+    doc["run_config"] = config.run_config;
     doc["simulator"] = std::string("MuJoCo ") + mj_versionString();
     doc["seed_base"] = kEvalSeedBase;
     doc["episodes_per_task"] = config.episodes;
@@ -97,7 +144,7 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
         ++done;
       }
     }
-    RolloutConfig rc{task, config.params, config.num_envs};
+    RolloutConfig rc{task, config.params, config.num_envs, config.env_threads};
     int successes = 0, finished = 0;
     RunEpisodes(rc, policy, seeds, {}, [&](const EpisodeRecord& r) {
       nlohmann::json e;

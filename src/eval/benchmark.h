@@ -3,13 +3,18 @@
 //
 // Results JSON (written atomically after every episode, so an interrupted run resumes where it
 // stopped: episodes already in the file are kept and skipped):
-//   { "format": "muvla-eval", "format_version": 1, "policy": "...", "simulator": "MuJoCo 2.2.2",
+//   { "format": "muvla-eval", "format_version": 2, "policy": "...", "simulator": "MuJoCo 2.2.2",
+//     "condition": "muvla-k2",          // table column title; absent: the file stem is used
+//     "eval_mode": "receding" | "chunk", "chunk": N,
+//     "checkpoint": {"path", "dir", "step", "weights_sha256"} | null,
+//     "config": {...the checkpoint's config.json...} | null, "run_config": {...} | null,
 //     "seed_base": 4242424242, "episodes_per_task": N, "params": {...},
 //     "tasks": { "<task>": { "success_rate": x, "episodes_done": n, "mean_length": l,
 //                             "episodes": [ {"i", "seed", "success_once", "length",
 //                                            "first_success", "return", "info": {...}} ] } },
 //     "mean_success_rate": x }
-// Resuming with another policy, episode count or parameters is an Error naming the mismatch.
+// Resuming with another checkpoint (weights SHA-256), eval mode, policy, episode count or
+// parameters is an Error naming the mismatch. Tasks may be added to an existing file.
 #pragma once
 
 #include <cstdint>
@@ -33,9 +38,21 @@ struct BenchmarkConfig {
   int episodes = 50;
   sim::TaskParams params;          // applied to every task
   int num_envs = 1;
+  int env_threads = 0;             // threads stepping the environments (0 = min(num_envs, cores))
   std::string out_path;            // empty: no file, no resume
   bool progress = true;            // progress line on stderr
+  // recorded in the file; checkpoint.weights_sha256, eval_mode and chunk are checked on resume
+  std::string condition;           // "" = not recorded (the table then uses the file stem)
+  std::string eval_mode = "receding";  // "receding" | "chunk"
+  int chunk = 1;                   // actions executed per query
+  nlohmann::json checkpoint;       // null for reference policies
+  nlohmann::json config;           // the checkpoint's resolved config.json, or null
+  nlohmann::json run_config;       // the run directory's run_config.json, or null
 };
+
+// True when the results file at `path` exists and holds `episodes` episodes for every task.
+bool BenchmarkComplete(const std::string& path, const std::vector<std::string>& tasks,
+                       int episodes);
 
 // Runs (or resumes) the benchmark and returns the results document described above.
 nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy);

@@ -1,8 +1,13 @@
 // The rollout loop: runs episodes of one task with a batched Policy over `num_envs` Task
-// instances. Every step, all running environments are answered by one Policy::Act call (so a
-// VLA can batch its forward pass); the environments are then stepped one after another on
-// the calling thread (stepping them on worker threads is a later change confined to this file:
-// Task instances are independent, see sim/task.h).
+// instances. Every step, all running environments are answered by one Policy::Act call on the
+// calling thread (so a VLA batches its forward pass and libtorch's thread-local grad mode and
+// intra-op pool are those of the caller); the environments are then stepped (and reset) in
+// parallel on `env_threads` worker threads. Env slot e is always stepped by worker e % threads,
+// so each Task instance is owned by one thread at a time (sim/task.h). Everything that orders
+// the run (seed assignment, Policy::BeginEpisode, observers, records) happens on the calling
+// thread in slot order, so the records and actions are identical for any env_threads, and
+// identical to num_envs = 1 for policies whose actions do not depend on the batch (reference
+// policies; a VLA up to the float rounding of batched matrix products).
 //
 // Protocol: episode i uses seed seeds[i]; success_once is the headline metric; an episode runs
 // until Task::done() (horizon, or termination for tasks whose success terminates).
@@ -39,11 +44,14 @@ struct RolloutConfig {
   std::string task;           // registry id
   sim::TaskParams params;     // task parameter overrides
   int num_envs = 1;
+  int env_threads = 0;        // threads stepping the environments; 0 = min(num_envs, cores)
 };
 
 // Runs one episode per seed (in order of completion when num_envs > 1) and returns the records
 // sorted by index. `on_step` / `on_episode` may be empty. Errors from tasks or policies
-// propagate (a policy returning the wrong number of actions is an Error).
+// propagate (a policy returning the wrong number of actions is an Error; a task error on a
+// worker thread is rethrown on the calling thread, the lowest env slot's first). Observers run
+// on the calling thread.
 std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* policy,
                                        const std::vector<uint64_t>& seeds,
                                        const StepObserver& on_step = {},

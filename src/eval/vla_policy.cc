@@ -1,8 +1,10 @@
 #include "eval/vla_policy.h"
 
 #include <algorithm>
+#include <filesystem>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "data/augment.h"
 #include "model/inputs.h"
 
@@ -119,6 +121,35 @@ std::vector<core::Action> VlaPolicy::Act(const std::vector<PolicyInput>& inputs)
     q.pop_front();
   }
   return result;
+}
+
+nlohmann::json CheckpointJson(const train::LoadedCheckpoint& checkpoint, const std::string& path) {
+  nlohmann::json j;
+  j["path"] = path;
+  j["dir"] = checkpoint.dir;
+  j["step"] = checkpoint.step;
+  j["weights_sha256"] = checkpoint.weights_sha256;
+  return j;
+}
+
+nlohmann::json CheckpointConfigJson(const train::LoadedCheckpoint& checkpoint) {
+  const std::string file = checkpoint.dir + "/config.json";
+  try {
+    return nlohmann::json::parse(core::ReadFile(file));
+  } catch (const nlohmann::json::exception& e) {
+    MUVLA_FAIL("{}: not valid JSON: {}", file, e.what());
+  }
+}
+
+nlohmann::json CheckpointRunConfigJson(const train::LoadedCheckpoint& checkpoint) {
+  const std::string file =
+      (std::filesystem::path(checkpoint.dir).parent_path() / "run_config.json").string();
+  if (!core::FileExists(file)) return nullptr;
+  try {
+    return nlohmann::json::parse(core::ReadFile(file));
+  } catch (const nlohmann::json::exception& e) {
+    MUVLA_FAIL("{}: not valid JSON: {}", file, e.what());
+  }
 }
 
 }  // namespace muvla::eval

@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "eval/policy.h"
 #include "train/checkpoint.h"
 
@@ -44,5 +46,14 @@ class VlaPolicy final : public Policy {
   std::vector<std::deque<core::Action>> queues_;
   std::vector<std::vector<float>> first_frames_;  // per env, 3×S×S (R3 models)
 };
+
+// What a results file records about a checkpoint (eval/benchmark.h):
+//   {"path": as given, "dir": the resolved checkpoint dir, "step", "weights_sha256"}.
+nlohmann::json CheckpointJson(const train::LoadedCheckpoint& checkpoint, const std::string& path);
+// The checkpoint's resolved config.json as JSON.
+nlohmann::json CheckpointConfigJson(const train::LoadedCheckpoint& checkpoint);
+// The training run's run_config.json (written by `muvla train` into the run directory, the
+// checkpoint's parent), or null when there is none.
+nlohmann::json CheckpointRunConfigJson(const train::LoadedCheckpoint& checkpoint);
 
 }  // namespace muvla::eval

@@ -1,0 +1,194 @@
+#include "eval/table.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <set>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "eval/splits.h"
+
+namespace muvla::eval {
+
+namespace {
+
+constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
+
+std::string CsvField(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
+// Mean of the present values of `rows` per column (NaN where none), with the counts.
+void Average(const std::vector<TableRow>& task_rows, size_t columns, TableRow* out) {
+  out->value.assign(columns, kMissing);
+  out->count.assign(columns, 0);
+  out->expected = int(task_rows.size());
+  for (size_t c = 0; c < columns; ++c) {
+    double sum = 0;
+    int n = 0;
+    for (const TableRow& r : task_rows) {
+      if (std::isnan(r.value[c])) continue;
+      sum += r.value[c];
+      ++n;
+    }
+    out->count[c] = n;
+    if (n > 0) out->value[c] = sum / n;
+  }
+}
+
+}  // namespace
+
+TableColumn LoadTableColumn(const std::string& path) {
+  nlohmann::json doc;
+  try {
+    doc = nlohmann::json::parse(core::ReadFile(path));
+  } catch (const nlohmann::json::exception& e) {
+    MUVLA_FAIL("{}: not a results file: invalid JSON ({})", path, e.what());
+  }
+  MUVLA_CHECK(doc.is_object() && doc.value("format", "") == "muvla-eval",
+              "{}: not a results file: 'format' is not \"muvla-eval\" (write one with `muvla eval "
+              "--out FILE`)", path);
+  MUVLA_CHECK(doc.contains("tasks") && doc["tasks"].is_object(), "{}: results file has no 'tasks'",
+              path);
+  TableColumn col;
+  col.source = path;
+  col.title = doc.value("condition", "");
+  if (col.title.empty()) col.title = std::filesystem::path(path).stem().string();
+  col.episodes = doc.value("episodes_per_task", 0);
+  for (const auto& [task, t] : doc["tasks"].items()) {
+    MUVLA_CHECK(t.is_object() && t.contains("success_rate") && t["success_rate"].is_number(),
+                "{}: task '{}' has no numeric 'success_rate'", path, task);
+    const int done = t.value("episodes_done", 0);
+    if (done == 0) continue;  // nothing measured yet: a missing cell, not 0
+    col.sr[task] = t["success_rate"].get<double>();
+    col.episodes_done[task] = done;
+  }
+  return col;
+}
+
+std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns) {
+  MUVLA_CHECK(columns != nullptr && !columns->empty(), "BuildTable: no results files");
+  const size_t n = columns->size();
+  std::map<std::string, int> seen;
+  for (TableColumn& c : *columns) {
+    const int k = ++seen[c.title];
+    if (k > 1) c.title += fmt::format(" #{}", k);
+  }
+  auto task_row = [&](const std::string& split, const std::string& task) {
+    TableRow r;
+    r.kind = TableRow::kTask;
+    r.split = split;
+    r.label = DisplayName(task);
+    r.value.assign(n, kMissing);
+    for (size_t c = 0; c < n; ++c) {
+      auto it = (*columns)[c].sr.find(task);
+      if (it != (*columns)[c].sr.end()) r.value[c] = it->second;
+    }
+    return r;
+  };
+
+  std::vector<TableRow> rows, all_tasks;
+  std::set<std::string> in_split;
+  for (const TableSplit& s : TableSplits()) {
+    rows.push_back({TableRow::kGroupTitle, s.id, s.title, {}, {}, 0});
+    std::vector<TableRow> group;
+    for (const std::string& task : s.tasks) {
+      in_split.insert(task);
+      group.push_back(task_row(s.id, task));
+    }
+    rows.insert(rows.end(), group.begin(), group.end());
+    all_tasks.insert(all_tasks.end(), group.begin(), group.end());
+    TableRow avg;
+    avg.kind = TableRow::kAverage;
+    avg.split = s.id;
+    avg.label = fmt::format("Average ({} envs)", s.tasks.size());
+    Average(group, n, &avg);
+    rows.push_back(avg);
+  }
+  TableRow overall;
+  overall.kind = TableRow::kOverall;
+  overall.split = "all";
+  overall.label = fmt::format("Avg. over {} environments", all_tasks.size());
+  Average(all_tasks, n, &overall);
+  rows.push_back(overall);
+
+  // tasks of no split, in first-seen order over the columns
+  std::vector<std::string> other;
+  for (const TableColumn& c : *columns) {
+    for (const auto& [task, sr] : c.sr) {
+      if (in_split.count(task) || !SplitOfTask(task).empty()) continue;
+      if (std::find(other.begin(), other.end(), task) == other.end()) other.push_back(task);
+    }
+  }
+  if (!other.empty()) {
+    rows.push_back({TableRow::kGroupTitle, "other", "Other tasks (not in the paper's table)", {},
+                    {}, 0});
+    for (const std::string& task : other) rows.push_back(task_row("other", task));
+  }
+  return rows;
+}
+
+std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
+                                const std::vector<TableRow>& rows) {
+  std::string out = "| Environment |";
+  for (const TableColumn& c : columns) out += " " + c.title + " |";
+  out += "\n|---|";
+  for (size_t c = 0; c < columns.size(); ++c) out += "---:|";
+  out += "\n";
+  for (const TableRow& r : rows) {
+    if (r.kind == TableRow::kGroupTitle) {
+      out += "| *" + r.label + "* |";
+      for (size_t c = 0; c < columns.size(); ++c) out += " |";
+      out += "\n";
+      continue;
+    }
+    const bool bold = r.kind != TableRow::kTask;
+    out += bold ? "| **" + r.label + "** |" : "| " + r.label + " |";
+    for (size_t c = 0; c < columns.size(); ++c) {
+      std::string cell = "–";
+      if (!std::isnan(r.value[c])) {
+        cell = fmt::format("{:.2f}", r.value[c]);
+        if (bold) {
+          cell = "**" + cell + "**";
+          if (r.count[c] < r.expected) cell += fmt::format(" ({}/{})", r.count[c], r.expected);
+        }
+      }
+      out += " " + cell + " |";
+    }
+    out += "\n";
+  }
+  out += "\n";
+  for (const TableColumn& c : columns) {
+    out += fmt::format("- {}: {} ({} episodes per task)\n", c.title, c.source, c.episodes);
+  }
+  return out;
+}
+
+std::string FormatTableCsv(const std::vector<TableColumn>& columns,
+                           const std::vector<TableRow>& rows) {
+  std::string out = "split,kind,environment";
+  for (const TableColumn& c : columns) out += "," + CsvField(c.title);
+  out += "\n";
+  for (const TableRow& r : rows) {
+    if (r.kind == TableRow::kGroupTitle) continue;
+    const char* kind = r.kind == TableRow::kTask ? "task"
+                       : r.kind == TableRow::kAverage ? "average" : "overall";
+    out += r.split + "," + kind + "," + CsvField(r.label);
+    for (size_t c = 0; c < columns.size(); ++c) {
+      out += ",";
+      if (!std::isnan(r.value[c])) out += fmt::format("{:.4f}", r.value[c]);
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+}  // namespace muvla::eval

@@ -1,0 +1,51 @@
+// Table 1 of the paper from results files: rows = environments grouped by split (training /
+// held-out matched / held-out novel, eval/splits.h) with a group average after each group and
+// the average over all environments at the end; columns = conditions, one per results file.
+//
+// A column's title is the file's "condition" (the training run's name, written by `muvla eval`)
+// or, when absent, the file stem. A cell is the task's success rate; a task the file lacks is
+// missing ("–" in Markdown, an empty field in CSV). A group average is the mean over the group's
+// environments; when a column lacks some of them it is the mean over those present, marked
+// "(n/N)" in Markdown (in CSV the empty task cells above it show it). Tasks that belong to no split
+// (e.g. DelayedCue3-v0) are listed in an extra "Other tasks" group that is not in the overall
+// average. Torch-free.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+namespace muvla::eval {
+
+struct TableColumn {
+  std::string title;                        // condition name
+  std::string source;                       // results file
+  int episodes = 0;                         // episodes_per_task
+  std::map<std::string, double> sr;         // task id -> success rate
+  std::map<std::string, int> episodes_done; // task id -> episodes in the file
+};
+
+// Reads a results JSON (format "muvla-eval"); errors name the file and what is wrong.
+TableColumn LoadTableColumn(const std::string& path);
+
+struct TableRow {
+  enum Kind { kGroupTitle, kTask, kAverage, kOverall } kind = kTask;
+  std::string split;                // "train" | "matched" | "novel" | "other" | "all"
+  std::string label;                // display name, group title or "Average (5 envs)"
+  std::vector<double> value;        // per column; NaN = missing
+  std::vector<int> count;           // averages: environments present per column
+  int expected = 1;                 // averages: environments in the group
+};
+
+// The table's rows (paper layout). Column titles that repeat get " #2", " #3" appended.
+std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns);
+
+// Markdown: a pipe table (values with 2 decimals as in the paper) and a list of the sources.
+std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
+                                const std::vector<TableRow>& rows);
+// CSV: header "split,kind,environment,<title>..." (kind: task | average | overall; group title
+// rows are left out); values with 4 decimals; missing = "". Fields are quoted when needed.
+std::string FormatTableCsv(const std::vector<TableColumn>& columns,
+                           const std::vector<TableRow>& rows);
+
+}  // namespace muvla::eval
