@@ -9,6 +9,7 @@
 #include "sim/tasks/remember_color/remember_color.h"
 #include "sim/tasks/remember_shape/remember_shape.h"
 #include "sim/tasks/remember_shape_and_color/remember_shape_and_color.h"
+#include "sim/tasks/shell_game/shell_game.h"
 
 namespace muvla::sim {
 
@@ -17,6 +18,7 @@ const std::vector<TaskEntry>& Registry() {
       // procedural tasks (no MuJoCo): exercise the whole pipeline in seconds
       {"DelayedCue3-v0", "DelayedCue", &MakeDelayedCue<3>},
       {"DelayedCue5-v0", "DelayedCue", &MakeDelayedCue<5>},
+      {"DelayedCueShuffled3-v0", "DelayedCue", &MakeDelayedCue<3, true>},
       // MIKASA-Robo-VLA object-memory tasks (spec §7-§9)
       {"RememberColor3-VLA-v0", "RememberColor", &MakeRememberColor<3>},
       {"RememberColor5-VLA-v0", "RememberColor", &MakeRememberColor<5>},
@@ -27,6 +29,10 @@ const std::vector<TaskEntry>& Registry() {
       {"RememberShapeAndColor3x2-VLA-v0", "RememberShapeAndColor", &MakeRememberShapeAndColor<3, 2>},
       {"RememberShapeAndColor3x3-VLA-v0", "RememberShapeAndColor", &MakeRememberShapeAndColor<3, 3>},
       {"RememberShapeAndColor5x3-VLA-v0", "RememberShapeAndColor", &MakeRememberShapeAndColor<3, 5>},
+      // MIKASA-Robo-VLA spatial-memory tasks (spec §2-§6)
+      {"ShellGameTouch-VLA-v0", "ShellGame", &MakeShellGame<ShellGameMode::kTouch>},
+      {"ShellGamePush-VLA-v0", "ShellGame", &MakeShellGame<ShellGameMode::kPush>},
+      {"ShellGamePick-VLA-v0", "ShellGame", &MakeShellGame<ShellGameMode::kPick>},
   };
   return kTasks;
 }

@@ -154,9 +154,15 @@ constexpr const char* kActuators = R"(  <actuator>
 
 std::string Num(double v) { return fmt::format("{:.6g}", v); }
 
-std::string GeomXml(const GeomSpec& g, const std::string& rgba) {
+std::string GeomXml(const GeomSpec& g, std::string rgba) {
+  if (g.rgb[0] >= 0) {
+    rgba = fmt::format("{} {} {} 1", Num(g.rgb[0]), Num(g.rgb[1]), Num(g.rgb[2]));
+  }
   std::string s = fmt::format(R"(<geom class="object" type="{}" size="{} {} {}" rgba="{}")",
                               g.type, Num(g.size[0]), Num(g.size[1]), Num(g.size[2]), rgba);
+  if (g.group >= 0) s += fmt::format(R"( group="{}")", g.group);
+  if (g.visual_only) s += R"( contype="0" conaffinity="0" mass="0")";
+  if (g.friction >= 0) s += fmt::format(R"( friction="{} 0.005 0.0001")", Num(g.friction));
   if (g.use_fromto) {
     s += fmt::format(R"( fromto="{} {} {} {} {} {}")", Num(g.fromto[0]), Num(g.fromto[1]),
                      Num(g.fromto[2]), Num(g.fromto[3]), Num(g.fromto[4]), Num(g.fromto[5]));
@@ -184,8 +190,14 @@ std::string BuildTabletopXml(const std::vector<SceneObject>& objects) {
     const SceneObject& o = objects[k];
     const auto park = ParkingPosition(int(k));
     const std::string rgba = fmt::format("{} {} {} 1", Num(o.rgb[0]), Num(o.rgb[1]), Num(o.rgb[2]));
-    xml += fmt::format("    <body name=\"obj{}\" pos=\"{} {} {}\">\n      <freejoint name=\"obj{}_free\"/>\n",
-                       k, Num(park[0]), Num(park[1]), Num(park[2]), k);
+    if (o.mocap) {
+      xml += fmt::format("    <body name=\"obj{}\" mocap=\"true\" pos=\"{} {} {}\">\n", k,
+                         Num(park[0]), Num(park[1]), Num(park[2]));
+    } else {
+      xml += fmt::format(
+          "    <body name=\"obj{}\" pos=\"{} {} {}\">\n      <freejoint name=\"obj{}_free\"/>\n", k,
+          Num(park[0]), Num(park[1]), Num(park[2]), k);
+    }
     for (const GeomSpec& g : o.geoms) xml += "      " + GeomXml(g, rgba) + "\n";
     xml += "    </body>\n";
   }

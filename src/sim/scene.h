@@ -12,7 +12,8 @@
 //   - timestep 0.01 (100 Hz), 5 substeps per 20 Hz control step (driven by the Task);
 //   - offscreen buffer 128×128; no shadows (a hidden object must never cast one).
 //
-// Objects: each SceneObject becomes one free body "obj<k>" made of primitive geoms. Its
+// Objects: each SceneObject becomes one free body "obj<k>" made of primitive geoms (or a mocap
+// body "obj<k>" when SceneObject::mocap). Its
 // default pose (qpos0) is its parking pose far above the scene (ParkingPosition), outside
 // every camera's frustum (zfar 100 m) and away from every other body, so "hidden" needs no
 // change to the shared mjModel.
@@ -34,11 +35,19 @@ struct GeomSpec {
   std::array<double, 4> quat{1, 0, 0, 0};  // (w, x, y, z)
   bool use_fromto = false;                 // cylinders/capsules given by two end points
   std::array<double, 6> fromto{0, 0, 0, 0, 0, 0};
+  // Optional per-geom settings (defaults leave the MJCF text unchanged):
+  std::array<double, 3> rgb{-1, -1, -1};   // 0..1; negative = the object's colour
+  int group = -1;                          // geom group; 3 = hidden from the sensor cameras
+  bool visual_only = false;                // contype = conaffinity = 0, no mass
+  double friction = -1;                    // sliding friction; negative = world default 0.3
 };
 
 struct SceneObject {
   std::vector<GeomSpec> geoms;
   std::array<double, 3> rgb{1, 1, 1};  // 0..1
+  // A mocap body (kinematic, no joint, moved through mjData::mocap_pos/quat) instead of a
+  // free body: used for flat targets and markers. Its parking pose is also its body pos.
+  bool mocap = false;
 };
 
 // Where hidden object k is parked (its qpos0): z = 1000 m, 1 m apart in x.

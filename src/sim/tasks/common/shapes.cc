@@ -43,6 +43,22 @@ void Arc(std::vector<GeomSpec>* out, double cx, double radius, double tube, int 
 
 }  // namespace
 
+std::vector<GeomSpec> RingTarget(double radius, const std::array<double, 3>& a,
+                                 const std::array<double, 3>& b, int group) {
+  std::vector<GeomSpec> rings;
+  for (int i = 0; i < 5; ++i) {
+    GeomSpec g;
+    g.type = "cylinder";
+    g.size = {radius * (5 - i) / 5.0, 0.0001, 0};
+    g.pos = {0, 0, 0.0001 + 0.0002 * i};
+    g.rgb = i % 2 == 0 ? a : b;
+    g.group = group;
+    g.visual_only = true;
+    rings.push_back(g);
+  }
+  return rings;
+}
+
 const char* ShapeName(Shape shape) {
   static const char* kNames[kNumShapes] = {"cube",  "sphere",   "cylinder", "cross",   "torus",
                                            "star",  "pyramide", "t_shape",  "crescent"};

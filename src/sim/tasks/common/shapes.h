@@ -21,6 +21,13 @@ std::vector<GeomSpec> ShapeGeoms(Shape shape);
 // Lowest z of the shape's geoms in the object frame (e.g. -0.02 for the cube).
 double ShapeLowestZ(Shape shape);
 
+// A flat 5-ring target (ManiSkill build_red_white_target): ring i (0 = outermost) has radius
+// radius·(5 - i)/5 and colour `a` for even i, `b` (white) for odd i. Visual-only thin
+// cylinders stacked 0.2 mm apart (no z-fighting), the lowest 0.1 mm above the body origin.
+// `group` 3 hides the target from the sensor cameras (spec §1.7).
+std::vector<GeomSpec> RingTarget(double radius, const std::array<double, 3>& a,
+                                 const std::array<double, 3>& b, int group = -1);
+
 struct Colour {
   const char* name;
   std::array<int, 3> rgb;  // 0-255

@@ -14,8 +14,8 @@ constexpr double kStepSize = 0.25;      // agent displacement per unit action
 constexpr double kSuccessRadius = 0.1;
 constexpr double kStaticMove = 0.02;
 constexpr double kRowY = 0.5;
-constexpr double kSquareHalf = 0.09;    // candidate half-size (world units)
-constexpr double kCueHalf = 0.16;
+constexpr double kSquareHalf = 0.14;    // candidate half-size (world units)
+constexpr double kCueHalf = 0.25;
 constexpr double kAgentRadius = 0.06;
 
 // The RememberColor palette (mikasa-tasks.md §7), RGB 0-255.
@@ -36,6 +36,7 @@ class DelayedCueTask final : public Task {
     MUVLA_CHECK(n_ >= 2 && n_ <= int(kPalette.size()),
                 "DelayedCue: num_candidates must be in [2, {}], got {}", kPalette.size(), n_);
     size_ = int(spec_.params.at("image_size"));
+    shuffle_ = spec_.params.at("shuffle") != 0.0;
     MUVLA_CHECK(size_ >= 8 && size_ <= 512, "DelayedCue: image_size must be in [8, 512], got {}",
                 size_);
   }
@@ -53,7 +54,10 @@ class DelayedCueTask final : public Task {
     cue_steps_ = fixed_cue > 0 ? fixed_cue : c;
     empty_steps_ = fixed_empty > 0 ? fixed_empty : e;
     for (int i = 0; i < n_; ++i) colour_of_slot_[i] = i;
-    for (int i = n_ - 1; i > 0; --i) std::swap(colour_of_slot_[i], colour_of_slot_[rng.UniformInt(0, i)]);
+    for (int i = n_ - 1; i > 0; --i) {
+      const int j = int(rng.UniformInt(0, i));  // drawn either way: same stream for both layouts
+      if (shuffle_) std::swap(colour_of_slot_[i], colour_of_slot_[j]);
+    }
     target_colour_ = int(rng.UniformInt(0, n_ - 1));
     if (cue_variant >= 0) target_colour_ = (target_colour_ + 1 + cue_variant % (n_ - 1)) % n_;
     for (int i = 0; i < n_; ++i)
@@ -166,6 +170,7 @@ class DelayedCueTask final : public Task {
 
   TaskSpec spec_;
   int n_ = 3, size_ = 32;
+  bool shuffle_ = false;
   int cue_steps_ = 1, empty_steps_ = 1, target_colour_ = 0, target_slot_ = 0, t_ = 0;
   std::array<int, 9> colour_of_slot_{};
   double x_ = 0, y_ = 0, last_move_ = 0;
@@ -174,16 +179,19 @@ class DelayedCueTask final : public Task {
 
 }  // namespace
 
-std::unique_ptr<Task> MakeDelayedCueTask(int num_candidates, const TaskParams& overrides) {
+std::unique_ptr<Task> MakeDelayedCueTask(int num_candidates, bool shuffle,
+                                         const TaskParams& overrides) {
   TaskSpec spec;
-  spec.name = "DelayedCue" + std::to_string(num_candidates) + "-v0";
+  spec.name = std::string(shuffle ? "DelayedCueShuffled" : "DelayedCue") +
+              std::to_string(num_candidates) + "-v0";
   spec.family = "DelayedCue";
   spec.instruction = "Observe the square's color, wait, then go to the square of the same color.";
   spec.params = {{"num_candidates", num_candidates},
                  {"cue_steps", 0},
                  {"empty_steps", 0},
                  {"image_size", 32},
-                 {"horizon", 25}};
+                 {"horizon", 25},
+                 {"shuffle", shuffle ? 1 : 0}};
   for (const auto& [key, value] : overrides) {
     std::string valid;
     for (const auto& [k, v] : spec.params) valid += (valid.empty() ? "" : ", ") + k;

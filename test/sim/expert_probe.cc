@@ -1,0 +1,42 @@
+// expert_probe TASK [EPISODES] [FIRST_SEED] [key=value ...]: success_once of the scripted
+// expert without rendering, with the failing seeds (a tuning tool; `muvla eval --policy expert`
+// is the measurement of record).
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "sim/task.h"
+#include "sim/task_util.h"
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: expert_probe TASK [EPISODES] [FIRST_SEED] [key=value ...]\n");
+    return 2;
+  }
+  const int episodes = argc > 2 ? std::atoi(argv[2]) : 100;
+  const unsigned long long first = argc > 3 ? std::strtoull(argv[3], nullptr, 10) : 4242424242ULL;
+  std::vector<std::string> kv = {"render=0"};
+  for (int i = 4; i < argc; ++i) kv.push_back(argv[i]);
+  auto task = muvla::sim::MakeTask(argv[1], muvla::sim::ParseTaskParams(kv));
+  int ok = 0;
+  double len = 0;
+  std::string failed;
+  for (int i = 0; i < episodes; ++i) {
+    task->Reset(first + i);
+    int first_success = -1;
+    while (!task->done()) {
+      const auto r = task->Step(task->ExpertAction());
+      if (r.success && first_success < 0) first_success = task->elapsed_steps();
+    }
+    len += first_success;
+    if (task->success_once()) {
+      ++ok;
+    } else {
+      failed += " " + std::to_string(first + i);
+    }
+  }
+  std::printf("%s: %d/%d (mean first success step %.1f) failed:%s\n", argv[1], ok, episodes,
+              len / episodes, failed.c_str());
+  return 0;
+}
