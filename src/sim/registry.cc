@@ -9,6 +9,7 @@
 #include "sim/tasks/remember_color/remember_color.h"
 #include "sim/tasks/remember_shape/remember_shape.h"
 #include "sim/tasks/remember_shape_and_color/remember_shape_and_color.h"
+#include "sim/tasks/intercept/intercept.h"
 #include "sim/tasks/shell_game/shell_game.h"
 
 namespace muvla::sim {
@@ -33,6 +34,12 @@ const std::vector<TaskEntry>& Registry() {
       {"ShellGameTouch-VLA-v0", "ShellGame", &MakeShellGame<ShellGameMode::kTouch>},
       {"ShellGamePush-VLA-v0", "ShellGame", &MakeShellGame<ShellGameMode::kPush>},
       {"ShellGamePick-VLA-v0", "ShellGame", &MakeShellGame<ShellGameMode::kPick>},
+      {"InterceptSlow-VLA-v0", "Intercept", &MakeIntercept<BallSpeed::kSlow>},
+      {"InterceptMedium-VLA-v0", "Intercept", &MakeIntercept<BallSpeed::kMedium>},
+      {"InterceptFast-VLA-v0", "Intercept", &MakeIntercept<BallSpeed::kFast>},
+      {"InterceptGrabSlow-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kSlow>},
+      {"InterceptGrabMedium-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kMedium>},
+      {"InterceptGrabFast-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kFast>},
   };
   return kTasks;
 }

@@ -161,7 +161,7 @@ std::string GeomXml(const GeomSpec& g, std::string rgba) {
   std::string s = fmt::format(R"(<geom class="object" type="{}" size="{} {} {}" rgba="{}")",
                               g.type, Num(g.size[0]), Num(g.size[1]), Num(g.size[2]), rgba);
   if (g.group >= 0) s += fmt::format(R"( group="{}")", g.group);
-  if (g.visual_only) s += R"( contype="0" conaffinity="0" mass="0")";
+  if (g.visual_only) s += R"( contype="0" conaffinity="0")";
   if (g.friction >= 0) s += fmt::format(R"( friction="{} 0.005 0.0001")", Num(g.friction));
   if (g.use_fromto) {
     s += fmt::format(R"( fromto="{} {} {} {} {} {}")", Num(g.fromto[0]), Num(g.fromto[1]),

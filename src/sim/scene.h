@@ -38,7 +38,7 @@ struct GeomSpec {
   // Optional per-geom settings (defaults leave the MJCF text unchanged):
   std::array<double, 3> rgb{-1, -1, -1};   // 0..1; negative = the object's colour
   int group = -1;                          // geom group; 3 = hidden from the sensor cameras
-  bool visual_only = false;                // contype = conaffinity = 0, no mass
+  bool visual_only = false;                // contype = conaffinity = 0 (for mocap bodies)
   double friction = -1;                    // sliding friction; negative = world default 0.3
 };
 

@@ -1,0 +1,187 @@
+#include "sim/tasks/intercept/intercept.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "core/error.h"
+#include "sim/tasks/common/expert_util.h"
+#include "sim/tasks/common/shapes.h"
+#include "sim/tasks/common/tabletop_task.h"
+
+namespace muvla::sim {
+
+namespace {
+
+constexpr double kBallRadius = 0.02;
+constexpr double kTargetRadius = 0.1;
+constexpr double kSuccessDistance = 0.1;
+constexpr double kGraspForce = 0.5;   // N per finger pad
+constexpr double kPadHalf = 0.01;     // finger pad half-extent along the hand x axis
+constexpr double kPaddleZ = 0.02;     // TCP height of the paddle / grasp (pad tips 11 mm up)
+constexpr int kHorizon = 60;
+constexpr uint64_t kStreamScene = 1;
+enum Object { kBall = 0, kTarget = 1 };
+
+const char* SpeedName(BallSpeed s) {
+  return s == BallSpeed::kSlow ? "Slow" : s == BallSpeed::kMedium ? "Medium" : "Fast";
+}
+
+class InterceptTask final : public TabletopTask {
+ public:
+  InterceptTask(BallSpeed speed, bool grab, const TaskParams& overrides)
+      : TabletopTask(std::string(grab ? "InterceptGrab" : "Intercept") + SpeedName(speed) +
+                         "-VLA-v0",
+                     grab ? "InterceptGrab" : "Intercept",
+                     grab ? "Intercept the rolling ball and grasp it to stop it."
+                          : "Intercept the rolling ball by moving to its path and deflecting it "
+                            "toward the target.",
+                     kHorizon, /*success_terminates=*/false,
+                     {{"v_min", 0.25 + 0.25 * int(speed)}, {"v_max", 0.5 + 0.25 * int(speed)}},
+                     overrides),
+        grab_(grab) {
+    v_min_ = Param("v_min");
+    v_max_ = Param("v_max");
+    MUVLA_CHECK(0 < v_min_ && v_min_ <= v_max_, "{}: need 0 < v_min <= v_max", spec_.name);
+    std::vector<SceneObject> objects;
+    SceneObject ball;
+    GeomSpec sphere;
+    sphere.type = "sphere";
+    sphere.size = {kBallRadius, 0, 0};
+    ball.geoms = {sphere};
+    ball.rgb = {1, 0, 0};
+    objects.push_back(ball);
+    if (!grab_) {
+      SceneObject target;
+      target.geoms = RingTarget(kTargetRadius, {194 / 255.0, 19 / 255.0, 22 / 255.0}, {1, 1, 1});
+      target.mocap = true;
+      objects.push_back(target);
+    }
+    Init(objects);
+    Reset(0);
+  }
+
+  std::string phase() const override { return "act"; }
+  std::map<std::string, double> episode_info() const override {
+    return {{"ball_x0", ball0_[0]}, {"ball_y0", ball0_[1]}, {"ball_vx0", vel0_[0]},
+            {"ball_vy0", vel0_[1]}, {"target_x", target_[0]}, {"target_y", target_[1]}};
+  }
+  core::Action ExpertAction() override;
+
+ protected:
+  void ResetEpisode(uint64_t seed, int /*forced_cue*/) override {
+    core::Rng rng(core::DeriveSeed(seed, kStreamScene));
+    ball0_ = {rng.Uniform(-0.35, -0.05), rng.Uniform(-0.9, -0.65), grab_ ? 0.02 : 0.04};
+    vel0_ = {rng.Uniform(0, 0.05), rng.Uniform(v_min_, v_max_), 0};
+    target_ = {ball0_[0] + 0.2, rng.Uniform(-0.2, 0.2), 0.001};
+    SetFreePose(kBall, ball0_, {1, 0, 0, 0}, vel0_);
+    if (!grab_) SetMocapPose(kTarget, target_);
+    expert_ = {};
+  }
+
+  bool Evaluate(const core::Action& /*applied*/, float* reward) override {
+    const auto b = ObjectPos(kBall);
+    const TcpPose tcp = Tcp();
+    const double d_tcp = std::sqrt((b[0] - tcp.pos[0]) * (b[0] - tcp.pos[0]) +
+                                   (b[1] - tcp.pos[1]) * (b[1] - tcp.pos[1]) +
+                                   (b[2] - tcp.pos[2]) * (b[2] - tcp.pos[2]));
+    if (grab_) {
+      const bool grasped = IsGrasping(object(kBall).body, kGraspForce);
+      *reward = float((10 * (1 - std::tanh(3 * d_tcp)) + 200.0 * grasped) / 300.0);
+      return grasped && ArmStatic();
+    }
+    const double d_goal = std::hypot(b[0] - target_[0], b[1] - target_[1]);
+    *reward = float(5 * (1 - std::tanh(d_goal)) / 30.0);
+    return d_goal < kSuccessDistance;
+  }
+
+ private:
+  struct ExpertState {
+    bool planned = false;
+    int stage = 0;
+    int hold = 0;
+    std::array<double, 3> paddle{0, 0, 0};  // TCP parking point on the ball's path
+    std::array<double, 4> quat{1, 0, 0, 0};  // hand orientation with the jaw along `wall`
+  };
+
+  bool grab_;
+  double v_min_ = 0.25, v_max_ = 0.5;
+  std::array<double, 3> ball0_{0, 0, 0}, vel0_{0, 0, 0}, target_{0, 0, 0};
+  ExpertState expert_;
+};
+
+// Scripted expert (privileged: ball position and velocity).
+//   Plan (once, at t = 2, after the drop): the meeting line y_m = max(-0.55, y + 0.8 s · v_y)
+//   (reachable, and late enough for the arm to be there first); the ball's x there by linear
+//   prediction. The closed gripper is a paddle (2 cm × 3.2 cm) whose long face runs along the
+//   jaw axis.
+//   Intercept: the jaw runs along the line from the meeting point to the target centre, so the
+//     ball (restitution 0) loses its normal velocity and rolls along the face toward the
+//     target; the paddle parks 3 cm beyond the ball's centre line on the far side of that face.
+//   InterceptGrab: the jaw runs along x and the paddle stops the ball; then the gripper opens,
+//     the TCP moves onto the ball's centre (fingers straddle it along x), closes, holds still.
+core::Action InterceptTask::ExpertAction() {
+  core::Action a{};
+  if (done()) return a;
+  const TcpPose tcp = Tcp();
+  const auto b = ObjectPos(kBall);
+  const auto v = ObjectLinVel(kBall);
+  ExpertState& e = expert_;
+  if (!e.planned) {
+    if (t_ < 2) {
+      a[6] = -1;
+      return a;
+    }
+    const double vy = std::max(0.05, v[1]);
+    const double y_m = std::max(-0.55, b[1] + 0.8 * vy);
+    const double x_m = b[0] + v[0] * (y_m - b[1]) / vy;
+    std::array<double, 2> wall{1, 0};
+    if (!grab_) {
+      const double dx = target_[0] - x_m, dy = target_[1] - y_m;
+      const double n = std::hypot(dx, dy);
+      wall = {dx / n, dy / n};
+    }
+    // face normal toward the incoming ball (negative y component); the paddle sits behind it
+    std::array<double, 2> normal{-wall[1], wall[0]};
+    if (normal[1] > 0) normal = {-normal[0], -normal[1]};
+    const double back = kPadHalf + kBallRadius;
+    e.paddle = {x_m - normal[0] * back, y_m - normal[1] * back, kPaddleZ};
+    // jaw (hand y axis) along `wall`, choosing the symmetric option nearest the current yaw
+    const mjtNum* hx = data()->xmat + 9 * panda().hand_body;
+    double err = WrapAngle(std::atan2(wall[1], wall[0]) - std::atan2(hx[4], hx[1]));
+    if (err > M_PI / 2) err -= M_PI;
+    if (err < -M_PI / 2) err += M_PI;
+    const mjtNum zaxis[3] = {0, 0, 1};
+    mjtNum rz[4], q[4];
+    mju_axisAngle2Quat(rz, zaxis, err);
+    mju_mulQuat(q, rz, tcp.quat.data());
+    e.quat = {q[0], q[1], q[2], q[3]};
+    e.planned = true;
+  }
+  a[6] = -1;
+  if (e.stage == 0) {  // park on the path, then wait
+    SetPosition(&a, FunnelGoal(tcp.pos, e.paddle, 1.0, 0.10), tcp.pos, 1.0);
+    const double speed = std::hypot(v[0], v[1]);
+    const double near = std::hypot(b[0] - tcp.pos[0], b[1] - tcp.pos[1]);
+    if (grab_ && speed < 0.03 && near < 0.07 && b[2] < 0.03) e.stage = 1;
+  } else if (e.stage == 1) {  // open in place
+    a[6] = 1;
+    if (++e.hold >= 2) e.stage = 2;
+  } else if (e.stage == 2) {  // straddle the ball
+    a[6] = 1;
+    const std::array<double, 3> on{b[0], b[1], kPaddleZ};
+    SetPosition(&a, on, tcp.pos, 1.0, 0.5);
+    if (std::hypot(b[0] - tcp.pos[0], b[1] - tcp.pos[1]) < 0.004) e.stage = 3;
+  } else {  // close and hold still
+    a[6] = -1;
+  }
+  SetRotation(&a, tcp.quat, e.quat);
+  return a;
+}
+
+}  // namespace
+
+std::unique_ptr<Task> MakeInterceptTask(BallSpeed speed, bool grab, const TaskParams& overrides) {
+  return std::make_unique<InterceptTask>(speed, grab, overrides);
+}
+
+}  // namespace muvla::sim
