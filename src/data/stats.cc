@@ -129,7 +129,13 @@ void NormStats::UnnormalizeAction(const float* in, float* out) const {
   CheckDims(action, core::kActionDim, "action");
   for (int d = 0; d < core::kActionDim; ++d) {
     const DimStats& s = action;
-    out[d] = s.mask[d] ? 0.5f * (in[d] + 1.0f) * (s.q99[d] - s.q01[d] + 1e-8f) + s.q01[d] : in[d];
+    // a constant dimension was normalised to 0: restore its constant (OFT would return 0,
+    // which turns e.g. an always-open raw gripper into a half-closed one)
+    if (s.min[d] == s.max[d]) {
+      out[d] = s.min[d];
+    } else {
+      out[d] = s.mask[d] ? 0.5f * (in[d] + 1.0f) * (s.q99[d] - s.q01[d] + 1e-8f) + s.q01[d] : in[d];
+    }
   }
 }
 

@@ -2,7 +2,8 @@
 // interpolation), plus min, max, mean, std, computed jointly over every transition of a pool
 // of datasets. Normalise: x̂ = clip(2(x − q01)/(q99 − q01 + 1e-8) − 1, −1, 1) on masked dims,
 // 0 where min == max, raw elsewhere. Un-normalise: x = 0.5(x̂ + 1)(q99 − q01 + 1e-8) + q01 on
-// masked dims (no clip). Saved as JSON next to every checkpoint.
+// masked dims (no clip); a constant dimension (min == max) un-normalises to its constant.
+// Saved as JSON next to every checkpoint.
 #pragma once
 
 #include <cstdint>

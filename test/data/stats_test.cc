@@ -146,3 +146,25 @@ TEST(StatsTest, JsonRoundTripAndErrors) {
 
 }  // namespace
 }  // namespace muvla::data
+
+namespace muvla::data {
+namespace {
+
+TEST(StatsTest, ConstantUnmaskedDimensionRoundTrips) {
+  // an always-open raw gripper (mask false, min == max = 1): normalised to 0 (OFT), restored
+  // to its constant on the way back
+  std::vector<std::vector<float>> rows;
+  for (int i = 0; i < 10; ++i) rows.push_back({float(i), 0, 0, 0, 0, 0, 1.0f});
+  NormStats s;
+  s.action = ComputeDimStats(rows, {true, true, true, true, true, true, false});
+  s.proprio = s.action;
+  float a[7] = {3, 0, 0, 0, 0, 0, 1.0f}, n[7], back[7];
+  s.NormalizeAction(a, n);
+  EXPECT_EQ(n[6], 0.0f);
+  s.UnnormalizeAction(n, back);
+  EXPECT_EQ(back[6], 1.0f);
+  EXPECT_NEAR(back[0], 3.0f, 1e-5);
+}
+
+}  // namespace
+}  // namespace muvla::data
