@@ -110,6 +110,51 @@ TEST(BenchmarkTest, WritesIncrementallyAndResumes) {
   EXPECT_THROW(RunBenchmark(config, &zero), core::Error);
 }
 
+TEST(BenchmarkTest, ResumeAgainstAnotherCheckpointIsRefused) {
+  const std::string out = TempDir("bench_ck") + "/results.json";
+  ZeroPolicy zero;
+  BenchmarkConfig config;
+  config.tasks = {"DelayedCue3-v0"};
+  config.episodes = 2;
+  config.out_path = out;
+  config.progress = false;
+  config.condition = "muvla-k2";
+  config.checkpoint = {{"path", "runs/a"}, {"dir", "runs/a/step-10"}, {"step", 10},
+                       {"weights_sha256", "aaaa"}};
+  config.config = {{"model", {{"width", 32}}}};
+  const nlohmann::json doc = RunBenchmark(config, &zero);
+  EXPECT_EQ(doc["condition"], "muvla-k2");
+  EXPECT_EQ(doc["checkpoint"]["weights_sha256"], "aaaa");
+  EXPECT_EQ(doc["eval_mode"], "receding");
+  EXPECT_EQ(doc["config"]["model"]["width"], 32);
+  EXPECT_EQ(doc["format_version"], 2);
+  // the same checkpoint resumes (nothing left to run)
+  EXPECT_NO_THROW(RunBenchmark(config, &zero));
+  // another checkpoint (same policy name, other weights) is refused with both hashes named
+  config.checkpoint["weights_sha256"] = "bbbb";
+  try {
+    RunBenchmark(config, &zero);
+    FAIL() << "resume against another checkpoint accepted";
+  } catch (const core::Error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("aaaa"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("bbbb"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("cannot resume"), std::string::npos) << msg;
+  }
+  // as is another eval mode, and a reference policy against a checkpoint's file
+  config.checkpoint["weights_sha256"] = "aaaa";
+  config.eval_mode = "chunk";
+  config.chunk = 8;
+  EXPECT_THROW(RunBenchmark(config, &zero), core::Error);
+  config.eval_mode = "receding";
+  config.chunk = 1;
+  config.checkpoint = nullptr;
+  EXPECT_THROW(RunBenchmark(config, &zero), core::Error);
+  EXPECT_TRUE(BenchmarkComplete(out, {"DelayedCue3-v0"}, 2));
+  EXPECT_FALSE(BenchmarkComplete(out, {"DelayedCue3-v0"}, 3));
+  EXPECT_FALSE(BenchmarkComplete(out, {"DelayedCue5-v0"}, 2));
+}
+
 TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
   const std::string dir = TempDir("collect");
   CollectConfig config;

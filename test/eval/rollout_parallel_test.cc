@@ -1,0 +1,196 @@
+// Parallel evaluation is exact: environments stepped on worker threads (num_envs = 8) give the
+// same episodes (success, length, first success, return, info), the same action sequences and
+// the same observations as one environment stepped sequentially (num_envs = 1), for the
+// reference policies on DelayedCue and a MuJoCo task, and for a tiny trained VLA checkpoint.
+#include <filesystem>
+#include <functional>
+
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include "core/error.h"
+#include "core/files.h"
+#include "data/dataset.h"
+#include "eval/benchmark.h"
+#include "eval/policies.h"
+#include "eval/rollout.h"
+#include "eval/vla_policy.h"
+#include "synthetic_episodes.h"
+#include "train/checkpoint.h"
+#include "train/trainer.h"
+
+namespace muvla::eval {
+namespace {
+
+struct Trace {
+  std::vector<EpisodeRecord> records;
+  std::vector<std::vector<core::Action>> actions;  // per episode index
+  std::vector<std::vector<size_t>> frames;         // per episode index: hash of o_t's pixels
+};
+
+size_t HashObservation(const core::Observation& obs) {
+  size_t h = 1469598103934665603ULL;
+  for (const auto& [name, img] : obs.cameras) {
+    for (uint8_t p : img.pixels) h = (h ^ p) * 1099511628211ULL;
+  }
+  for (float v : obs.proprio) h = (h ^ std::hash<float>()(v)) * 1099511628211ULL;
+  return h;
+}
+
+Trace Run(const std::string& task, const sim::TaskParams& params, Policy* policy,
+          const std::vector<uint64_t>& seeds, int num_envs, int env_threads) {
+  Trace t;
+  t.actions.resize(seeds.size());
+  t.frames.resize(seeds.size());
+  std::vector<std::vector<core::Action>> cur_actions(size_t(num_envs));
+  std::vector<std::vector<size_t>> cur_frames(size_t(num_envs));
+  int last_env = -1;
+  RolloutConfig rc{task, params, num_envs, env_threads};
+  t.records = RunEpisodes(
+      rc, policy, seeds,
+      [&](int env, const core::Observation& obs, const core::Action& a, const sim::StepResult&) {
+        cur_actions[size_t(env)].push_back(a);
+        cur_frames[size_t(env)].push_back(HashObservation(obs));
+        last_env = env;
+      },
+      [&](const EpisodeRecord& r) {  // called right after the episode's last step
+        t.actions[size_t(r.index)] = std::move(cur_actions[size_t(last_env)]);
+        t.frames[size_t(r.index)] = std::move(cur_frames[size_t(last_env)]);
+        cur_actions[size_t(last_env)].clear();
+        cur_frames[size_t(last_env)].clear();
+      });
+  return t;
+}
+
+void ExpectSame(const Trace& a, const Trace& b, const std::string& what) {
+  ASSERT_EQ(a.records.size(), b.records.size()) << what;
+  for (size_t i = 0; i < a.records.size(); ++i) {
+    const EpisodeRecord &x = a.records[i], &y = b.records[i];
+    EXPECT_EQ(x.index, y.index) << what << " episode " << i;
+    EXPECT_EQ(x.seed, y.seed) << what << " episode " << i;
+    EXPECT_EQ(x.success_once, y.success_once) << what << " episode " << i;
+    EXPECT_EQ(x.length, y.length) << what << " episode " << i;
+    EXPECT_EQ(x.first_success, y.first_success) << what << " episode " << i;
+    EXPECT_EQ(x.episode_return, y.episode_return) << what << " episode " << i;
+    EXPECT_EQ(x.info, y.info) << what << " episode " << i;
+    ASSERT_EQ(a.actions[i].size(), b.actions[i].size()) << what << " episode " << i;
+    for (size_t s = 0; s < a.actions[i].size(); ++s)
+      EXPECT_EQ(a.actions[i][s], b.actions[i][s]) << what << " episode " << i << " step " << s;
+    EXPECT_EQ(a.frames[i], b.frames[i]) << what << " episode " << i << " observations";
+  }
+}
+
+std::vector<uint64_t> Seeds(int n) {
+  std::vector<uint64_t> s;
+  for (int i = 0; i < n; ++i) s.push_back(4242424242ULL + uint64_t(i));
+  return s;
+}
+
+TEST(ParallelRolloutTest, ReferencePoliciesOnDelayedCueMatchSequential) {
+  const auto seeds = Seeds(20);
+  for (const char* name : {"expert", "random", "zero"}) {
+    auto p1 = MakeReferencePolicy(name, 7);
+    auto p8 = MakeReferencePolicy(name, 7);
+    const Trace seq = Run("DelayedCue3-v0", {}, p1.get(), seeds, 1, 1);
+    const Trace par = Run("DelayedCue3-v0", {}, p8.get(), seeds, 8, 8);
+    ExpectSame(seq, par, name);
+    const Trace odd = Run("DelayedCue3-v0", {}, p8.get(), seeds, 7, 3);  // envs % threads != 0
+    ExpectSame(seq, odd, std::string(name) + " 7 envs / 3 threads");
+  }
+}
+
+TEST(ParallelRolloutTest, MujocoTaskWithRenderingMatchesSequential) {
+  // OSMesa contexts are made current by whichever worker steps the task
+  const auto seeds = Seeds(4);
+  RandomPolicy a(3), b(3);
+  const Trace seq = Run("RememberColor3-VLA-v0", {}, &a, seeds, 1, 1);
+  const Trace par = Run("RememberColor3-VLA-v0", {}, &b, seeds, 4, 4);
+  ExpectSame(seq, par, "RememberColor3 random");
+}
+
+TEST(ParallelRolloutTest, TaskErrorsOnWorkersReachTheCaller) {
+  class NanPolicy : public Policy {
+   public:
+    std::string name() const override { return "nan"; }
+    void Reset(int) override {}
+    void BeginEpisode(int) override {}
+    std::vector<core::Action> Act(const std::vector<PolicyInput>& in) override {
+      std::vector<core::Action> out(in.size());
+      for (auto& a : out) a[0] = std::nanf("");
+      return out;
+    }
+  } nan_policy;
+  EXPECT_THROW(RunEpisodes({"DelayedCue3-v0", {}, 4, 4}, &nan_policy, Seeds(4)), core::Error);
+}
+
+TEST(ParallelRolloutTest, BenchmarkFileIsIdenticalForAnyNumEnvs) {
+  auto run = [](int num_envs, int threads) {
+    RandomPolicy p(11);
+    BenchmarkConfig c;
+    c.tasks = {"DelayedCue3-v0", "DelayedCue5-v0"};
+    c.episodes = 12;
+    c.num_envs = num_envs;
+    c.env_threads = threads;
+    c.progress = false;
+    return RunBenchmark(c, &p)["tasks"];
+  };
+  EXPECT_EQ(run(1, 1), run(8, 8));
+}
+
+// A VLA trained for two steps on in-memory DelayedCue episodes, saved and loaded as eval uses it.
+std::shared_ptr<train::LoadedCheckpoint> TinyCheckpoint(const std::string& out) {
+  model::ModelConfig c;
+  c.image_size = 16;
+  c.patch_size = 8;
+  c.vit_width = 16;
+  c.vit_layers = 1;
+  c.vit_heads = 2;
+  c.vit_mlp = 32;
+  c.width = 32;
+  c.layers = 2;
+  c.heads = 2;
+  c.mlp_hidden = 64;
+  c.vocab_size = 64;
+  c.memory_tokens = 2;
+  train::TrainConfig t;
+  t.batch = 4;
+  t.tbptt_k = 2;
+  t.steps = 2;
+  t.warmup_steps = 1;
+  t.log_every = 100;
+  t.out = out;
+  auto pool = data::EpisodePool::FromEpisodes(train::DelayedCueEpisodes(8, 100));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  std::vector<std::string> texts;
+  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
+  const model::Tokenizer tokenizer = model::Tokenizer::Build(texts, 64);
+  {
+    train::Trainer trainer(c, t, pool, stats, tokenizer);
+    trainer.Run();
+  }
+  return std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(out));
+}
+
+TEST(ParallelRolloutTest, TinyVlaMatchesSequential) {
+  torch::manual_seed(0);
+  const std::string out = ::testing::TempDir() + "/muvla_parallel_vla_" + std::to_string(getpid());
+  std::filesystem::remove_all(out);
+  auto ck = TinyCheckpoint(out);
+  const auto seeds = Seeds(8);
+  const sim::TaskParams params = {{"image_size", 16}};
+  for (int chunk : {1, 4}) {
+    VlaPolicy seq_policy(ck, {chunk}), par_policy(ck, {chunk}), one_thread(ck, {chunk});
+    const Trace seq = Run("DelayedCue3-v0", params, &seq_policy, seeds, 1, 1);
+    const Trace par = Run("DelayedCue3-v0", params, &par_policy, seeds, 8, 8);
+    const Trace batched = Run("DelayedCue3-v0", params, &one_thread, seeds, 8, 1);
+    const std::string what = "vla chunk " + std::to_string(chunk);
+    ExpectSame(batched, par, what + ": 8 envs threaded vs 8 envs on one thread");
+    ExpectSame(seq, par, what + ": 8 envs threaded vs 1 env sequential");
+  }
+  std::filesystem::remove_all(out);
+}
+
+}  // namespace
+}  // namespace muvla::eval

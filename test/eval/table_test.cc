@@ -1,0 +1,134 @@
+// muvla table: fabricated results files -> the Table 1 layout, compared with golden Markdown and
+// CSV (test/eval/testdata/table_golden.{md,csv}; regenerate with MUVLA_UPDATE_GOLDEN=1 and
+// review the diff).
+#include "eval/table.h"
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/files.h"
+
+namespace muvla::eval {
+namespace {
+
+std::string TempDir(const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "/muvla_table_test_" + name;
+  std::filesystem::remove_all(dir);
+  core::MakeDirs(dir);
+  return dir;
+}
+
+// A results file with the given success rates (episodes_done = 10 each).
+std::string WriteResults(const std::string& path, const std::string& condition,
+                         const std::map<std::string, double>& sr) {
+  nlohmann::json doc;
+  doc["format"] = "muvla-eval";
+  doc["format_version"] = 2;
+  if (!condition.empty()) doc["condition"] = condition;
+  doc["episodes_per_task"] = 10;
+  doc["tasks"] = nlohmann::json::object();
+  for (const auto& [task, v] : sr) {
+    doc["tasks"][task]["success_rate"] = v;
+    doc["tasks"][task]["episodes_done"] = 10;
+    doc["tasks"][task]["episodes"] = nlohmann::json::array();
+  }
+  core::WriteFileAtomic(path, doc.dump(2));
+  return path;
+}
+
+std::vector<TableColumn> FabricatedColumns(const std::string& dir) {
+  // R2: every training task, two matched tasks; muvla-k2: all training tasks and one novel
+  // task; the third file has no condition (titled by its stem) and a task of no split
+  std::vector<std::string> files = {
+      WriteResults(dir + "/r2.json", "oft-episodic",
+                   {{"ShellGamePush-VLA-v0", 0.9}, {"InterceptMedium-VLA-v0", 0.4},
+                    {"TakeItBack-VLA-v0", 0.8}, {"RememberColor5-VLA-v0", 0.1},
+                    {"RememberShapeAndColor3x3-VLA-v0", 0.2}, {"RememberColor3-VLA-v0", 0.3},
+                    {"RememberColor9-VLA-v0", 0.0}}),
+      WriteResults(dir + "/k2.json", "muvla-k2",
+                   {{"ShellGamePush-VLA-v0", 0.95}, {"InterceptMedium-VLA-v0", 0.45},
+                    {"TakeItBack-VLA-v0", 1.0}, {"RememberColor5-VLA-v0", 0.9},
+                    {"RememberShapeAndColor3x3-VLA-v0", 0.85}, {"RememberShape3-VLA-v0", 0.35}}),
+      WriteResults(dir + "/expert-run.json", "",
+                   {{"RememberColor5-VLA-v0", 1.0}, {"DelayedCue3-v0", 1.0}}),
+  };
+  std::vector<TableColumn> columns;
+  for (const auto& f : files) columns.push_back(LoadTableColumn(f));
+  return columns;
+}
+
+void CheckGolden(const std::string& name, const std::string& actual) {
+  const std::string path = std::string(MUVLA_SOURCE_DIR) + "/test/eval/testdata/" + name;
+  if (std::getenv("MUVLA_UPDATE_GOLDEN")) {
+    core::WriteFileAtomic(path, actual);
+    return;
+  }
+  ASSERT_TRUE(core::FileExists(path)) << path << " missing; run with MUVLA_UPDATE_GOLDEN=1";
+  EXPECT_EQ(actual, core::ReadFile(path)) << "differs from " << path;
+}
+
+TEST(TableTest, MatchesGoldenMarkdownAndCsv) {
+  const std::string dir = TempDir("golden");
+  std::vector<TableColumn> columns = FabricatedColumns(dir);
+  const std::vector<TableRow> rows = BuildTable(&columns);
+  // sources are temp paths: keep the golden files independent of them
+  for (TableColumn& c : columns) c.source = std::filesystem::path(c.source).filename().string();
+  CheckGolden("table_golden.md", FormatTableMarkdown(columns, rows));
+  CheckGolden("table_golden.csv", FormatTableCsv(columns, rows));
+}
+
+TEST(TableTest, AveragesAndMissingCells) {
+  const std::string dir = TempDir("avg");
+  std::vector<TableColumn> columns = FabricatedColumns(dir);
+  const std::vector<TableRow> rows = BuildTable(&columns);
+  EXPECT_EQ(columns[2].title, "expert-run");  // file stem without a condition
+  auto find = [&](const std::string& label) -> const TableRow& {
+    for (const TableRow& r : rows)
+      if (r.label == label) return r;
+    ADD_FAILURE() << "no row " << label;
+    return rows.front();
+  };
+  const TableRow& train = find("Average (5 envs)");
+  EXPECT_NEAR(train.value[0], 0.48, 1e-12);
+  EXPECT_NEAR(train.value[1], 0.83, 1e-12);
+  EXPECT_EQ(train.count[0], 5);
+  EXPECT_EQ(train.count[2], 1);  // partial: the expert file has only RememberColor5
+  const TableRow& matched = find("Average (11 envs)");
+  EXPECT_NEAR(matched.value[0], 0.15, 1e-12);
+  EXPECT_TRUE(std::isnan(matched.value[1]));
+  const TableRow& overall = find("Avg. over 23 environments");
+  EXPECT_NEAR(overall.value[1], (0.95 + 0.45 + 1.0 + 0.9 + 0.85 + 0.35) / 6, 1e-12);
+  EXPECT_EQ(overall.expected, 23);
+  // the DelayedCue task sits in the extra group, outside the overall average
+  EXPECT_EQ(find("DelayedCue3").split, "other");
+  EXPECT_EQ(overall.count[2], 1);
+}
+
+TEST(TableTest, DuplicateTitlesAreNumbered) {
+  const std::string dir = TempDir("dup");
+  std::vector<TableColumn> columns = {
+      LoadTableColumn(WriteResults(dir + "/a.json", "k2", {{"TakeItBack-VLA-v0", 1.0}})),
+      LoadTableColumn(WriteResults(dir + "/b.json", "k2", {{"TakeItBack-VLA-v0", 0.5}}))};
+  BuildTable(&columns);
+  EXPECT_EQ(columns[0].title, "k2");
+  EXPECT_EQ(columns[1].title, "k2 #2");
+}
+
+TEST(TableTest, RejectsFilesThatAreNotResults) {
+  const std::string dir = TempDir("bad");
+  core::WriteFileAtomic(dir + "/x.json", "{\"format\": \"muvla-checkpoint\"}");
+  core::WriteFileAtomic(dir + "/y.json", "not json");
+  EXPECT_THROW(LoadTableColumn(dir + "/x.json"), core::Error);
+  EXPECT_THROW(LoadTableColumn(dir + "/y.json"), core::Error);
+  EXPECT_THROW(LoadTableColumn(dir + "/absent.json"), core::Error);
+  std::vector<TableColumn> none;
+  EXPECT_THROW(BuildTable(&none), core::Error);
+}
+
+}  // namespace
+}  // namespace muvla::eval
