@@ -11,6 +11,7 @@
 #include "sim/tasks/remember_shape_and_color/remember_shape_and_color.h"
 #include "sim/tasks/intercept/intercept.h"
 #include "sim/tasks/shell_game/shell_game.h"
+#include "sim/tasks/take_it_back/take_it_back.h"
 
 namespace muvla::sim {
 
@@ -40,6 +41,7 @@ const std::vector<TaskEntry>& Registry() {
       {"InterceptGrabSlow-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kSlow>},
       {"InterceptGrabMedium-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kMedium>},
       {"InterceptGrabFast-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kFast>},
+      {"TakeItBack-VLA-v0", "TakeItBack", &MakeTakeItBack},
   };
   return kTasks;
 }

@@ -26,7 +26,14 @@ int main(int argc, char** argv) {
     task->Reset(first + i);
     int first_success = -1;
     while (!task->done()) {
-      const auto r = task->Step(task->ExpertAction());
+      const auto act = task->ExpertAction();
+      const auto r = task->Step(act);
+      if (std::getenv("PROBE_TRACE") && i == 0) {
+        const auto& p = r.observation.proprio;
+        std::printf("t=%2d %-6s s=%d tcp=(%+.3f %+.3f %+.3f) yaw=%+.2f g=%.3f a=(%+.2f %+.2f %+.2f %+.2f %+.2f %+.2f %+.2f)\n",
+                    task->elapsed_steps(), r.observation.phase.c_str(), int(r.success), p[0], p[1],
+                    p[2], p[5], p[6], act[0], act[1], act[2], act[3], act[4], act[5], act[6]);
+      }
       if (r.success && first_success < 0) first_success = task->elapsed_steps();
     }
     len += first_success;
