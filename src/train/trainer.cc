@@ -84,7 +84,7 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
 
 Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& config,
                  std::shared_ptr<const data::EpisodePool> pool, const data::NormStats& stats,
-                 const model::Tokenizer& tokenizer)
+                 const model::Tokenizer& tokenizer, std::unique_ptr<DataParallel> dp)
     : model_config_(model_config),
       config_(config),
       pool_(std::move(pool)),
@@ -113,12 +113,19 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   opt.betas({config_.beta1, config_.beta2}).eps(config_.adam_eps).weight_decay(config_.weight_decay);
   optimizer_ = std::make_unique<torch::optim::AdamW>(trainable_, opt);
   rule_ = MakeWriteRule(config_.write_rule, config_.tbptt_k, config_.ema_alpha);
+  dp_ = dp ? std::move(dp) : DataParallel::FromEnvironment();
+  if (dp_) {
+    std::vector<torch::Tensor> state;
+    for (auto& [name, t] : model::NamedState(*model_)) state.push_back(t);
+    dp_->Broadcast(state);
+    LOG_INF("data parallel: rank {} of {}", dp_->rank(), dp_->world());
+  }
 
   data::LoaderOptions lo;
   lo.batch = config_.batch;
   lo.chunk = model_config_.chunk;
   lo.seed = config_.seed;
-  lo.rank = 0;
+  lo.rank = rank();
   lo.image.out_size = model_config_.image_size;
   lo.augment = config_.augment;
   lo.first_frame = model_config_.first_frame;
@@ -160,6 +167,14 @@ StepMetrics Trainer::TrainStep() {
     acc.backward();
     memory_ = memory_.detach();
   }
+  if (dp_) {
+    std::vector<torch::Tensor> grads;
+    for (auto& p : trainable_) {
+      if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
+      grads.push_back(p.grad());
+    }
+    dp_->AllReduceMean(grads);
+  }
   if (config_.grad_clip > 0) {
     m.grad_norm = torch::nn::utils::clip_grad_norm_(trainable_, config_.grad_clip);
   } else {
@@ -182,8 +197,10 @@ StepMetrics Trainer::TrainStep() {
 void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&)>& on_step) {
   core::MakeDirs(config_.out);
   const int64_t end = max_steps > 0 ? std::min(config_.steps, step_ + max_steps) : config_.steps;
-  std::ofstream metrics(config_.out + "/metrics.jsonl", std::ios::app);
-  core::Progress progress("train", end);
+  const bool lead = rank() == 0;  // rank 0 alone writes metrics and shows progress
+  std::ofstream metrics;
+  if (lead) metrics.open(config_.out + "/metrics.jsonl", std::ios::app);
+  core::Progress progress(world() > 1 ? "train[rank 0]" : "train", end);
   double loss_window = 0;
   int64_t n_window = 0;
   while (step_ < end) {
@@ -198,8 +215,8 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
     j["grad_norm"] = m.grad_norm;
     j["lr"] = m.lr;
     j["seconds"] = m.seconds;
-    metrics << j.dump() << "\n";
-    if (m.step % config_.log_every == 0 || m.step == end) {
+    if (lead) metrics << j.dump() << "\n";
+    if (lead && (m.step % config_.log_every == 0 || m.step == end)) {
       metrics.flush();
       std::string phases;
       for (const auto& [p, v] : m.loss_by_phase) phases += fmt::format(" {} {:.4f}", p, v);
@@ -213,7 +230,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
     if (config_.checkpoint_every > 0 && m.step % config_.checkpoint_every == 0 && m.step != end)
       SaveCheckpoint();
   }
-  progress.Finish();
+  if (lead) progress.Finish();
   SaveCheckpoint();
 }
 
@@ -233,6 +250,16 @@ std::string Trainer::SaveCheckpoint() {
   core::MakeDirs(config_.out);
   const std::string name = fmt::format("step-{:06d}", step_);
   const std::string final_dir = config_.out + "/" + name;
+  if (dp_) {
+    // every rank hands rank 0 its loader state; rank 0 alone writes the checkpoint
+    const std::string mine = fmt::format("{}/.{}.loader-rank{}", config_.out, name, rank());
+    core::WriteFileAtomic(mine, loader_->SaveState());
+    dp_->Barrier();
+    if (rank() != 0) {
+      dp_->Barrier();
+      return final_dir;
+    }
+  }
   const std::string tmp = final_dir + ".tmp." + std::to_string(getpid());
   fs::remove_all(tmp);
   core::MakeDirs(tmp);
@@ -273,10 +300,14 @@ std::string Trainer::SaveCheckpoint() {
   core::WriteFileAtomic(tmp + "/config.json", config.dump(2));
   core::WriteFileAtomic(tmp + "/stats.json", stats_.ToJson());
   core::WriteFileAtomic(tmp + "/tokenizer.json", tokenizer_.ToJson());
+  for (int r = 0; dp_ && r < world(); ++r)
+    fs::rename(fmt::format("{}/.{}.loader-rank{}", config_.out, name, r),
+               fmt::format("{}/loader_rank{}.txt", tmp, r));
 
   fs::remove_all(final_dir);
   fs::rename(tmp, final_dir);
   core::WriteFileAtomic(config_.out + "/latest", name + "\n");
+  if (dp_) dp_->Barrier();
   LOG_INF("checkpoint {}", final_dir);
   return final_dir;
 }
@@ -311,7 +342,9 @@ void Trainer::Resume(const std::string& path) {
   memory_ = mem.to(memory_.options());
   nlohmann::json trainer = ReadJson(dir + "/trainer.json");
   step_ = trainer.at("step").get<int64_t>();
-  loader_->LoadState(trainer.at("loader_state").get<std::string>());
+  const std::string rank_state = fmt::format("{}/loader_rank{}.txt", dir, rank());
+  loader_->LoadState(core::FileExists(rank_state) ? core::ReadFile(rank_state)
+                                                  : trainer.at("loader_state").get<std::string>());
   LOG_INF("resumed from {} at step {}", dir, step_);
 }
 

@@ -20,6 +20,7 @@
 #include "data/dataset.h"
 #include "model/tokenizer.h"
 #include "model/vla.h"
+#include "train/distributed.h"
 #include "train/train_config.h"
 #include "train/write_rule.h"
 
@@ -67,9 +68,10 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
 
 class Trainer {
  public:
+  // Data parallel when `dp` is given, or when WORLD_SIZE > 1 in the environment.
   Trainer(const model::ModelConfig& model_config, const TrainConfig& config,
           std::shared_ptr<const data::EpisodePool> pool, const data::NormStats& stats,
-          const model::Tokenizer& tokenizer);
+          const model::Tokenizer& tokenizer, std::unique_ptr<DataParallel> dp = nullptr);
 
   // Runs optimizer steps until `config.steps` (or `max_steps` more when > 0). Calls
   // `on_step` after each. Writes metrics.jsonl and checkpoints under config.out.
@@ -86,6 +88,8 @@ class Trainer {
   int64_t step() const { return step_; }
   const TrainConfig& config() const { return config_; }
   torch::Tensor memory() const { return memory_; }
+  int rank() const { return dp_ ? dp_->rank() : 0; }
+  int world() const { return dp_ ? dp_->world() : 1; }
 
  private:
   model::ModelConfig model_config_;
@@ -95,6 +99,7 @@ class Trainer {
   model::Tokenizer tokenizer_;
   torch::Device device_;
   model::Vla model_{nullptr};
+  std::unique_ptr<DataParallel> dp_;  // null for one process
   std::unique_ptr<WriteRule> rule_;
   std::unique_ptr<data::Loader> loader_;
   std::unique_ptr<torch::optim::AdamW> optimizer_;
