@@ -1,13 +1,19 @@
-// muvla eval --policy expert|random|zero --task NAME [--task ...] --episodes N [--out FILE]
-// muvla eval --checkpoint RUN_OR_CKPT [--chunk N] --task NAME ...: a trained VLA (receding
-// horizon by default; --chunk N executes N actions open-loop per query).
-// success rates under the benchmark protocol (episode i seeded 4242424242 + i, success_once).
-// With --out the results JSON is written after every episode and an interrupted run resumes.
+// muvla eval --policy expert|random|zero --tasks train|matched|novel|all|NAME,NAME... --episodes N
+//            [--out FILE]
+// muvla eval --checkpoint RUN_OR_CKPT [--chunk N] --tasks ...: a trained VLA (receding horizon by
+// default; --chunk N executes N actions open-loop per query).
+// Success rates under the benchmark protocol (episode i seeded 4242424242 + i, success_once).
+// --task NAME is the repeatable single-task form of --tasks. Environments step in parallel
+// threads (--env-threads) and the policy answers all --num-envs of them in one batched call.
+// With --out the results JSON is written after every episode and an interrupted run resumes
+// (refused when the checkpoint's weights, the eval mode, the policy or the episode count differ).
 #include <cstdio>
 
 #include "cli/commands.h"
+#include "core/error.h"
 #include "eval/benchmark.h"
 #include "eval/policies.h"
+#include "eval/splits.h"
 #include "eval/vla_policy.h"
 #include "sim/task_util.h"
 
@@ -17,20 +23,34 @@ namespace {
 
 struct EvalArgs {
   std::string policy = "expert";
-  std::vector<std::string> tasks;
+  std::vector<std::string> tasks;      // --tasks
+  std::vector<std::string> task_list;  // --task (repeatable)
   int episodes = 50;
   std::string out;
   int num_envs = 1;
+  int env_threads = 0;
   uint64_t policy_seed = 0;
   std::vector<std::string> params;
   bool json = false;
   std::string checkpoint;
+  std::string condition;
   int chunk = 1;
   int threads = 0;
 };
 
 void RunEval(const EvalArgs& args) {
   if (args.threads > 0) torch::set_num_threads(args.threads);
+  eval::BenchmarkConfig config;
+  std::vector<std::string> task_args = args.tasks;
+  task_args.insert(task_args.end(), args.task_list.begin(), args.task_list.end());
+  config.tasks = eval::ResolveTaskList(task_args);
+  config.episodes = args.episodes;
+  config.out_path = args.out;
+  config.num_envs = args.num_envs;
+  config.env_threads = args.env_threads;
+  config.params = sim::ParseTaskParams(args.params);
+  config.condition = args.condition;
+
   std::unique_ptr<eval::Policy> policy;
   std::string policy_name = args.policy;
   if (!args.checkpoint.empty()) {
@@ -39,15 +59,18 @@ void RunEval(const EvalArgs& args) {
     options.chunk_exec = args.chunk;
     policy = std::make_unique<eval::VlaPolicy>(ck, options);
     policy_name = ck->dir;
+    config.checkpoint = eval::CheckpointJson(*ck, args.checkpoint);
+    config.config = eval::CheckpointConfigJson(*ck);
+    config.run_config = eval::CheckpointRunConfigJson(*ck);
+    if (config.condition.empty() && config.run_config.is_object())
+      config.condition = config.run_config.value("name", "");
+    config.eval_mode = args.chunk > 1 ? "chunk" : "receding";
+    config.chunk = args.chunk;
   } else {
+    MUVLA_CHECK(args.chunk == 1, "--chunk {} needs --checkpoint (reference policies act every step)",
+                args.chunk);
     policy = eval::MakeReferencePolicy(args.policy, args.policy_seed);
   }
-  eval::BenchmarkConfig config;
-  config.tasks = args.tasks;
-  config.episodes = args.episodes;
-  config.out_path = args.out;
-  config.num_envs = args.num_envs;
-  config.params = sim::ParseTaskParams(args.params);
   const nlohmann::json doc = eval::RunBenchmark(config, policy.get());
   if (args.json) {
     std::printf("%s\n", doc.dump(2).c_str());
@@ -68,10 +91,16 @@ void AddEvalCommand(CLI::App& app) {
   auto args = std::make_shared<EvalArgs>();
   CLI::App* cmd = app.add_subcommand("eval", "Benchmark a policy (reference or trained VLA) on tasks");
   cmd->add_option("--policy", args->policy, "expert | random | zero")->capture_default_str();
-  cmd->add_option("--task", args->tasks, "Task id (repeatable)")->required();
+  CLI::Option* tasks = cmd->add_option(
+      "--tasks", args->tasks,
+      "Split (train | matched | novel | all) or comma list of task ids and splits");
+  CLI::Option* task = cmd->add_option("--task", args->task_list, "Task id (repeatable)");
   cmd->add_option("--episodes", args->episodes, "Episodes per task")->capture_default_str();
   cmd->add_option("--out", args->out, "Results JSON (written incrementally, resumable)");
   cmd->add_option("--num-envs", args->num_envs, "Environments answered per policy call")
+      ->capture_default_str();
+  cmd->add_option("--env-threads", args->env_threads,
+                  "Threads stepping the environments (0 = min(num-envs, cores))")
       ->capture_default_str();
   cmd->add_option("--policy-seed", args->policy_seed, "Seed of the random policy")
       ->capture_default_str();
@@ -79,10 +108,16 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_flag("--json", args->json, "Print the whole results document");
   cmd->add_option("--checkpoint", args->checkpoint,
                   "Evaluate a trained VLA (checkpoint dir or run dir with 'latest')");
+  cmd->add_option("--condition", args->condition,
+                  "Column title for `muvla table` (default: the training run's name)");
   cmd->add_option("--chunk", args->chunk,
                   "VLA: actions executed per query (1 = receding horizon)")->capture_default_str();
   cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward");
-  cmd->callback([args] { RunEval(*args); });
+  cmd->callback([args, tasks, task] {
+    if (tasks->count() == 0 && task->count() == 0)
+      throw CLI::RequiredError("--tasks or --task");
+    RunEval(*args);
+  });
 }
 
 }  // namespace muvla::cli

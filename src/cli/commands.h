@@ -11,5 +11,7 @@ void AddRenderCommand(CLI::App& app);
 void AddCollectCommand(CLI::App& app);
 void AddEvalCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
+void AddTableCommand(CLI::App& app);
+void AddReproduceCommand(CLI::App& app);
 
 }  // namespace muvla::cli

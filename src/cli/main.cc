@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   muvla::cli::AddCollectCommand(app);
   muvla::cli::AddEvalCommand(app);
   muvla::cli::AddTrainCommand(app);
+  muvla::cli::AddTableCommand(app);
+  muvla::cli::AddReproduceCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,395 @@
+// muvla reproduce --preset quick|full|FILE.toml --out DIR [--conditions a,b] [--steps N]
+//                 [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST] [--set k=v]
+//                 [--plan]
+// The paper's pipeline at our scale, in stages, each skipped when already finished:
+//   1. collect  scripted-expert demonstrations per task  -> DIR/data/<task>/ep_<seed>.safetensors
+//               (resumes per episode; a finished task leaves DIR/stages/collect-<task>.json)
+//   2. train    one run per condition, `muvla train --config <config_dir>/<cond>.toml
+//               --out DIR/runs/<cond> --resume` in-process (cli/train_runner.h), its [train] data
+//               pointed at DIR/data/<task> (each data entry's last path component is the task id;
+//               a run file without data trains on every collected task); finished when the
+//               latest checkpoint reached train.steps
+//   3. eval     per condition -> DIR/results/<cond>.json (the benchmark protocol, resumable)
+//   4. table    DIR/table.md and DIR/table.csv from every results file; the Markdown is printed
+// One progress line per stage on stdout ("[reproduce 3/8] train muvla-k2 ... done in 12m3s").
+//
+// Preset file (configs/presets/<name>.toml; paths relative to the preset file):
+//   [collect] tasks = ["train"]  episodes = 24  seed = 0  min_length = 10
+//   [collect.episodes_per_task] "RememberColor5-VLA-v0" = 40       (optional, per task)
+//   [train]   conditions = [...]  config_dir = ".."  set = ["train.steps=300", ...]  threads = 2
+//   [conditions.<name>] set = [...]  chunk = 8  config = "file.toml"  (all optional)
+//   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 2  threads = 2
+// Command-line overrides win over the preset; --set applies to every condition's run file.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+
+#include <nlohmann/json.hpp>
+#include <torch/torch.h>
+
+#include "cli/commands.h"
+#include "cli/run_config.h"
+#include "cli/train_runner.h"
+#include "core/config.h"
+#include "core/error.h"
+#include "core/files.h"
+#include "core/progress.h"
+#include "eval/benchmark.h"
+#include "eval/collect.h"
+#include "eval/splits.h"
+#include "eval/table.h"
+#include "eval/vla_policy.h"
+#include "train/checkpoint.h"
+
+namespace muvla::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ReproduceArgs {
+  std::string preset = "quick";
+  std::string out;
+  std::vector<std::string> conditions;  // comma lists allowed
+  int64_t steps = 0;
+  int episodes = 0;
+  int collect_episodes = 0;
+  std::vector<std::string> eval_tasks;
+  std::vector<std::string> set;
+  bool plan = false;
+};
+
+struct Condition {
+  std::string name;
+  std::string config;             // run file
+  std::vector<std::string> set;   // preset + condition + command-line overrides
+  int chunk = 1;
+};
+
+struct Preset {
+  std::string source;
+  std::vector<std::string> collect_tasks;
+  std::map<std::string, int> collect_episodes;  // per task
+  uint64_t collect_seed = 0;
+  int collect_min_length = 10;
+  std::vector<Condition> conditions;
+  int train_threads = 0;
+  std::vector<std::string> eval_tasks;
+  int eval_episodes = 100;
+  int eval_num_envs = 8;
+  int eval_env_threads = 0;
+  int eval_threads = 0;
+};
+
+std::vector<std::string> SplitCommaList(const std::vector<std::string>& args) {
+  std::vector<std::string> out;
+  for (const std::string& a : args) {
+    size_t start = 0;
+    while (start <= a.size()) {
+      const size_t comma = a.find(',', start);
+      const std::string part = a.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      if (!part.empty()) out.push_back(part);
+      if (comma == std::string::npos) break;
+      start = comma + 1;
+    }
+  }
+  return out;
+}
+
+std::string PresetPath(const std::string& preset) {
+  if (core::FileExists(preset)) return preset;
+  const std::string path = "configs/presets/" + preset + ".toml";
+  if (core::FileExists(path)) return path;
+  MUVLA_FAIL("preset '{}' not found: neither a file nor {} (run from the repository root; "
+             "presets: quick, full)", preset, path);
+}
+
+Preset LoadPreset(const ReproduceArgs& args) {
+  Preset p;
+  p.source = PresetPath(args.preset);
+  const core::Config cfg = core::Config::Load(p.source);
+  const fs::path base = fs::path(p.source).parent_path();
+  cfg.GetString("preset.description", "");
+
+  p.collect_tasks = eval::ResolveTaskList(cfg.GetStrings("collect.tasks", {"train"}));
+  const int episodes = int(cfg.GetInt("collect.episodes", 50));
+  for (const std::string& t : p.collect_tasks) {
+    p.collect_episodes[t] = int(cfg.GetInt("collect.episodes_per_task." + t, episodes));
+    if (args.collect_episodes > 0) p.collect_episodes[t] = args.collect_episodes;
+  }
+  p.collect_seed = uint64_t(cfg.GetInt("collect.seed", 0));
+  p.collect_min_length = int(cfg.GetInt("collect.min_length", 10));
+
+  const std::string config_dir = (base / cfg.GetString("train.config_dir", "..")).string();
+  const std::vector<std::string> common_set = cfg.GetStrings("train.set", {});
+  p.train_threads = int(cfg.GetInt("train.threads", 0));
+  const std::vector<std::string> all = cfg.GetStrings("train.conditions", {});
+  MUVLA_CHECK(!all.empty(), "{}: [train] conditions lists no condition", p.source);
+  std::vector<Condition> conditions;
+  for (const std::string& name : all) {
+    Condition c;
+    c.name = name;
+    const std::string key = "conditions." + name + ".";
+    c.config = cfg.Has(key + "config") ? (base / cfg.GetString(key + "config", "")).string()
+                                       : config_dir + "/" + name + ".toml";
+    c.set = common_set;
+    for (const std::string& s : cfg.GetStrings(key + "set", {})) c.set.push_back(s);
+    for (const std::string& s : args.set) c.set.push_back(s);
+    c.chunk = int(cfg.GetInt(key + "chunk", 1));
+    conditions.push_back(c);
+  }
+  const std::vector<std::string> chosen = SplitCommaList(args.conditions);
+  if (chosen.empty()) {
+    p.conditions = conditions;
+  } else {
+    for (const std::string& name : chosen) {
+      auto it = std::find_if(conditions.begin(), conditions.end(),
+                             [&](const Condition& c) { return c.name == name; });
+      std::string names;
+      for (const std::string& n : all) names += (names.empty() ? "" : ", ") + n;
+      MUVLA_CHECK(it != conditions.end(), "--conditions: '{}' is not a condition of {}; it has: {}",
+                  name, p.source, names);
+      p.conditions.push_back(*it);
+    }
+  }
+  for (const Condition& c : p.conditions) {
+    MUVLA_CHECK(core::FileExists(c.config), "{}: condition '{}': run file {} does not exist",
+                p.source, c.name, c.config);
+  }
+
+  p.eval_tasks = eval::ResolveTaskList(args.eval_tasks.empty()
+                                           ? cfg.GetStrings("eval.tasks", {"train"})
+                                           : args.eval_tasks);
+  p.eval_episodes = args.episodes > 0 ? args.episodes : int(cfg.GetInt("eval.episodes", 100));
+  p.eval_num_envs = int(cfg.GetInt("eval.num_envs", 8));
+  p.eval_env_threads = int(cfg.GetInt("eval.env_threads", 0));
+  p.eval_threads = int(cfg.GetInt("eval.threads", 0));
+  cfg.CheckAllKeysUsed();
+  return p;
+}
+
+// TOML array of strings: ["a", "b"] (JSON string escapes are valid TOML basic strings).
+std::string TomlStrings(const std::vector<std::string>& items) {
+  std::string s = "[";
+  for (size_t i = 0; i < items.size(); ++i) s += (i ? ", " : "") + nlohmann::json(items[i]).dump();
+  return s + "]";
+}
+
+// The condition's overrides plus train.data pointed at DIR/data/<task>.
+std::vector<std::string> TrainOverrides(const Preset& p, const Condition& c,
+                                        const std::string& data_dir) {
+  const RunConfig rc = LoadRunConfig(c.config, c.set);
+  std::vector<std::string> dirs;
+  if (rc.train.data.empty()) {
+    for (const std::string& t : p.collect_tasks) dirs.push_back(data_dir + "/" + t);
+  } else {
+    for (const std::string& d : rc.train.data) {
+      std::string task = fs::path(d).filename().string();
+      if (task.empty()) task = fs::path(d).parent_path().filename().string();
+      auto it = std::find_if(p.collect_tasks.begin(), p.collect_tasks.end(), [&](const std::string& t) {
+        return t == task;
+      });
+      MUVLA_CHECK(it != p.collect_tasks.end(), "condition '{}' ({}) trains on '{}' (task '{}'), which "
+                  "preset {} does not collect; add it to [collect] tasks", c.name, c.config, d,
+                  task, p.source);
+      dirs.push_back(data_dir + "/" + task);
+    }
+  }
+  std::vector<std::string> set = c.set;
+  set.push_back("train.data=" + TomlStrings(dirs));
+  return set;
+}
+
+// Steps of the run's latest checkpoint (-1: none).
+int64_t TrainedSteps(const std::string& run_dir) {
+  if (!core::FileExists(run_dir + "/latest")) return -1;
+  const std::string ck = train::ResolveCheckpoint(run_dir);
+  return nlohmann::json::parse(core::ReadFile(ck + "/trainer.json")).value("step", int64_t(-1));
+}
+
+class StageLog {
+ public:
+  explicit StageLog(int total) : total_(total) {}
+  void Begin(const std::string& what) {
+    what_ = what;
+    start_ = std::chrono::steady_clock::now();
+    std::printf("[reproduce %d/%d] %s ...\n", ++index_, total_, what.c_str());
+    std::fflush(stdout);
+  }
+  void End(const std::string& result) {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    std::printf("[reproduce %d/%d] %s: %s (%s)\n", index_, total_, what_.c_str(), result.c_str(),
+                core::FormatDuration(s).c_str());
+    std::fflush(stdout);
+  }
+
+ private:
+  int total_, index_ = 0;
+  std::string what_;
+  std::chrono::steady_clock::time_point start_;
+};
+
+void RunReproduce(const ReproduceArgs& args) {
+  const Preset p = LoadPreset(args);
+  const std::string out = args.out;
+  const std::string data_dir = out + "/data", stage_dir = out + "/stages";
+  const int stages = int(p.collect_tasks.size() + 2 * p.conditions.size()) + 1;
+
+  std::printf("reproduce %s -> %s: collect %zu tasks, train %zu conditions, eval %zu tasks x %d "
+              "episodes\n", p.source.c_str(), out.c_str(), p.collect_tasks.size(),
+              p.conditions.size(), p.eval_tasks.size(), p.eval_episodes);
+  if (args.plan) {
+    for (const std::string& t : p.collect_tasks)
+      std::printf("  collect %s: %d episodes from seed %llu -> %s/%s\n", t.c_str(),
+                  p.collect_episodes.at(t), (unsigned long long)p.collect_seed, data_dir.c_str(),
+                  t.c_str());
+    for (const Condition& c : p.conditions) {
+      std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
+                  c.config.c_str(), out.c_str(), c.name.c_str());
+      for (const std::string& s : TrainOverrides(p, c, data_dir)) std::printf(" --set '%s'", s.c_str());
+      std::printf("\n");
+    }
+    for (const Condition& c : p.conditions)
+      std::printf("  eval    %s: --chunk %d -> %s/results/%s.json\n", c.name.c_str(), c.chunk,
+                  out.c_str(), c.name.c_str());
+    std::printf("  table   -> %s/table.md, %s/table.csv\n", out.c_str(), out.c_str());
+    return;
+  }
+  core::MakeDirs(stage_dir);
+  StageLog log(stages);
+
+  // 1. collect
+  for (const std::string& task : p.collect_tasks) {
+    const int episodes = p.collect_episodes.at(task);
+    log.Begin(fmt::format("collect {} ({} episodes)", task, episodes));
+    const std::string marker = stage_dir + "/collect-" + task + ".json";
+    nlohmann::json want = {{"task", task}, {"episodes", episodes}, {"seed", p.collect_seed},
+                           {"min_length", p.collect_min_length}};
+    if (core::FileExists(marker)) {
+      const nlohmann::json have = nlohmann::json::parse(core::ReadFile(marker));
+      if (have.value("request", nlohmann::json()) == want) {
+        log.End("skipped (finished earlier)");
+        continue;
+      }
+    }
+    eval::CollectConfig cc;
+    cc.task = task;
+    cc.episodes = episodes;
+    cc.seed = p.collect_seed;
+    cc.out_dir = data_dir;
+    cc.min_length = p.collect_min_length;
+    const eval::CollectStats s = eval::CollectDemonstrations(cc);
+    MUVLA_CHECK(s.kept >= episodes, "collect {}: kept only {} of {} episodes after {} attempts "
+                "({} failed, {} too short)", task, s.kept, episodes, s.attempts, s.failed, s.too_short);
+    nlohmann::json done = {{"request", want}, {"kept", s.kept}, {"resumed", s.resumed},
+                           {"failed", s.failed}, {"too_short", s.too_short},
+                           {"attempts", s.attempts}};
+    core::WriteFileAtomic(marker, done.dump(2) + "\n");
+    log.End(fmt::format("kept {} ({} already on disk)", s.kept, s.resumed));
+  }
+
+  // 2. train
+  for (const Condition& c : p.conditions) {
+    log.Begin("train " + c.name);
+    TrainRequest req;
+    req.config = c.config;
+    req.out = out + "/runs/" + c.name;
+    req.resume = true;
+    req.set = TrainOverrides(p, c, data_dir);
+    req.threads = p.train_threads;
+    const int64_t want_steps = LoadRunConfig(req.config, req.set).train.steps;
+    const int64_t have_steps = TrainedSteps(req.out);
+    if (have_steps >= want_steps) {
+      log.End(fmt::format("skipped (checkpoint at step {} of {})", have_steps, want_steps));
+      continue;
+    }
+    const std::string ck = TrainCondition(req);
+    log.End("checkpoint " + ck);
+  }
+
+  // 3. eval
+  std::vector<std::string> results;
+  for (const Condition& c : p.conditions) {
+    log.Begin("eval " + c.name);
+    const std::string path = out + "/results/" + c.name + ".json";
+    results.push_back(path);
+    const std::string run_dir = out + "/runs/" + c.name;
+    auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(run_dir));
+    if (core::FileExists(path)) {
+      // results of an older checkpoint of this run (trained further since) are set aside
+      const nlohmann::json old = nlohmann::json::parse(core::ReadFile(path));
+      const nlohmann::json old_ck = old.value("checkpoint", nlohmann::json());
+      const std::string old_sha = old_ck.is_object() ? old_ck.value("weights_sha256", "") : "";
+      if (old_sha != ck->weights_sha256) {
+        const std::string aside = path + ".stale-" + old_sha.substr(0, 12);
+        fs::rename(path, aside);
+        std::printf("[reproduce] %s was written by another checkpoint; moved to %s\n",
+                    path.c_str(), aside.c_str());
+      }
+    }
+    if (eval::BenchmarkComplete(path, p.eval_tasks, p.eval_episodes)) {
+      log.End("skipped (" + path + " is complete)");
+      continue;
+    }
+    core::MakeDirs(out + "/results");
+    if (p.eval_threads > 0) torch::set_num_threads(p.eval_threads);
+    eval::VlaPolicyOptions options;
+    options.chunk_exec = c.chunk;
+    eval::VlaPolicy policy(ck, options);
+    eval::BenchmarkConfig bc;
+    bc.tasks = p.eval_tasks;
+    bc.episodes = p.eval_episodes;
+    bc.num_envs = p.eval_num_envs;
+    bc.env_threads = p.eval_env_threads;
+    bc.out_path = path;
+    bc.checkpoint = eval::CheckpointJson(*ck, run_dir);
+    bc.config = eval::CheckpointConfigJson(*ck);
+    bc.run_config = eval::CheckpointRunConfigJson(*ck);
+    bc.condition = c.name;
+    bc.eval_mode = c.chunk > 1 ? "chunk" : "receding";
+    bc.chunk = c.chunk;
+    const nlohmann::json doc = eval::RunBenchmark(bc, &policy);
+    log.End(fmt::format("mean SR {:.3f} -> {}", doc["mean_success_rate"].get<double>(), path));
+  }
+
+  // 4. table
+  log.Begin("table");
+  std::vector<eval::TableColumn> columns;
+  for (const std::string& r : results) columns.push_back(eval::LoadTableColumn(r));
+  const std::vector<eval::TableRow> rows = eval::BuildTable(&columns);
+  const std::string md = eval::FormatTableMarkdown(columns, rows);
+  core::WriteFileAtomic(out + "/table.md", md);
+  core::WriteFileAtomic(out + "/table.csv", eval::FormatTableCsv(columns, rows));
+  log.End(out + "/table.md, " + out + "/table.csv");
+  std::fwrite(md.data(), 1, md.size(), stdout);
+}
+
+}  // namespace
+
+void AddReproduceCommand(CLI::App& app) {
+  auto args = std::make_shared<ReproduceArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "reproduce", "collect -> train -> eval -> table for a preset, skipping finished stages");
+  cmd->add_option("--preset", args->preset, "quick | full | a preset TOML file")
+      ->capture_default_str();
+  cmd->add_option("--out", args->out, "Output directory (data/, runs/, results/, table.*)")
+      ->required();
+  cmd->add_option("--conditions", args->conditions,
+                  "Only these conditions of the preset (comma list)");
+  cmd->add_option("--steps", args->steps, "Training steps of every condition (train.steps)");
+  cmd->add_option("--episodes", args->episodes, "Evaluation episodes per task");
+  cmd->add_option("--collect-episodes", args->collect_episodes, "Demonstrations per task");
+  cmd->add_option("--eval-tasks", args->eval_tasks, "Split or comma list of task ids to evaluate");
+  cmd->add_option("--set", args->set,
+                  "Run-file override for every condition, e.g. --set train.batch=8 (repeatable)");
+  cmd->add_flag("--plan", args->plan, "Print the stages and their commands, run nothing");
+  cmd->callback([args] {
+    ReproduceArgs a = *args;
+    if (a.steps > 0) a.set.push_back(fmt::format("train.steps={}", a.steps));
+    RunReproduce(a);
+  });
+}
+
+}  // namespace muvla::cli

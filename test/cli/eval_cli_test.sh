@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# Shell test of eval --tasks, table and reproduce: runs the built binary and greps its reports.
+#   usage: eval_cli_test.sh path/to/muvla path/to/source
+set -euo pipefail
+MUVLA="$1"
+SRC="$2"
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+
+# eval --tasks: comma list, threaded environments, results files with a condition name
+"$MUVLA" eval --policy expert --tasks DelayedCue3-v0,DelayedCue5-v0 --episodes 4 --num-envs 4 \
+  --env-threads 2 --condition expert-ref --out "$WORK/expert.json" > "$WORK/eval.txt"
+grep -q "DelayedCue5-v0 *4 *1.000" "$WORK/eval.txt" || fail "expert SR via --tasks"
+grep -q '"condition": "expert-ref"' "$WORK/expert.json" || fail "condition recorded"
+grep -q '"eval_mode": "receding"' "$WORK/expert.json" || fail "eval mode recorded"
+"$MUVLA" eval --policy zero --task DelayedCue3-v0 --episodes 4 --out "$WORK/zero.json" > /dev/null
+# neither --tasks nor --task
+if "$MUVLA" eval --policy zero --episodes 1 2> "$WORK/err0.txt"; then fail "no tasks accepted"; fi
+grep -q -- "--tasks or --task" "$WORK/err0.txt" || fail "no-task message"
+# a split: either every task is registered (then the episode count is the error) or the missing
+# ones are named
+if "$MUVLA" eval --policy zero --tasks all --episodes 0 2> "$WORK/err1.txt"; then fail "episodes 0"; fi
+grep -q -e "not in the task registry yet: .*-VLA-v0" -e "episodes 0 < 1" "$WORK/err1.txt" \
+  || fail "split message: $(cat "$WORK/err1.txt")"
+
+# table: Markdown on stdout, CSV and Markdown files, columns titled by condition / file stem
+"$MUVLA" table "$WORK/expert.json" "$WORK/zero.json" --csv "$WORK/t.csv" --md "$WORK/t.md" \
+  > "$WORK/table.txt"
+grep -q "^| Environment | expert-ref | zero |$" "$WORK/table.txt" || fail "table header"
+grep -q "^| \*Training tasks (in-distribution)\* |" "$WORK/table.txt" || fail "training group"
+grep -q "^| RememberColor5 | – | – |$" "$WORK/table.txt" || fail "missing cells"
+grep -q "^| DelayedCue3 | 1.00 | 0.00 |$" "$WORK/table.txt" || fail "DelayedCue3 row"
+grep -q "^| \*\*Avg. over 23 environments\*\* | – | – |$" "$WORK/table.txt" || fail "overall row"
+cmp -s "$WORK/table.txt" "$WORK/t.md" || fail "--md differs from stdout"
+grep -q "^split,kind,environment,expert-ref,zero$" "$WORK/t.csv" || fail "csv header"
+grep -q "^other,task,DelayedCue5,1.0000,$" "$WORK/t.csv" || fail "csv row"
+if "$MUVLA" table "$WORK/nothing.json" 2> "$WORK/err2.txt"; then fail "missing file accepted"; fi
+grep -q "nothing.json" "$WORK/err2.txt" || fail "missing file message"
+
+# reproduce: plan, then the whole pipeline on a tiny preset, then a rerun that skips every stage
+PRESET="$SRC/test/cli/testdata/tiny_preset.toml"
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --plan > "$WORK/plan.txt"
+grep -q "train   synthetic-k2: muvla train --config .*synthetic-k2.toml" "$WORK/plan.txt" || fail "plan"
+grep -q "train.data=\[\"$WORK/rep/data/DelayedCue3-v0\"\]" "$WORK/plan.txt" || fail "plan data override"
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" > "$WORK/rep1.txt" 2> "$WORK/rep1.err"
+grep -q "^\[reproduce 1/6\] collect DelayedCue3-v0 (6 episodes): kept 6" "$WORK/rep1.txt" || fail "collect stage"
+grep -q "^\[reproduce 3/6\] train synthetic-m0: checkpoint" "$WORK/rep1.txt" || fail "train stage"
+grep -q "^\[reproduce 5/6\] eval synthetic-m0: mean SR" "$WORK/rep1.txt" || fail "eval stage"
+grep -q "^| Environment | synthetic-k2 | synthetic-m0 |$" "$WORK/rep1.txt" || fail "reproduce table"
+[ -s "$WORK/rep/table.csv" ] || fail "table.csv"
+grep -q '"chunk": 4' "$WORK/rep/results/synthetic-m0.json" || fail "chunk recorded"
+grep -q '"weights_sha256": "[0-9a-f]\{64\}"' "$WORK/rep/results/synthetic-k2.json" || fail "sha recorded"
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" > "$WORK/rep2.txt" 2> /dev/null
+[ "$(grep -c "skipped" "$WORK/rep2.txt")" -eq 5 ] || fail "rerun skips: $(cat "$WORK/rep2.txt")"
+# more training steps: only the train and eval stages of that run are redone
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --conditions synthetic-k2 --steps 3 \
+  > "$WORK/rep3.txt" 2> /dev/null
+grep -q "train synthetic-k2: checkpoint" "$WORK/rep3.txt" || fail "retrain with more steps"
+grep -q "moved to .*synthetic-k2.json.stale-" "$WORK/rep3.txt" || fail "stale results set aside"
+grep -q "eval synthetic-k2: mean SR" "$WORK/rep3.txt" || fail "re-evaluated after retraining"
+if "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --conditions nope 2> "$WORK/err3.txt"; then
+  fail "unknown condition accepted"; fi
+grep -q "'nope' is not a condition" "$WORK/err3.txt" || fail "unknown condition message"
+echo "eval CLI tests passed"
