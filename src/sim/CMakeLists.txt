@@ -18,6 +18,7 @@ set(MUVLA_SIM_SOURCES
   tasks/common/tabletop_task.cc
   tasks/shell_game/shell_game.cc
   tasks/intercept/intercept.cc
+  tasks/rotate/rotate.cc
   tasks/take_it_back/take_it_back.cc
 )
 muvla_add_library(sim SOURCES ${MUVLA_SIM_SOURCES} DEPS muvla::core muvla_mujoco)

@@ -10,6 +10,7 @@
 #include "sim/tasks/remember_shape/remember_shape.h"
 #include "sim/tasks/remember_shape_and_color/remember_shape_and_color.h"
 #include "sim/tasks/intercept/intercept.h"
+#include "sim/tasks/rotate/rotate.h"
 #include "sim/tasks/shell_game/shell_game.h"
 #include "sim/tasks/take_it_back/take_it_back.h"
 
@@ -41,6 +42,10 @@ const std::vector<TaskEntry>& Registry() {
       {"InterceptGrabSlow-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kSlow>},
       {"InterceptGrabMedium-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kMedium>},
       {"InterceptGrabFast-VLA-v0", "InterceptGrab", &MakeInterceptGrab<BallSpeed::kFast>},
+      {"RotateLenientPos-VLA-v0", "Rotate", &MakeRotate<false, false>},
+      {"RotateLenientPosNeg-VLA-v0", "Rotate", &MakeRotate<false, true>},
+      {"RotateStrictPos-VLA-v0", "Rotate", &MakeRotate<true, false>},
+      {"RotateStrictPosNeg-VLA-v0", "Rotate", &MakeRotate<true, true>},
       {"TakeItBack-VLA-v0", "TakeItBack", &MakeTakeItBack},
   };
   return kTasks;

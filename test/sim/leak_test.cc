@@ -1,13 +1,23 @@
-// Leak test (spec §1.9, §1.12): for every Remember* task, two resets with the same seed that
+// Leak test (spec §1.9, §1.12): for every Remember* and ShellGame task, two resets with the same seed that
 // differ only in the hidden answer (Task::ResetCounterfactual) must give bit-identical
 // observations — both camera images and proprio — at every step after the cue phase when the
-// actions are zero. As a check that the test can fail, the cue frames must differ.
+// actions are zero. As a check that the test can fail, the cue frames must differ. ShellGame's
+// hidden answer is the cup that covers the ball (the ball is visible only during the cue).
 #include "sim_fixture.h"
 
 namespace muvla::sim {
 namespace {
 
-using testing::MujocoTaskNames;
+using testing::RememberTaskNames;
+using testing::TestName;
+
+// Remember* and ShellGame: the tasks with a hidden answer (spec §1.12).
+std::vector<std::string> TasksWithAHiddenAnswer() {
+  std::vector<std::string> names = RememberTaskNames();
+  for (const char* n : {"ShellGameTouch-VLA-v0", "ShellGamePush-VLA-v0", "ShellGamePick-VLA-v0"})
+    names.push_back(n);
+  return names;
+}
 using testing::StrictMujocoTest;
 
 class LeakTest : public StrictMujocoTest, public ::testing::WithParamInterface<std::string> {};
@@ -21,7 +31,10 @@ std::vector<core::Observation> ZeroActionEpisode(Task* task, const core::Observa
 TEST_P(LeakTest, ObservationsAfterTheCueDoNotDependOnTheAnswer) {
   auto a = MakeTask(GetParam());
   auto b = MakeTask(GetParam());
-  const int n = int(a->spec().params.at("num_candidates"));
+  a->Reset(0);
+  const int n = int(a->episode_info().count("num_candidates")
+                        ? a->episode_info().at("num_candidates")
+                        : a->spec().params.at("num_candidates"));
   for (uint64_t seed : {11u, 12u}) {
     const core::Observation a0 = a->Reset(seed);
     const int target = int(a->episode_info().at("target"));
@@ -50,12 +63,8 @@ TEST_P(LeakTest, ObservationsAfterTheCueDoNotDependOnTheAnswer) {
   ExpectNoDataWarnings(*b);
 }
 
-INSTANTIATE_TEST_SUITE_P(AllTasks, LeakTest, ::testing::ValuesIn(MujocoTaskNames()),
-                         [](const auto& info) {
-                           std::string n = info.param;
-                           for (char& ch : n) if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
-                           return n;
-                         });
+INSTANTIATE_TEST_SUITE_P(AllTasks, LeakTest, ::testing::ValuesIn(TasksWithAHiddenAnswer()),
+                         [](const auto& info) { return TestName(info.param); });
 
 }  // namespace
 }  // namespace muvla::sim

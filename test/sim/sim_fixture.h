@@ -2,6 +2,7 @@
 // warning counter fails the test. Helpers shared by the sim tests.
 #pragma once
 
+#include <cctype>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -11,6 +12,7 @@
 
 #include "sim/task.h"
 #include "sim/tasks/common/cue_recall.h"
+#include "sim/tasks/common/tabletop_task.h"
 
 namespace muvla::sim::testing {
 
@@ -22,13 +24,46 @@ inline void RecordWarning(const char* msg) {
   g_warnings.emplace_back(msg);
 }
 
-// The Remember* ids of the registry (every MuJoCo task this suite covers).
-inline std::vector<std::string> MujocoTaskNames() {
+// The Remember* ids of the registry (the cue-recall tasks, CueRecallTask).
+inline std::vector<std::string> RememberTaskNames() {
   std::vector<std::string> names;
   for (const TaskEntry& e : Registry()) {
     if (e.family.rfind("Remember", 0) == 0) names.push_back(e.name);
   }
   return names;
+}
+
+// The spatial-memory ids of the registry (spec §2-§6, TabletopTask).
+inline std::vector<std::string> TabletopTaskNames() {
+  std::vector<std::string> names;
+  for (const TaskEntry& e : Registry()) {
+    if (e.family != "DelayedCue" && e.family.rfind("Remember", 0) != 0) names.push_back(e.name);
+  }
+  return names;
+}
+
+// Every MuJoCo task of the registry (all but the procedural DelayedCue family).
+inline std::vector<std::string> MujocoTaskNames() {
+  std::vector<std::string> names;
+  for (const TaskEntry& e : Registry()) {
+    if (e.family != "DelayedCue") names.push_back(e.name);
+  }
+  return names;
+}
+
+// Per-data MuJoCo warning count of a MuJoCo task (-1: not a MuJoCo task).
+inline int DataWarnings(const Task& task) {
+  if (const auto* t = dynamic_cast<const CueRecallTask*>(&task)) return t->mujoco_warnings();
+  if (const auto* t = dynamic_cast<const TabletopTask*>(&task)) return t->mujoco_warnings();
+  return -1;
+}
+
+// gtest parameter name for a task id ("ShellGamePush-VLA-v0" -> "ShellGamePush_VLA_v0").
+inline std::string TestName(std::string n) {
+  for (char& ch : n) {
+    if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+  }
+  return n;
 }
 
 class StrictMujocoTest : public ::testing::Test {
@@ -44,9 +79,7 @@ class StrictMujocoTest : public ::testing::Test {
   }
   // Fails the test if the task's mjData recorded a warning.
   static void ExpectNoDataWarnings(const Task& task) {
-    const auto* t = dynamic_cast<const CueRecallTask*>(&task);
-    ASSERT_NE(t, nullptr);
-    EXPECT_EQ(t->mujoco_warnings(), 0) << task.spec().name;
+    EXPECT_EQ(DataWarnings(task), 0) << task.spec().name;
   }
 };
 
