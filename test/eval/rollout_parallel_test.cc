@@ -1,7 +1,9 @@
 // Parallel evaluation is exact: environments stepped on worker threads (num_envs = 8) give the
 // same episodes (success, length, first success, return, info), the same action sequences and
-// the same observations as one environment stepped sequentially (num_envs = 1), for the
-// reference policies on DelayedCue and a MuJoCo task, and for a tiny trained VLA checkpoint.
+// the same observations as one environment stepped sequentially (num_envs = 1) for the
+// reference policies on DelayedCue and on a rendering MuJoCo task. For a tiny trained VLA
+// checkpoint, threaded stepping equals stepping the same 8 environments on one thread bit for
+// bit; against num_envs = 1 the batched forward differs by float rounding only (see the test).
 #include <filesystem>
 #include <functional>
 
@@ -39,13 +41,13 @@ size_t HashObservation(const core::Observation& obs) {
   return h;
 }
 
-Trace Run(const std::string& task, const sim::TaskParams& params, Policy* policy,
+Trace RunTrace(const std::string& task, const sim::TaskParams& params, Policy* policy,
           const std::vector<uint64_t>& seeds, int num_envs, int env_threads) {
   Trace t;
   t.actions.resize(seeds.size());
   t.frames.resize(seeds.size());
-  std::vector<std::vector<core::Action>> cur_actions(size_t(num_envs));
-  std::vector<std::vector<size_t>> cur_frames(size_t(num_envs));
+  std::vector<std::vector<core::Action>> cur_actions(static_cast<size_t>(num_envs));
+  std::vector<std::vector<size_t>> cur_frames(static_cast<size_t>(num_envs));
   int last_env = -1;
   RolloutConfig rc{task, params, num_envs, env_threads};
   t.records = RunEpisodes(
@@ -93,10 +95,10 @@ TEST(ParallelRolloutTest, ReferencePoliciesOnDelayedCueMatchSequential) {
   for (const char* name : {"expert", "random", "zero"}) {
     auto p1 = MakeReferencePolicy(name, 7);
     auto p8 = MakeReferencePolicy(name, 7);
-    const Trace seq = Run("DelayedCue3-v0", {}, p1.get(), seeds, 1, 1);
-    const Trace par = Run("DelayedCue3-v0", {}, p8.get(), seeds, 8, 8);
+    const Trace seq = RunTrace("DelayedCue3-v0", {}, p1.get(), seeds, 1, 1);
+    const Trace par = RunTrace("DelayedCue3-v0", {}, p8.get(), seeds, 8, 8);
     ExpectSame(seq, par, name);
-    const Trace odd = Run("DelayedCue3-v0", {}, p8.get(), seeds, 7, 3);  // envs % threads != 0
+    const Trace odd = RunTrace("DelayedCue3-v0", {}, p8.get(), seeds, 7, 3);  // envs % threads != 0
     ExpectSame(seq, odd, std::string(name) + " 7 envs / 3 threads");
   }
 }
@@ -105,8 +107,8 @@ TEST(ParallelRolloutTest, MujocoTaskWithRenderingMatchesSequential) {
   // OSMesa contexts are made current by whichever worker steps the task
   const auto seeds = Seeds(4);
   RandomPolicy a(3), b(3);
-  const Trace seq = Run("RememberColor3-VLA-v0", {}, &a, seeds, 1, 1);
-  const Trace par = Run("RememberColor3-VLA-v0", {}, &b, seeds, 4, 4);
+  const Trace seq = RunTrace("RememberColor3-VLA-v0", {}, &a, seeds, 1, 1);
+  const Trace par = RunTrace("RememberColor3-VLA-v0", {}, &b, seeds, 4, 4);
   ExpectSame(seq, par, "RememberColor3 random");
 }
 
@@ -182,12 +184,26 @@ TEST(ParallelRolloutTest, TinyVlaMatchesSequential) {
   const sim::TaskParams params = {{"image_size", 16}};
   for (int chunk : {1, 4}) {
     VlaPolicy seq_policy(ck, {chunk}), par_policy(ck, {chunk}), one_thread(ck, {chunk});
-    const Trace seq = Run("DelayedCue3-v0", params, &seq_policy, seeds, 1, 1);
-    const Trace par = Run("DelayedCue3-v0", params, &par_policy, seeds, 8, 8);
-    const Trace batched = Run("DelayedCue3-v0", params, &one_thread, seeds, 8, 1);
+    const Trace seq = RunTrace("DelayedCue3-v0", params, &seq_policy, seeds, 1, 1);
+    const Trace par = RunTrace("DelayedCue3-v0", params, &par_policy, seeds, 8, 8);
+    const Trace batched = RunTrace("DelayedCue3-v0", params, &one_thread, seeds, 8, 1);
     const std::string what = "vla chunk " + std::to_string(chunk);
+    // exact: the worker threads change nothing
     ExpectSame(batched, par, what + ": 8 envs threaded vs 8 envs on one thread");
-    ExpectSame(seq, par, what + ": 8 envs threaded vs 1 env sequential");
+    // batch size 1 vs 8: libtorch's CPU kernels round differently for other row counts (also
+    // with one intra-op thread), so the recurrent rollouts drift apart at the 1e-6 level and are
+    // not compared bit for bit. The first query of every episode sees identical inputs in both
+    // runs, so its actions (the first `chunk` steps) must agree to float rounding: this catches
+    // any mixing of environments in the batch (memory rows, queues, first frames).
+    ASSERT_EQ(seq.records.size(), par.records.size());
+    for (size_t i = 0; i < seq.records.size(); ++i) {
+      EXPECT_EQ(seq.records[i].seed, par.records[i].seed);
+      for (int s = 0; s < chunk; ++s) {
+        for (int d = 0; d < core::kActionDim; ++d)
+          EXPECT_NEAR(seq.actions[i][size_t(s)][size_t(d)], par.actions[i][size_t(s)][size_t(d)],
+                      1e-5) << what << " episode " << i << " step " << s << " dim " << d;
+      }
+    }
   }
   std::filesystem::remove_all(out);
 }
