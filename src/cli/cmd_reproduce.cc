@@ -159,10 +159,11 @@ Preset LoadPreset(const ReproduceArgs& args) {
                 p.source, c.name, c.config);
   }
 
-  p.eval_tasks = eval::ResolveTaskList(args.eval_tasks.empty()
-                                           ? cfg.GetStrings("eval.tasks", {"train"})
-                                           : args.eval_tasks);
-  p.eval_episodes = args.episodes > 0 ? args.episodes : int(cfg.GetInt("eval.episodes", 100));
+  // read every preset key (unused keys are errors), then apply the command-line overrides
+  const std::vector<std::string> eval_tasks = cfg.GetStrings("eval.tasks", {"train"});
+  p.eval_tasks = eval::ResolveTaskList(args.eval_tasks.empty() ? eval_tasks : args.eval_tasks);
+  p.eval_episodes = int(cfg.GetInt("eval.episodes", 100));
+  if (args.episodes > 0) p.eval_episodes = args.episodes;
   p.eval_num_envs = int(cfg.GetInt("eval.num_envs", 8));
   p.eval_env_threads = int(cfg.GetInt("eval.env_threads", 0));
   p.eval_threads = int(cfg.GetInt("eval.threads", 0));
@@ -344,6 +345,7 @@ void RunReproduce(const ReproduceArgs& args) {
     bc.num_envs = p.eval_num_envs;
     bc.env_threads = p.eval_env_threads;
     bc.out_path = path;
+    bc.allow_more_episodes = true;  // --episodes raised since: run only the new ones
     bc.checkpoint = eval::CheckpointJson(*ck, run_dir);
     bc.config = eval::CheckpointConfigJson(*ck);
     bc.run_config = eval::CheckpointRunConfigJson(*ck);

@@ -104,6 +104,8 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
     expect("eval_mode", config.eval_mode);
     expect("chunk", config.chunk);
     expect("policy", policy->name());
+    if (config.allow_more_episodes && doc.value("episodes_per_task", 0) < config.episodes)
+      doc["episodes_per_task"] = config.episodes;
     expect("episodes_per_task", config.episodes);
     expect("params", params);
   } else {

@@ -41,6 +41,7 @@ struct BenchmarkConfig {
   int env_threads = 0;             // threads stepping the environments (0 = min(num_envs, cores))
   std::string out_path;            // empty: no file, no resume
   bool progress = true;            // progress line on stderr
+  bool allow_more_episodes = false;  // resume a file with fewer episodes_per_task (extends it)
   // recorded in the file; checkpoint.weights_sha256, eval_mode and chunk are checked on resume
   std::string condition;           // "" = not recorded (the table then uses the file stem)
   std::string eval_mode = "receding";  // "receding" | "chunk"

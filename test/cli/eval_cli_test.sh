@@ -59,6 +59,10 @@ grep -q '"weights_sha256": "[0-9a-f]\{64\}"' "$WORK/rep/results/synthetic-k2.jso
 grep -q "train synthetic-k2: checkpoint" "$WORK/rep3.txt" || fail "retrain with more steps"
 grep -q "moved to .*synthetic-k2.json.stale-" "$WORK/rep3.txt" || fail "stale results set aside"
 grep -q "eval synthetic-k2: mean SR" "$WORK/rep3.txt" || fail "re-evaluated after retraining"
+# more evaluation episodes: the results files are extended, not redone
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --episodes 4 > "$WORK/rep4.txt" 2> /dev/null
+grep -q "eval synthetic-m0: mean SR" "$WORK/rep4.txt" || fail "eval extended to 4 episodes"
+grep -q '"episodes_per_task": 4' "$WORK/rep/results/synthetic-m0.json" || fail "episodes_per_task 4"
 if "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --conditions nope 2> "$WORK/err3.txt"; then
   fail "unknown condition accepted"; fi
 grep -q "'nope' is not a condition" "$WORK/err3.txt" || fail "unknown condition message"

@@ -153,6 +153,15 @@ TEST(BenchmarkTest, ResumeAgainstAnotherCheckpointIsRefused) {
   EXPECT_TRUE(BenchmarkComplete(out, {"DelayedCue3-v0"}, 2));
   EXPECT_FALSE(BenchmarkComplete(out, {"DelayedCue3-v0"}, 3));
   EXPECT_FALSE(BenchmarkComplete(out, {"DelayedCue5-v0"}, 2));
+  // more episodes: refused unless allowed, then only the new ones run
+  config.checkpoint = {{"weights_sha256", "aaaa"}, {"dir", "runs/a/step-10"}};
+  config.episodes = 3;
+  EXPECT_THROW(RunBenchmark(config, &zero), core::Error);
+  config.allow_more_episodes = true;
+  const nlohmann::json more = RunBenchmark(config, &zero);
+  EXPECT_EQ(more["episodes_per_task"], 3);
+  EXPECT_EQ(more["tasks"]["DelayedCue3-v0"]["episodes_done"], 3);
+  EXPECT_TRUE(BenchmarkComplete(out, {"DelayedCue3-v0"}, 3));
 }
 
 TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
