@@ -77,7 +77,8 @@ void RunEval(const EvalArgs& args) {
     return;
   }
   std::printf("%-34s %8s %8s %10s\n", "task", "episodes", "SR", "mean len");
-  for (const auto& [name, t] : doc["tasks"].items()) {
+  for (const std::string& name : config.tasks) {  // in the order asked for (table order)
+    const nlohmann::json& t = doc["tasks"][name];
     std::printf("%-34s %8d %8.3f %10.1f\n", name.c_str(), t["episodes_done"].get<int>(),
                 t["success_rate"].get<double>(), t["mean_length"].get<double>());
   }
