@@ -26,8 +26,8 @@
 #include <filesystem>
 #include <map>
 
-#include <nlohmann/json.hpp>
 #include <torch/torch.h>
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
 #include "cli/run_config.h"
@@ -63,8 +63,8 @@ struct ReproduceArgs {
 
 struct Condition {
   std::string name;
-  std::string config;             // run file
-  std::vector<std::string> set;   // preset + condition + command-line overrides
+  std::string config;            // run file
+  std::vector<std::string> set;  // preset + condition + command-line overrides
   int chunk = 1;
 };
 
@@ -89,7 +89,8 @@ std::vector<std::string> SplitCommaList(const std::vector<std::string>& args) {
     size_t start = 0;
     while (start <= a.size()) {
       const size_t comma = a.find(',', start);
-      const std::string part = a.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+      const std::string part =
+          a.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
       if (!part.empty()) out.push_back(part);
       if (comma == std::string::npos) break;
       start = comma + 1;
@@ -102,8 +103,10 @@ std::string PresetPath(const std::string& preset) {
   if (core::FileExists(preset)) return preset;
   const std::string path = "configs/presets/" + preset + ".toml";
   if (core::FileExists(path)) return path;
-  MUVLA_FAIL("preset '{}' not found: neither a file nor {} (run from the repository root; "
-             "presets: quick, full)", preset, path);
+  MUVLA_FAIL(
+      "preset '{}' not found: neither a file nor {} (run from the repository root; "
+      "presets: quick, full)",
+      preset, path);
 }
 
 Preset LoadPreset(const ReproduceArgs& args) {
@@ -189,12 +192,12 @@ std::vector<std::string> TrainOverrides(const Preset& p, const Condition& c,
     for (const std::string& d : rc.train.data) {
       std::string task = fs::path(d).filename().string();
       if (task.empty()) task = fs::path(d).parent_path().filename().string();
-      auto it = std::find_if(p.collect_tasks.begin(), p.collect_tasks.end(), [&](const std::string& t) {
-        return t == task;
-      });
-      MUVLA_CHECK(it != p.collect_tasks.end(), "condition '{}' ({}) trains on '{}' (task '{}'), which "
-                  "preset {} does not collect; add it to [collect] tasks", c.name, c.config, d,
-                  task, p.source);
+      auto it = std::find_if(p.collect_tasks.begin(), p.collect_tasks.end(),
+                             [&](const std::string& t) { return t == task; });
+      MUVLA_CHECK(it != p.collect_tasks.end(),
+                  "condition '{}' ({}) trains on '{}' (task '{}'), which "
+                  "preset {} does not collect; add it to [collect] tasks",
+                  c.name, c.config, d, task, p.source);
       dirs.push_back(data_dir + "/" + task);
     }
   }
@@ -220,7 +223,8 @@ class StageLog {
     std::fflush(stdout);
   }
   void End(const std::string& result) {
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+    const double s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
     std::printf("[reproduce %d/%d] %s: %s (%s)\n", index_, total_, what_.c_str(), result.c_str(),
                 core::FormatDuration(s).c_str());
     std::fflush(stdout);
@@ -238,9 +242,11 @@ void RunReproduce(const ReproduceArgs& args) {
   const std::string data_dir = out + "/data", stage_dir = out + "/stages";
   const int stages = int(p.collect_tasks.size() + 2 * p.conditions.size()) + 1;
 
-  std::printf("reproduce %s -> %s: collect %zu tasks, train %zu conditions, eval %zu tasks x %d "
-              "episodes\n", p.source.c_str(), out.c_str(), p.collect_tasks.size(),
-              p.conditions.size(), p.eval_tasks.size(), p.eval_episodes);
+  std::printf(
+      "reproduce %s -> %s: collect %zu tasks, train %zu conditions, eval %zu tasks x %d "
+      "episodes\n",
+      p.source.c_str(), out.c_str(), p.collect_tasks.size(), p.conditions.size(),
+      p.eval_tasks.size(), p.eval_episodes);
   if (args.plan) {
     for (const std::string& t : p.collect_tasks)
       std::printf("  collect %s: %d episodes from seed %llu -> %s/%s\n", t.c_str(),
@@ -249,7 +255,8 @@ void RunReproduce(const ReproduceArgs& args) {
     for (const Condition& c : p.conditions) {
       std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
                   c.config.c_str(), out.c_str(), c.name.c_str());
-      for (const std::string& s : TrainOverrides(p, c, data_dir)) std::printf(" --set '%s'", s.c_str());
+      for (const std::string& s : TrainOverrides(p, c, data_dir))
+        std::printf(" --set '%s'", s.c_str());
       std::printf("\n");
     }
     for (const Condition& c : p.conditions)
@@ -266,7 +273,9 @@ void RunReproduce(const ReproduceArgs& args) {
     const int episodes = p.collect_episodes.at(task);
     log.Begin(fmt::format("collect {} ({} episodes)", task, episodes));
     const std::string marker = stage_dir + "/collect-" + task + ".json";
-    nlohmann::json want = {{"task", task}, {"episodes", episodes}, {"seed", p.collect_seed},
+    nlohmann::json want = {{"task", task},
+                           {"episodes", episodes},
+                           {"seed", p.collect_seed},
                            {"min_length", p.collect_min_length}};
     if (core::FileExists(marker)) {
       const nlohmann::json have = nlohmann::json::parse(core::ReadFile(marker));
@@ -282,11 +291,13 @@ void RunReproduce(const ReproduceArgs& args) {
     cc.out_dir = data_dir;
     cc.min_length = p.collect_min_length;
     const eval::CollectStats s = eval::CollectDemonstrations(cc);
-    MUVLA_CHECK(s.kept >= episodes, "collect {}: kept only {} of {} episodes after {} attempts "
-                "({} failed, {} too short)", task, s.kept, episodes, s.attempts, s.failed, s.too_short);
-    nlohmann::json done = {{"request", want}, {"kept", s.kept}, {"resumed", s.resumed},
-                           {"failed", s.failed}, {"too_short", s.too_short},
-                           {"attempts", s.attempts}};
+    MUVLA_CHECK(s.kept >= episodes,
+                "collect {}: kept only {} of {} episodes after {} attempts "
+                "({} failed, {} too short)",
+                task, s.kept, episodes, s.attempts, s.failed, s.too_short);
+    nlohmann::json done = {{"request", want},          {"kept", s.kept},
+                           {"resumed", s.resumed},     {"failed", s.failed},
+                           {"too_short", s.too_short}, {"attempts", s.attempts}};
     core::WriteFileAtomic(marker, done.dump(2) + "\n");
     log.End(fmt::format("kept {} ({} already on disk)", s.kept, s.resumed));
   }
@@ -326,8 +337,8 @@ void RunReproduce(const ReproduceArgs& args) {
       if (old_sha != ck->weights_sha256) {
         const std::string aside = path + ".stale-" + old_sha.substr(0, 12);
         fs::rename(path, aside);
-        std::printf("[reproduce] %s was written by another checkpoint; moved to %s\n",
-                    path.c_str(), aside.c_str());
+        std::printf("[reproduce] %s was written by another checkpoint; moved to %s\n", path.c_str(),
+                    aside.c_str());
       }
     }
     if (eval::BenchmarkComplete(path, p.eval_tasks, p.eval_episodes)) {

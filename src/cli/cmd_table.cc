@@ -33,7 +33,8 @@ void RunTable(const TableArgs& args) {
 
 void AddTableCommand(CLI::App& app) {
   auto args = std::make_shared<TableArgs>();
-  CLI::App* cmd = app.add_subcommand("table", "Table 1 (SR per environment and condition) from results files");
+  CLI::App* cmd =
+      app.add_subcommand("table", "Table 1 (SR per environment and condition) from results files");
   cmd->add_option("results", args->results, "Results JSON files (one column each)")->required();
   cmd->add_option("--csv", args->csv, "Also write the table as CSV to this file");
   cmd->add_option("--md", args->md, "Also write the Markdown table to this file");

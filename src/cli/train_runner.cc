@@ -51,7 +51,8 @@ std::string TrainCondition(const TrainRequest& args) {
   core::WriteFileAtomic(rc.train.out + "/run_config.json", RunConfigJson(rc));
   trainer.Run();
   const std::string checkpoint = train::ResolveCheckpoint(rc.train.out);
-  std::printf("trained %lld steps; checkpoint: %s\n", (long long)trainer.step(), checkpoint.c_str());
+  std::printf("trained %lld steps; checkpoint: %s\n", (long long)trainer.step(),
+              checkpoint.c_str());
   return checkpoint;
 }
 

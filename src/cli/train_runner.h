@@ -9,13 +9,13 @@
 namespace muvla::cli {
 
 struct TrainRequest {
-  std::string config;             // run file (TOML with [model] and [train])
-  std::string out;                // run directory (overrides train.out; "" = the file's)
-  int64_t steps = 0;              // overrides train.steps when > 0
-  bool resume = false;            // continue from <out>/latest if it exists
-  std::string init;               // fine-tune from this checkpoint
-  std::vector<std::string> set;   // run-file overrides key=value (TOML values)
-  int threads = 0;                // intra-op threads (0 = the run file's)
+  std::string config;            // run file (TOML with [model] and [train])
+  std::string out;               // run directory (overrides train.out; "" = the file's)
+  int64_t steps = 0;             // overrides train.steps when > 0
+  bool resume = false;           // continue from <out>/latest if it exists
+  std::string init;              // fine-tune from this checkpoint
+  std::vector<std::string> set;  // run-file overrides key=value (TOML values)
+  int threads = 0;               // intra-op threads (0 = the run file's)
 };
 
 // Loads the run file with its overrides, pools the data, fixes statistics and vocabulary (from

@@ -143,7 +143,8 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
       s.record.seed = seeds[next++];
       starting.push_back(env);
     }
-    pool.Run(starting, [&](int env) { slots[env].obs = slots[env].task->Reset(slots[env].record.seed); });
+    pool.Run(starting,
+             [&](int env) { slots[env].obs = slots[env].task->Reset(slots[env].record.seed); });
     for (int env : starting) {
       policy->BeginEpisode(env);
       slots[env].active = true;
@@ -171,7 +172,8 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
     // step every running environment in parallel; inputs[i].env == stepping[i]
     std::vector<const core::Action*> action_of(num_envs, nullptr);
     for (size_t i = 0; i < inputs.size(); ++i) action_of[stepping[i]] = &actions[i];
-    pool.Run(stepping, [&](int env) { slots[env].result = slots[env].task->Step(*action_of[env]); });
+    pool.Run(stepping,
+             [&](int env) { slots[env].result = slots[env].task->Step(*action_of[env]); });
 
     // bookkeeping in slot order on this thread
     finished.clear();

@@ -26,7 +26,8 @@ std::vector<std::string> SplitComma(const std::string& s) {
   size_t start = 0;
   while (start <= s.size()) {
     const size_t comma = s.find(',', start);
-    std::string part = s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
+    std::string part =
+        s.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
     while (!part.empty() && std::isspace((unsigned char)part.back())) part.pop_back();
     while (!part.empty() && std::isspace((unsigned char)part.front())) part.erase(part.begin());
     if (!part.empty()) parts.push_back(part);
@@ -121,8 +122,10 @@ std::vector<std::string> ResolveTaskList(const std::vector<std::string>& args) {
   if (!missing.empty()) {
     std::string list;
     for (const std::string& m : missing) list += (list.empty() ? "" : ", ") + m;
-    MUVLA_FAIL("{} task(s) of the requested split(s) are not in the task registry yet: {} "
-               "(`muvla tasks` lists the registered ones)", missing.size(), list);
+    MUVLA_FAIL(
+        "{} task(s) of the requested split(s) are not in the task registry yet: {} "
+        "(`muvla tasks` lists the registered ones)",
+        missing.size(), list);
   }
   return ids;
 }

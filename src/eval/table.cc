@@ -55,7 +55,8 @@ TableColumn LoadTableColumn(const std::string& path) {
   }
   MUVLA_CHECK(doc.is_object() && doc.value("format", "") == "muvla-eval",
               "{}: not a results file: 'format' is not \"muvla-eval\" (write one with `muvla eval "
-              "--out FILE`)", path);
+              "--out FILE`)",
+              path);
   MUVLA_CHECK(doc.contains("tasks") && doc["tasks"].is_object(), "{}: results file has no 'tasks'",
               path);
   TableColumn col;
@@ -129,8 +130,8 @@ std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns) {
     }
   }
   if (!other.empty()) {
-    rows.push_back({TableRow::kGroupTitle, "other", "Other tasks (not in the paper's table)", {},
-                    {}, 0});
+    rows.push_back(
+        {TableRow::kGroupTitle, "other", "Other tasks (not in the paper's table)", {}, {}, 0});
     for (const std::string& task : other) rows.push_back(task_row("other", task));
   }
   return rows;
@@ -179,8 +180,9 @@ std::string FormatTableCsv(const std::vector<TableColumn>& columns,
   out += "\n";
   for (const TableRow& r : rows) {
     if (r.kind == TableRow::kGroupTitle) continue;
-    const char* kind = r.kind == TableRow::kTask ? "task"
-                       : r.kind == TableRow::kAverage ? "average" : "overall";
+    const char* kind = r.kind == TableRow::kTask      ? "task"
+                       : r.kind == TableRow::kAverage ? "average"
+                                                      : "overall";
     out += r.split + "," + kind + "," + CsvField(r.label);
     for (size_t c = 0; c < columns.size(); ++c) {
       out += ",";

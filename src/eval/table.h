@@ -18,11 +18,11 @@
 namespace muvla::eval {
 
 struct TableColumn {
-  std::string title;                        // condition name
-  std::string source;                       // results file
-  int episodes = 0;                         // episodes_per_task
-  std::map<std::string, double> sr;         // task id -> success rate
-  std::map<std::string, int> episodes_done; // task id -> episodes in the file
+  std::string title;                         // condition name
+  std::string source;                        // results file
+  int episodes = 0;                          // episodes_per_task
+  std::map<std::string, double> sr;          // task id -> success rate
+  std::map<std::string, int> episodes_done;  // task id -> episodes in the file
 };
 
 // Reads a results JSON (format "muvla-eval"); errors name the file and what is wrong.
@@ -30,11 +30,11 @@ TableColumn LoadTableColumn(const std::string& path);
 
 struct TableRow {
   enum Kind { kGroupTitle, kTask, kAverage, kOverall } kind = kTask;
-  std::string split;                // "train" | "matched" | "novel" | "other" | "all"
-  std::string label;                // display name, group title or "Average (5 envs)"
-  std::vector<double> value;        // per column; NaN = missing
-  std::vector<int> count;           // averages: environments present per column
-  int expected = 1;                 // averages: environments in the group
+  std::string split;          // "train" | "matched" | "novel" | "other" | "all"
+  std::string label;          // display name, group title or "Average (5 envs)"
+  std::vector<double> value;  // per column; NaN = missing
+  std::vector<int> count;     // averages: environments present per column
+  int expected = 1;           // averages: environments in the group
 };
 
 // The table's rows (paper layout). Column titles that repeat get " #2", " #3" appended.

@@ -42,7 +42,7 @@ size_t HashObservation(const core::Observation& obs) {
 }
 
 Trace RunTrace(const std::string& task, const sim::TaskParams& params, Policy* policy,
-          const std::vector<uint64_t>& seeds, int num_envs, int env_threads) {
+               const std::vector<uint64_t>& seeds, int num_envs, int env_threads) {
   Trace t;
   t.actions.resize(seeds.size());
   t.frames.resize(seeds.size());
@@ -201,7 +201,8 @@ TEST(ParallelRolloutTest, TinyVlaMatchesSequential) {
       for (int s = 0; s < chunk; ++s) {
         for (int d = 0; d < core::kActionDim; ++d)
           EXPECT_NEAR(seq.actions[i][size_t(s)][size_t(d)], par.actions[i][size_t(s)][size_t(d)],
-                      1e-5) << what << " episode " << i << " step " << s << " dim " << d;
+                      1e-5)
+              << what << " episode " << i << " step " << s << " dim " << d;
       }
     }
   }

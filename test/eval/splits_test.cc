@@ -16,10 +16,10 @@ TEST(SplitsTest, MembershipFollowsThePaper) {
   const auto& splits = TableSplits();
   ASSERT_EQ(splits.size(), 3u);
   EXPECT_EQ(splits[0].id, "train");
-  EXPECT_EQ(splits[0].tasks, (std::vector<std::string>{
-                                 "ShellGamePush-VLA-v0", "InterceptMedium-VLA-v0",
-                                 "TakeItBack-VLA-v0", "RememberColor5-VLA-v0",
-                                 "RememberShapeAndColor3x3-VLA-v0"}));
+  EXPECT_EQ(splits[0].tasks,
+            (std::vector<std::string>{"ShellGamePush-VLA-v0", "InterceptMedium-VLA-v0",
+                                      "TakeItBack-VLA-v0", "RememberColor5-VLA-v0",
+                                      "RememberShapeAndColor3x3-VLA-v0"}));
   EXPECT_EQ(splits[1].id, "matched");
   EXPECT_EQ(splits[1].tasks.size(), 11u);
   EXPECT_EQ(splits[1].tasks.front(), "ShellGameTouch-VLA-v0");
@@ -32,7 +32,7 @@ TEST(SplitsTest, MembershipFollowsThePaper) {
   const auto all = SplitTasks("all");
   ASSERT_EQ(all.size(), 23u);
   EXPECT_EQ(std::set<std::string>(all.begin(), all.end()).size(), 23u);  // disjoint splits
-  EXPECT_EQ(SplitTasks("TRAIN").size(), 5u);  // case-insensitive
+  EXPECT_EQ(SplitTasks("TRAIN").size(), 5u);                             // case-insensitive
   EXPECT_THROW(SplitTasks("heldout"), core::Error);
 }
 
@@ -46,10 +46,10 @@ TEST(SplitsTest, SplitOfTaskAndDisplayName) {
 }
 
 TEST(SplitsTest, ResolvesCommaListsAndSplitsToRegisteredIds) {
-  const auto ids = ResolveTaskList({"delayedcue3-v0, RememberColor3-VLA-v0", "DelayedCue3-v0",
-                                    "DelayedCue5-v0"});
-  EXPECT_EQ(ids, (std::vector<std::string>{"DelayedCue3-v0", "RememberColor3-VLA-v0",
-                                           "DelayedCue5-v0"}));
+  const auto ids = ResolveTaskList(
+      {"delayedcue3-v0, RememberColor3-VLA-v0", "DelayedCue3-v0", "DelayedCue5-v0"});
+  EXPECT_EQ(
+      ids, (std::vector<std::string>{"DelayedCue3-v0", "RememberColor3-VLA-v0", "DelayedCue5-v0"}));
   EXPECT_THROW(ResolveTaskList({}), core::Error);
   EXPECT_THROW(ResolveTaskList({" , "}), core::Error);
   try {
