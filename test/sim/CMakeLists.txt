@@ -3,6 +3,7 @@ muvla_add_test(sim_registry_test SOURCES registry_test.cc LIBS muvla::sim LABELS
 muvla_add_test(sim_leak_test SOURCES leak_test.cc LIBS muvla::sim LABELS unit TIMEOUT 120)
 muvla_add_test(sim_controller_test SOURCES controller_test.cc LIBS muvla::sim LABELS unit TIMEOUT 60)
 muvla_add_test(sim_render_test SOURCES render_test.cc LIBS muvla::sim LABELS unit TIMEOUT 60)
+muvla_add_test(sim_physics_test SOURCES physics_test.cc LIBS muvla::sim LABELS unit TIMEOUT 60)
 # Expert tuning tool (not a test): expert_probe TASK [EPISODES] [FIRST_SEED] [key=value ...]
 add_executable(expert_probe expert_probe.cc)
 target_link_libraries(expert_probe PRIVATE muvla::sim)

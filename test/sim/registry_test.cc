@@ -50,7 +50,7 @@ const std::set<std::string>& ExpertsBelowTheBar() {
       "InterceptGrabFast-VLA-v0",    // 0.01
       "RotateLenientPos-VLA-v0",     // 0.78: the wrist turns ≤ 0.045 rad/step (drive limit),
                                      // alignment + a turn near π/2 do not fit in 60 steps
-      "TakeItBack-VLA-v0",           // 0.19: the return push misses
+      "TakeItBack-VLA-v0",           // 0.45: the return push often misses
   };
   return kBelow;
 }

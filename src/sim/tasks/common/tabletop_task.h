@@ -62,6 +62,9 @@ class TabletopTask : public Task {
   const ObjectIds& object(int k) const { return objects_.at(size_t(k)); }
   // World position of object k's body (kinematics as of the last step).
   std::array<double, 3> ObjectPos(int k) const;
+  std::array<double, 4> ObjectQuat(int k) const;
+  // Linear velocity (world frame) of free body k; zeros for mocap bodies.
+  std::array<double, 3> ObjectLinVel(int k) const;
   // Number of MuJoCo warnings raised in this instance's mjData since the last reset.
   int mujoco_warnings() const;
   double physics_seconds() const { return physics_s_; }
@@ -96,8 +99,6 @@ class TabletopTask : public Task {
                    const std::array<double, 3>& angvel = {0, 0, 0});
   void SetMocapPose(int k, const std::array<double, 3>& pos,
                     const std::array<double, 4>& quat = {1, 0, 0, 0});
-  std::array<double, 4> ObjectQuat(int k) const;
-  std::array<double, 3> ObjectLinVel(int k) const;
   bool ArmStatic() const { return ArmMaxQvel(data_.get(), panda_) <= kStaticQvel; }
   // Both finger pads touch body `body`, each with normal force ≥ min_force (mj_contactForce).
   bool IsGrasping(int body, double min_force) const;

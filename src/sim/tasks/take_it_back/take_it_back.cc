@@ -100,7 +100,7 @@ class TakeItBackTask final : public TabletopTask {
   };
 
   // Closed-loop push of the cube toward `to`: re-aims the paddle behind the cube's current
-  // centre on the line to `to` (lateral error > 1 cm: move there first), then advances ≤ 2 cm
+  // centre on the line to `to` (lateral error > 1.5 cm: move there first), then advances ≤ 3.5 cm
   // per step along that line.
   static void PushToward(core::Action* a, const Vec3& tcp, const Vec3& c, const Vec3& to) {
     const double dx = to[0] - c[0], dy = to[1] - c[1];
@@ -112,13 +112,13 @@ class TakeItBackTask final : public TabletopTask {
     const double rx = tcp[0] - c[0], ry = tcp[1] - c[1];
     const double lateral = std::abs(rx * uy - ry * ux);
     const double along = rx * ux + ry * uy;  // negative: behind the cube
-    if (lateral > 0.01 || along > -back + 0.01 + 0.004) {
+    if (lateral > 0.015 || along > -back + 0.01 + 0.004) {
       Vec3 p = behind;
       if (along > -back + 0.004) p[2] = 0.07;  // on the wrong side: go over the cube
       SetPosition(a, p, tcp, 1.0, 0.5);
       return;
     }
-    const double adv = std::min(0.02, d);
+    const double adv = std::min(0.035, d);
     SetPosition(a, {behind[0] + ux * adv, behind[1] + uy * adv, kPushZ}, tcp, 1.0);
   }
 
