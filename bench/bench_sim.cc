@@ -13,15 +13,20 @@
 
 #include "sim/task.h"
 #include "sim/tasks/common/cue_recall.h"
+#include "sim/tasks/common/tabletop_task.h"
 
 namespace {
 
 void StepTask(benchmark::State& state, const std::string& name, bool render) {
   auto task = muvla::sim::MakeTask(name, {{"render", render ? 1.0 : 0.0}});
+  // the two MuJoCo base classes (cue-recall tasks, spatial-memory TabletopTask) keep timers
   auto* cue = dynamic_cast<muvla::sim::CueRecallTask*>(task.get());
+  auto* tab = dynamic_cast<muvla::sim::TabletopTask*>(task.get());
+  auto physics_s = [&] { return cue ? cue->physics_seconds() : tab->physics_seconds(); };
+  auto render_s = [&] { return cue ? cue->render_seconds() : tab->render_seconds(); };
   uint64_t seed = 0;
   task->Reset(seed);
-  const double physics0 = cue->physics_seconds(), render0 = cue->render_seconds();
+  const double physics0 = physics_s(), render0 = render_s();
   int64_t steps = 0;
   for (auto _ : state) {
     if (task->done()) task->Reset(++seed);
@@ -29,13 +34,15 @@ void StepTask(benchmark::State& state, const std::string& name, bool render) {
     ++steps;
   }
   state.counters["steps_per_s"] = benchmark::Counter(double(steps), benchmark::Counter::kIsRate);
-  state.counters["physics_ms"] = 1e3 * (cue->physics_seconds() - physics0) / double(steps);
-  state.counters["render_ms"] = 1e3 * (cue->render_seconds() - render0) / double(steps);
+  state.counters["physics_ms"] = 1e3 * (physics_s() - physics0) / double(steps);
+  state.counters["render_ms"] = 1e3 * (render_s() - render0) / double(steps);
 }
 
 void RegisterAll() {
   for (const char* name : {"RememberColor3-VLA-v0", "RememberColor9-VLA-v0",
-                           "RememberShape9-VLA-v0", "RememberShapeAndColor5x3-VLA-v0"}) {
+                           "RememberShape9-VLA-v0", "RememberShapeAndColor5x3-VLA-v0",
+                           "ShellGamePush-VLA-v0", "InterceptMedium-VLA-v0",
+                           "RotateStrictPos-VLA-v0", "TakeItBack-VLA-v0"}) {
     const std::string n = name;
     benchmark::RegisterBenchmark(("StepWithCameras/" + n).c_str(),
                                  [n](benchmark::State& s) { StepTask(s, n, true); })
