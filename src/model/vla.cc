@@ -182,6 +182,7 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   }
 
   torch::Tensor x = torch::cat({bos, vision, proprio, in.memory.to(fopts), suffix}, 1);
+  torch::Tensor inputs = x;
   torch::Tensor mask = BuildMask(in.text_len.to(lopts), T).to(fopts);
   for (Block& blk : block_list_) x = blk->forward(x, mask);
   torch::Tensor hidden = final_norm_(x);
@@ -194,6 +195,7 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   torch::Tensor feats = hidden.gather(1, read_idx).reshape({B, c.chunk, c.action_dim * D});
   out.actions = Head(feats).to(torch::kFloat32);
   out.hidden = hidden;
+  out.inputs = inputs;
   out.context_length = n.view({B}) + before_text;
   return out;
 }

@@ -35,6 +35,7 @@ struct VlaOutput {
   torch::Tensor actions;  // (B, H, A) normalised
   torch::Tensor memory;   // (B, m, D) the write for the next step
   torch::Tensor hidden;   // (B, L, D) final-norm hidden states
+  torch::Tensor inputs;   // (B, L, D) the input sequence (embeddings) entering the backbone
   torch::Tensor context_length;  // (B) int64 num_context_i (BOS … TEXT)
 };
 
