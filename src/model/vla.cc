@@ -11,6 +11,19 @@ namespace {
 LoraLinearOptions Lin(int64_t in, int64_t out, int64_t rank, double alpha, bool bias = true) {
   return LoraLinearOptions(in, out).bias(bias).rank(rank).alpha(alpha);
 }
+BlockOptions MakeBlockOptions(int64_t width, int64_t heads, int64_t mlp, int64_t rank, double alpha,
+                              bool llama, double eps, double theta) {
+  BlockOptions bo;
+  bo.width = width;
+  bo.heads = heads;
+  bo.mlp_hidden = mlp;
+  bo.lora_rank = rank;
+  bo.lora_alpha = alpha;
+  bo.llama = llama;
+  bo.norm_eps = eps;
+  bo.rope_theta = theta;
+  return bo;
+}
 std::string Shape(const torch::Tensor& t) {
   if (!t.defined()) return "undefined";
   std::string s = "(";
@@ -28,17 +41,9 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   patch_embed_ = register_module("vit_patch_embed", LoraLinear(Lin(patch_in, W, r, a)));
   vit_pos_ = register_parameter("vit_pos", torch::randn({c.patches_per_image(), W}) * 0.02);
   vit_blocks_ = register_module("vit_blocks", torch::nn::ModuleList());
-  for (int i = 0; i < c.vit_layers; ++i) {
-    BlockOptions bo;
-    bo.width = W;
-    bo.heads = c.vit_heads;
-    bo.mlp_hidden = c.vit_mlp;
-    bo.lora_rank = r;
-    bo.lora_alpha = a;
-    bo.llama = false;
-    bo.norm_eps = 1e-6;
-    vit_blocks_->push_back(Block(bo));
-  }
+  for (int i = 0; i < c.vit_layers; ++i)
+    vit_blocks_->push_back(
+        Block(MakeBlockOptions(W, c.vit_heads, c.vit_mlp, r, a, /*llama=*/false, 1e-6, 0)));
   vit_norm_ = register_module("vit_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({W})));
   // projector (OFT "fused-gelu-mlp"): W -> 4W -> D -> D
   proj1_ = register_module("proj1", LoraLinear(Lin(W, 4 * W, r, a)));
@@ -55,16 +60,8 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   memory_init_ = register_parameter("memory_init", torch::randn({c.memory_tokens, D}) * c.memory_init_std);
   blocks_ = register_module("blocks", torch::nn::ModuleList());
   for (int i = 0; i < c.layers; ++i) {
-    BlockOptions bo;
-    bo.width = D;
-    bo.heads = c.heads;
-    bo.mlp_hidden = c.mlp_hidden;
-    bo.lora_rank = r;
-    bo.lora_alpha = a;
-    bo.llama = true;
-    bo.norm_eps = c.norm_eps;
-    bo.rope_theta = c.rope_theta;
-    Block b(bo);
+    Block b(MakeBlockOptions(D, c.heads, c.mlp_hidden, r, a, /*llama=*/true, c.norm_eps,
+                             c.rope_theta));
     blocks_->push_back(b);
     block_list_.push_back(b);
   }

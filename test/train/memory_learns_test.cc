@@ -20,30 +20,8 @@ namespace fs = std::filesystem;
 // task is cheap; the decision (which of 3 squares) still needs the cue seen 2 steps earlier.
 const sim::TaskParams kParams = {{"image_size", 16}, {"cue_steps", 1}, {"empty_steps", 1}};
 
-std::vector<data::Episode> Episodes(int n) {
-  std::vector<data::Episode> out;
-  auto task = sim::MakeTask("DelayedCue3-v0", kParams);
-  for (uint64_t seed = 0; int(out.size()) < n; ++seed) {
-    data::Episode ep;
-    ep.task = task->spec().name;
-    ep.seed = seed;
-    core::Observation obs = task->Reset(seed);
-    ep.instruction = task->instruction();
-    while (!task->done()) {
-      core::Action a = task->ExpertAction();
-      sim::StepResult r = task->Step(a);
-      ep.Append(obs, a, r.reward);
-      obs = r.observation;
-      if (r.success) break;
-    }
-    ep.success_once = task->success_once();
-    out.push_back(std::move(ep));
-  }
-  return out;
-}
-
 double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
-  auto pool = data::EpisodePool::FromEpisodes(Episodes(200));
+  auto pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(200, 0, 16, 3, kParams));
   data::NormStats stats = pool->ComputeStats(false, "test");
   model::Tokenizer tok = model::Tokenizer::Build({pool->episodes()[0].instruction}, 64);
   model::ModelConfig mc;

@@ -9,10 +9,11 @@
 namespace muvla::train {
 
 inline std::vector<data::Episode> DelayedCueEpisodes(int count, uint64_t seed0, int image_size = 16,
-                                                     int candidates = 3) {
+                                                     int candidates = 3,
+                                                     sim::TaskParams params = {}) {
   std::vector<data::Episode> out;
-  auto task = sim::MakeTask("DelayedCue" + std::to_string(candidates) + "-v0",
-                            {{"image_size", image_size}});
+  params["image_size"] = image_size;
+  auto task = sim::MakeTask("DelayedCue" + std::to_string(candidates) + "-v0", params);
   for (int i = 0; i < count; ++i) {
     data::Episode ep;
     ep.task = task->spec().name;
