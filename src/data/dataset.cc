@@ -164,7 +164,17 @@ void CheckStateHeader(std::istringstream& in, const char* magic, const std::stri
 
 // ---------------------------------------------------------------------------------------------
 
-class EpisodicStreams : public Loader {
+// Both loaders fill batches in place (NextInto); Next() is that into a fresh batch.
+class FillingLoader : public Loader {
+ public:
+  StepBatch Next() override {
+    StepBatch batch;
+    NextInto(&batch);
+    return batch;
+  }
+};
+
+class EpisodicStreams : public FillingLoader {
  public:
   EpisodicStreams(std::shared_ptr<const EpisodePool> pool, const NormStats& stats,
                   const LoaderOptions& options)
@@ -175,12 +185,6 @@ class EpisodicStreams : public Loader {
       slots_[b].rng = core::Rng(core::DeriveSeed(rank_seed, uint64_t(b)));
       if (options.first_frame) slots_[b].first_frame.resize(filler_.image_floats());
     }
-  }
-
-  StepBatch Next() override {
-    StepBatch batch;
-    NextInto(&batch);
-    return batch;
   }
 
   void NextInto(StepBatch* out) override {
@@ -252,7 +256,7 @@ class EpisodicStreams : public Loader {
 
 // ---------------------------------------------------------------------------------------------
 
-class ShuffledSteps : public Loader {
+class ShuffledSteps : public FillingLoader {
  public:
   ShuffledSteps(std::shared_ptr<const EpisodePool> pool, const NormStats& stats,
                 const LoaderOptions& options)
@@ -268,12 +272,6 @@ class ShuffledSteps : public Loader {
                 "ShuffledSteps: no eligible step: with drop_tail every episode must "
                 "be longer than chunk - 1 = {} steps",
                 options.chunk - 1);
-  }
-
-  StepBatch Next() override {
-    StepBatch batch;
-    NextInto(&batch);
-    return batch;
   }
 
   void NextInto(StepBatch* out) override {
