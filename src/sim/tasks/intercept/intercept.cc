@@ -18,6 +18,13 @@ constexpr double kSuccessDistance = 0.1;
 constexpr double kGraspForce = 0.5;   // N per finger pad
 constexpr double kPadHalf = 0.01;     // finger pad half-extent along the hand x axis
 constexpr double kPaddleZ = 0.02;     // TCP height of the paddle / grasp (pad tips 11 mm up)
+constexpr double kGrabBlock = 0.016 + kBallRadius;  // closed pads' half-thickness + ball radius
+constexpr double kOverZ = 0.075;     // TCP height with the pad tips (9 mm below) over the ball
+constexpr double kBaseX = -0.615;   // robot base x (spec §1.2)
+constexpr double kGrabReach = 0.72;  // m, horizontal TCP reach from the base kept for the grasp
+constexpr double kStoppedSpeed = 0.05;  // m/s: the paddle has stopped the ball (|v_x|, v_y)
+constexpr double kTrackLead = 0.1;      // s of ball motion added to the tracking goal
+constexpr double kStraddleTolerance = 0.008;  // m, TCP over the ball centre (pads 2 cm wide)
 constexpr int kHorizon = 60;
 constexpr uint64_t kStreamScene = 1;
 enum Object { kBall = 0, kTarget = 1 };
@@ -98,10 +105,14 @@ class InterceptTask final : public TabletopTask {
   struct ExpertState {
     bool planned = false;
     int stage = 0;
-    int hold = 0;
     std::array<double, 3> paddle{0, 0, 0};  // TCP parking point on the ball's path
     std::array<double, 4> quat{1, 0, 0, 0};  // hand orientation with the jaw along `wall`
   };
+
+  core::Action DeflectExpertAction();
+  core::Action GrabExpertAction();
+  std::array<double, 4> JawAlong(const TcpPose& tcp, const std::array<double, 2>& dir) const;
+  double FingerOpening() const;
 
   bool grab_;
   double v_min_ = 0.25, v_max_ = 0.5;
@@ -117,9 +128,16 @@ class InterceptTask final : public TabletopTask {
 //   Intercept: the jaw runs along the line from the meeting point to the target centre, so the
 //     ball (restitution 0) loses its normal velocity and rolls along the face toward the
 //     target; the paddle parks 3 cm beyond the ball's centre line on the far side of that face.
-//   InterceptGrab: the jaw runs along x and the paddle stops the ball; then the gripper opens,
-//     the TCP moves onto the ball's centre (fingers straddle it along x), closes, holds still.
+//   InterceptGrab: no wrist turn (a quarter turn takes ~35 steps at the drive limit): the jaw
+//     stays along y, the direction of travel, and the closed paddle's narrow face (2 cm) stops
+//     the ball on the meeting line, re-aimed every step at the ball's predicted x. Then lift the
+//     pads over the ball, open above it (fingers on its -y and +y sides), descend to the ball's
+//     centre height, close, and hold still.
 core::Action InterceptTask::ExpertAction() {
+  return grab_ ? GrabExpertAction() : DeflectExpertAction();
+}
+
+core::Action InterceptTask::DeflectExpertAction() {
   core::Action a{};
   if (done()) return a;
   const TcpPose tcp = Tcp();
@@ -134,48 +152,98 @@ core::Action InterceptTask::ExpertAction() {
     const double vy = std::max(0.05, v[1]);
     const double y_m = std::max(-0.55, b[1] + 0.8 * vy);
     const double x_m = b[0] + v[0] * (y_m - b[1]) / vy;
-    std::array<double, 2> wall{1, 0};
-    if (!grab_) {
-      const double dx = target_[0] - x_m, dy = target_[1] - y_m;
-      const double n = std::hypot(dx, dy);
-      wall = {dx / n, dy / n};
-    }
+    const double dx = target_[0] - x_m, dy = target_[1] - y_m;
+    const double n = std::hypot(dx, dy);
+    const std::array<double, 2> wall{dx / n, dy / n};
     // face normal toward the incoming ball (negative y component); the paddle sits behind it
     std::array<double, 2> normal{-wall[1], wall[0]};
     if (normal[1] > 0) normal = {-normal[0], -normal[1]};
     const double back = kPadHalf + kBallRadius;
     e.paddle = {x_m - normal[0] * back, y_m - normal[1] * back, kPaddleZ};
-    // jaw (hand y axis) along `wall`, choosing the symmetric option nearest the current yaw
-    const mjtNum* hx = data()->xmat + 9 * panda().hand_body;
-    double err = WrapAngle(std::atan2(wall[1], wall[0]) - std::atan2(hx[4], hx[1]));
-    if (err > M_PI / 2) err -= M_PI;
-    if (err < -M_PI / 2) err += M_PI;
-    const mjtNum zaxis[3] = {0, 0, 1};
-    mjtNum rz[4], q[4];
-    mju_axisAngle2Quat(rz, zaxis, err);
-    mju_mulQuat(q, rz, tcp.quat.data());
-    e.quat = {q[0], q[1], q[2], q[3]};
+    e.quat = JawAlong(tcp, wall);
     e.planned = true;
   }
   a[6] = -1;
-  if (e.stage == 0) {  // park on the path, then wait
-    SetPosition(&a, FunnelGoal(tcp.pos, e.paddle, 1.0, 0.10), tcp.pos, 1.0);
-    const double speed = std::hypot(v[0], v[1]);
-    const double near = std::hypot(b[0] - tcp.pos[0], b[1] - tcp.pos[1]);
-    if (grab_ && speed < 0.03 && near < 0.07 && b[2] < 0.03) e.stage = 1;
-  } else if (e.stage == 1) {  // open in place
+  SetPosition(&a, FunnelGoal(tcp.pos, e.paddle, 1.0, 0.10), tcp.pos, 1.0);
+  SetRotation(&a, tcp.quat, e.quat);
+  return a;
+}
+
+core::Action InterceptTask::GrabExpertAction() {
+  core::Action a{};
+  if (done()) return a;
+  const TcpPose tcp = Tcp();
+  const auto b = ObjectPos(kBall);
+  const auto v = ObjectLinVel(kBall);
+  ExpertState& e = expert_;
+  if (t_ == 0) e.quat = JawAlong(tcp, {0, 1});
+  a[6] = -1;
+  const double dxy = std::hypot(b[0] - tcp.pos[0], b[1] - tcp.pos[1]);
+  if (e.stage == 0) {  // wait on the meeting line with the paddle's narrow face toward the ball
+    if (t_ >= 2) {
+      if (!e.planned) {
+        // the stopped ball bounces back a little: meet it well inside the arm's reach
+        const double dx_base = b[0] - kBaseX;
+        const double y_reach =
+            -std::sqrt(std::max(0.0, kGrabReach * kGrabReach - dx_base * dx_base));
+        e.paddle[1] =
+            std::max({-0.55, y_reach, b[1] + 0.8 * std::max(0.05, v[1])}) + kGrabBlock;
+        e.planned = true;
+      }
+      const double vy = std::max(0.05, v[1]);
+      const double y_contact = e.paddle[1] - kGrabBlock;
+      e.paddle[0] = b[1] < y_contact ? b[0] + v[0] * (y_contact - b[1]) / vy : b[0];
+      e.paddle[2] = kPaddleZ;
+      SetPosition(&a, FunnelGoal(tcp.pos, e.paddle, 1.0, 0.10), tcp.pos, 1.0);
+      // stopped (or bouncing back slowly) at the paddle
+      const bool stopped = std::abs(v[0]) < kStoppedSpeed && v[1] < kStoppedSpeed;
+      if (stopped && dxy < 0.06 && b[1] < tcp.pos[1] && b[2] < 0.03) e.stage = 1;
+    }
+  } else if (e.stage == 1) {  // back off along +y first: lifting in contact would spin it
+    const std::array<double, 3> away{e.paddle[0], b[1] + kGrabBlock + 0.02, kPaddleZ};
+    SetPosition(&a, away, tcp.pos, 1.0, 0.3);
+    if (tcp.pos[1] - b[1] > kGrabBlock + 0.01) e.stage = 2;
+  } else if (e.stage == 2) {  // lift the closed pads clear of the ball's top
+    const std::array<double, 3> up{tcp.pos[0], tcp.pos[1], kOverZ};
+    SetPosition(&a, up, tcp.pos, 1.0);
+    if (tcp.pos[2] > kOverZ - 0.01) e.stage = 3;
+  }
+  // the released ball may roll on slowly: track it with a lead (the arm covers only part of a
+  // commanded step within the step)
+  const std::array<double, 2> lead{b[0] + kTrackLead * v[0], b[1] + kTrackLead * v[1]};
+  if (e.stage == 3) {  // over the ball, open
     a[6] = 1;
-    if (++e.hold >= 2) e.stage = 2;
-  } else if (e.stage == 2) {  // straddle the ball
+    SetPosition(&a, {lead[0], lead[1], kOverZ}, tcp.pos, 1.0);
+    if (dxy < kStraddleTolerance && FingerOpening() > 0.07) e.stage = 4;
+  } else if (e.stage == 4) {  // descend around it
     a[6] = 1;
-    const std::array<double, 3> on{b[0], b[1], kPaddleZ};
-    SetPosition(&a, on, tcp.pos, 1.0, 0.5);
-    if (std::hypot(b[0] - tcp.pos[0], b[1] - tcp.pos[1]) < 0.004) e.stage = 3;
-  } else {  // close and hold still
+    SetPosition(&a, {lead[0], lead[1], kPaddleZ}, tcp.pos, 1.0);
+    if (tcp.pos[2] < kPaddleZ + 0.004) e.stage = 5;
+  } else if (e.stage >= 5) {  // close and hold still
     a[6] = -1;
   }
   SetRotation(&a, tcp.quat, e.quat);
   return a;
+}
+
+// Orientation of the hand turned about z so that the jaw (hand y) runs along `dir`, choosing
+// the symmetric option nearer the current yaw.
+std::array<double, 4> InterceptTask::JawAlong(const TcpPose& tcp,
+                                              const std::array<double, 2>& dir) const {
+  const mjtNum* hx = data()->xmat + 9 * panda().hand_body;
+  double err = WrapAngle(std::atan2(dir[1], dir[0]) - std::atan2(hx[4], hx[1]));
+  if (err > M_PI / 2) err -= M_PI;
+  if (err < -M_PI / 2) err += M_PI;
+  const mjtNum zaxis[3] = {0, 0, 1};
+  mjtNum rz[4], q[4];
+  mju_axisAngle2Quat(rz, zaxis, err);
+  mju_mulQuat(q, rz, tcp.quat.data());
+  return {q[0], q[1], q[2], q[3]};
+}
+
+double InterceptTask::FingerOpening() const {
+  const mjData* d = data();
+  return d->qpos[panda().finger_qpos_adr[0]] + d->qpos[panda().finger_qpos_adr[1]];
 }
 
 }  // namespace
