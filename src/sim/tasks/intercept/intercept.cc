@@ -25,9 +25,21 @@ constexpr double kGrabReach = 0.72;  // m, horizontal TCP reach from the base ke
 constexpr double kStoppedSpeed = 0.05;  // m/s: the paddle has stopped the ball (|v_x|, v_y)
 constexpr double kTrackLead = 0.1;      // s of ball motion added to the tracking goal
 constexpr double kStraddleTolerance = 0.008;  // m, TCP over the ball centre (pads 2 cm wide)
+// m/s at t = 2: Intercept pushes balls slower than this (≈ 5/7 · 0.5, the fastest Slow ball
+// once rolling) and deflects the others
+constexpr double kPushBelowSpeed = 0.36;
+constexpr double kPushSide = 0.05;      // m, the waiting paddle's offset beside the ball's path
+constexpr double kPushSpeed = 0.6;      // m/s, the ball speed toward the target to push up to
 constexpr int kHorizon = 60;
 constexpr uint64_t kStreamScene = 1;
 enum Object { kBall = 0, kTarget = 1 };
+
+// The most negative y at which the experts meet the ball at x: -0.55, or less far where the
+// arm's low reach (kGrabReach from the base, horizontally) ends sooner.
+double ReachableY(double x) {
+  const double dx = x - kBaseX;
+  return std::max(-0.55, -std::sqrt(std::max(0.0, kGrabReach * kGrabReach - dx * dx)));
+}
 
 const char* SpeedName(BallSpeed s) {
   return s == BallSpeed::kSlow ? "Slow" : s == BallSpeed::kMedium ? "Medium" : "Fast";
@@ -104,12 +116,14 @@ class InterceptTask final : public TabletopTask {
  private:
   struct ExpertState {
     bool planned = false;
+    bool push = false;  // Intercept: push the ball to the target instead of deflecting it
     int stage = 0;
     std::array<double, 3> paddle{0, 0, 0};  // TCP parking point on the ball's path
     std::array<double, 4> quat{1, 0, 0, 0};  // hand orientation with the jaw along `wall`
   };
 
   core::Action DeflectExpertAction();
+  core::Action PushExpertAction();
   core::Action GrabExpertAction();
   std::array<double, 4> JawAlong(const TcpPose& tcp, const std::array<double, 2>& dir) const;
   double FingerOpening() const;
@@ -125,16 +139,23 @@ class InterceptTask final : public TabletopTask {
 //   (reachable, and late enough for the arm to be there first); the ball's x there by linear
 //   prediction. The closed gripper is a paddle (2 cm × 3.2 cm) whose long face runs along the
 //   jaw axis.
-//   Intercept: the jaw runs along the line from the meeting point to the target centre, so the
-//     ball (restitution 0) loses its normal velocity and rolls along the face toward the
-//     target; the paddle parks 3 cm beyond the ball's centre line on the far side of that face.
+//   Intercept, ball rolling at ≥ kPushBelowSpeed at t = 2: the jaw runs along the line from the
+//     meeting point to the target centre, so the ball (restitution 0) loses its normal velocity
+//     and rolls along the face toward the target; the paddle parks 3 cm beyond the ball's centre
+//     line on the far side of that face. Slower balls would stop short: PushExpertAction.
 //   InterceptGrab: no wrist turn (a quarter turn takes ~35 steps at the drive limit): the jaw
 //     stays along y, the direction of travel, and the closed paddle's narrow face (2 cm) stops
 //     the ball on the meeting line, re-aimed every step at the ball's predicted x. Then lift the
 //     pads over the ball, open above it (fingers on its -y and +y sides), descend to the ball's
 //     centre height, close, and hold still.
 core::Action InterceptTask::ExpertAction() {
-  return grab_ ? GrabExpertAction() : DeflectExpertAction();
+  if (grab_) return GrabExpertAction();
+  // a slow ball keeps too little speed along the paddle's face to reach the target in time
+  if (expert_.push || (t_ == 2 && ObjectLinVel(kBall)[1] < kPushBelowSpeed)) {
+    expert_.push = true;
+    return PushExpertAction();
+  }
+  return DeflectExpertAction();
 }
 
 core::Action InterceptTask::DeflectExpertAction() {
@@ -169,6 +190,45 @@ core::Action InterceptTask::DeflectExpertAction() {
   return a;
 }
 
+// Intercept, slow balls: wait beside the ball's path (robot side, jaw along the line to the
+// target so the pads' narrow outer face is the pusher), let the ball roll past, then follow it
+// from behind and push it toward the target centre, re-aimed every step (the behind point is
+// on the line target → ball), until it rolls toward the target at kPushSpeed.
+core::Action InterceptTask::PushExpertAction() {
+  core::Action a{};
+  if (done()) return a;
+  const TcpPose tcp = Tcp();
+  const auto b = ObjectPos(kBall);
+  const auto v = ObjectLinVel(kBall);
+  ExpertState& e = expert_;
+  a[6] = -1;
+  const std::array<double, 2> lead{b[0] + kTrackLead * v[0], b[1] + kTrackLead * v[1]};
+  const double gx = target_[0] - lead[0], gy = target_[1] - lead[1];
+  const double gn = std::max(1e-6, std::hypot(gx, gy));
+  const std::array<double, 2> d{gx / gn, gy / gn};  // toward the target
+  if (!e.planned) {
+    e.paddle[1] = std::max(ReachableY(b[0]), b[1] + 0.2);
+    e.planned = true;
+  }
+  if (e.stage == 0) {  // wait beside the path until the ball has rolled past
+    const double vy = std::max(0.05, v[1]);
+    const double x_path = b[1] < e.paddle[1] ? b[0] + v[0] * (e.paddle[1] - b[1]) / vy : b[0];
+    e.paddle[0] = x_path - kPushSide;
+    e.paddle[2] = kPaddleZ;
+    SetPosition(&a, FunnelGoal(tcp.pos, e.paddle, 1.0, 0.10), tcp.pos, 1.0);
+    e.quat = JawAlong(tcp, d);
+    if (b[1] > tcp.pos[1] + 0.01) e.stage = 1;
+  } else {  // follow from behind and push
+    const double along = v[0] * d[0] + v[1] * d[1];
+    const double back = kGrabBlock - (along < kPushSpeed ? 0.01 : -0.005);
+    const std::array<double, 3> goal{lead[0] - d[0] * back, lead[1] - d[1] * back, kPaddleZ};
+    SetPosition(&a, goal, tcp.pos, 1.0);
+    e.quat = JawAlong(tcp, d);
+  }
+  SetRotation(&a, tcp.quat, e.quat);
+  return a;
+}
+
 core::Action InterceptTask::GrabExpertAction() {
   core::Action a{};
   if (done()) return a;
@@ -183,11 +243,7 @@ core::Action InterceptTask::GrabExpertAction() {
     if (t_ >= 2) {
       if (!e.planned) {
         // the stopped ball bounces back a little: meet it well inside the arm's reach
-        const double dx_base = b[0] - kBaseX;
-        const double y_reach =
-            -std::sqrt(std::max(0.0, kGrabReach * kGrabReach - dx_base * dx_base));
-        e.paddle[1] =
-            std::max({-0.55, y_reach, b[1] + 0.8 * std::max(0.05, v[1])}) + kGrabBlock;
+        e.paddle[1] = std::max(ReachableY(b[0]), b[1] + 0.8 * std::max(0.05, v[1])) + kGrabBlock;
         e.planned = true;
       }
       const double vy = std::max(0.05, v[1]);
