@@ -17,6 +17,20 @@ constexpr double kRingRadius = 0.08;
 constexpr double kReachDistance = 0.08;
 constexpr double kPushZ = 0.02;        // TCP height while pushing (pad tips 11 mm up)
 constexpr double kPadHalf = 0.01;
+constexpr double kOverZ = 0.075;       // TCP height with the pad tips (9 mm below) over the cube
+constexpr double kGraspBack = 0.008;   // TCP this far behind (-x) the cube centre when grasping
+// Gripper action holding the cube: finger target 0.015 m, 5 mm inside its faces (≈ 5 N per
+// pad). A hard close (-1, ≈ 30 N) pushes the pads ~1 cm into this light cube's soft contacts
+// and squeezes it out.
+constexpr float kGripAction = 0.0f;
+constexpr float kCloseAction = -0.6f;   // closing (finger target 0): ≈ 20 N at contact
+constexpr double kSlideOpening = 0.06;  // finger opening that clears the cube (1 cm a side)
+constexpr double kPushBack = kHalf + kPadHalf + 0.005;  // TCP behind the cube centre, pushing
+constexpr double kPushLateral = 0.012;  // m, TCP off the cube centre line: re-centre
+constexpr double kPushStroke = 0.035;  // m ahead of the paddle commanded per push step
+constexpr double kLatchAim = 0.07;     // push to this far short of the goal (latch at 0.08)
+constexpr double kLatchBand = 0.015;   // and at most this far beside it (0.074 from the goal)
+constexpr double kMinForward = 0.2;    // forward push per unit of sideways drag
 constexpr int kHorizon = 60;
 constexpr uint64_t kStreamScene = 1;
 enum Object { kCube = 0, kStart = 1, kGoal = 2, kChanged = 3 };
@@ -96,30 +110,34 @@ class TakeItBackTask final : public TabletopTask {
   struct ExpertState {
     int stage = 0;
     bool have_quat = false;
-    std::array<double, 4> quat{1, 0, 0, 0};
+    std::array<double, 4> quat{1, 0, 0, 0};  // vertical, jaw along world y
   };
 
-  // Closed-loop push of the cube toward `to`: re-aims the paddle behind the cube's current
-  // centre on the line to `to` (lateral error > 1.5 cm: move there first), then advances ≤ 3.5 cm
-  // per step along that line.
+  // Closed-loop push of the cube toward `to` with the paddle flat against the cube's -x face
+  // (the pads' friction drags the cube sideways, so it barely turns and stays on the face):
+  // re-centre behind the face when the TCP is off it by > kPushLateral (over the cube when on
+  // the wrong side), otherwise advance ≤ kPushStroke per step along the line from the cube to
+  // `to`.
   static void PushToward(core::Action* a, const Vec3& tcp, const Vec3& c, const Vec3& to) {
     const double dx = to[0] - c[0], dy = to[1] - c[1];
     const double d = std::hypot(dx, dy);
     const double n = std::max(1e-6, d);
-    const double ux = dx / n, uy = dy / n;
-    const double back = kHalf + kPadHalf + 0.005;
-    const Vec3 behind{c[0] - ux * back, c[1] - uy * back, kPushZ};
-    const double rx = tcp[0] - c[0], ry = tcp[1] - c[1];
-    const double lateral = std::abs(rx * uy - ry * ux);
-    const double along = rx * ux + ry * uy;  // negative: behind the cube
-    if (lateral > 0.015 || along > -back + 0.01 + 0.004) {
+    const Vec3 behind{c[0] - kPushBack, c[1], kPushZ};
+    if (std::abs(tcp[1] - c[1]) > kPushLateral || tcp[0] > behind[0] + 0.008) {
       Vec3 p = behind;
-      if (along > -back + 0.004) p[2] = 0.07;  // on the wrong side: go over the cube
+      if (tcp[0] > behind[0] + 0.004) p[2] = kOverZ;  // on the wrong side: go over the cube
       SetPosition(a, p, tcp, 1.0, 0.5);
       return;
     }
-    const double adv = std::min(0.035, d);
-    SetPosition(a, {behind[0] + ux * adv, behind[1] + uy * adv, kPushZ}, tcp, 1.0);
+    const double adv = std::min(kPushStroke, d);
+    SetPosition(a, {behind[0] + dx / n * adv, behind[1] + dy / n * adv, kPushZ}, tcp, 1.0);
+  }
+
+  // Where the TCP grasps the cube for the return: kGraspBack behind its centre along the hand x
+  // axis (world x), inside the arm's reach; the pads (2 cm wide) still cover its ±y faces.
+  static Vec3 GraspPoint(const Vec3& c) { return {c[0] - kGraspBack, c[1], kPushZ}; }
+  double FingerOpening() const {
+    return data()->qpos[panda().finger_qpos_adr[0]] + data()->qpos[panda().finger_qpos_adr[1]];
   }
 
   Vec3 start_{0, 0, 0}, goal_{0, 0, 0};
@@ -128,15 +146,15 @@ class TakeItBackTask final : public TabletopTask {
 };
 
 // Scripted expert (privileged: cube pose, start and goal). The closed gripper is a paddle whose
-// 3.2 cm face (normal = hand x) is turned perpendicular to the start→goal line (≤ π/2 of
-// yaw; the face is symmetric under a half turn, so the same yaw serves the return push).
-//   0: funnel to behind the cube (cube - dir · 0.035, z 0.02);
-//   1: push the cube to 5.5 cm short of the goal (inside the 8 cm latch radius; the far side of
-//      a cube on the goal centre is out of the arm's reach), until the target has switched
-//      (≤ 3 cm per step: the cube slides on);
-//   2: lift to z 0.09 and pass to the far side (cube + dir' · 0.035, dir' from start to cube);
-//   3: descend; 4: push back until the cube is 1.5 cm from the start (or the paddle is at its
-//      end point); 5: hold.
+// 3.2 cm face (normal = hand x) is kept along world x, flush with the cube's -x face (the cube
+// starts unrotated), with the jaw (hand y) along world y. No wrist turn is needed.
+//   0: funnel to behind the cube (its -x face);
+//   1: push it onto the latch disk's near side (7 cm short of the goal in x, ≤ 1.5 cm beside
+//      it in y) until the target has switched. The far side of a cube near the goal is beyond
+//      this arm's reach, so the cube cannot be pushed back from there; instead:
+//   2: back off 1.2 cm and open; 3: slide forward, the open pads passing either side of the
+//      cube; 4: close (the pads on its ±y faces); 5: drag it back to the start, holding it
+//      with ≈ 5 N per pad; then hold. (The instruction says "return the cube", not how.)
 core::Action TakeItBackTask::ExpertAction() {
   core::Action a{};
   if (done()) return a;
@@ -144,13 +162,10 @@ core::Action TakeItBackTask::ExpertAction() {
   const TcpPose tcp = Tcp();
   const auto c = ObjectPos(kCube);
   ExpertState& e = expert_;
-  const double lx = goal_[0] - start_[0], ly = goal_[1] - start_[1];
-  const double ln = std::hypot(lx, ly);
-  const std::array<double, 2> dir{lx / ln, ly / ln};
   if (!e.have_quat) {
     const mjtNum* hx = data()->xmat + 9 * panda().hand_body;
-    // jaw (hand y) perpendicular to dir
-    double err = WrapAngle(std::atan2(dir[1], dir[0]) + M_PI / 2 - std::atan2(hx[4], hx[1]));
+    // jaw (hand y) along world y: the symmetric option nearer the current yaw
+    double err = WrapAngle(M_PI / 2 - std::atan2(hx[4], hx[1]));
     if (err > M_PI / 2) err -= M_PI;
     if (err < -M_PI / 2) err += M_PI;
     const mjtNum zaxis[3] = {0, 0, 1};
@@ -160,33 +175,39 @@ core::Action TakeItBackTask::ExpertAction() {
     e.quat = {q[0], q[1], q[2], q[3]};
     e.have_quat = true;
   }
-  const double back = kHalf + kPadHalf + 0.005;
   auto dist_xy = [](const Vec3& p, const Vec3& q) { return std::hypot(p[0] - q[0], p[1] - q[1]); };
-  // push line through the cube toward `to`
-  auto behind = [&](const Vec3& to, double z) {
-    const double dx = to[0] - c[0], dy = to[1] - c[1];
-    const double n = std::max(1e-6, std::hypot(dx, dy));
-    return Vec3{c[0] - dx / n * back, c[1] - dy / n * back, z};
-  };
   if (e.stage == 0) {
-    const Vec3 p = behind(goal_, kPushZ);
+    const Vec3 p{c[0] - kPushBack, c[1], kPushZ};
     SetPosition(&a, FunnelGoal(tcp.pos, p, 1.5, 0.08), tcp.pos, 1.0);
     if (dist_xy(p, tcp.pos) < 0.008 && tcp.pos[2] < kPushZ + 0.01) e.stage = 1;
   } else if (e.stage == 1) {
-    const Vec3 aim{goal_[0] - dir[0] * 0.055, goal_[1] - dir[1] * 0.055, 0};
-    PushToward(&a, tcp.pos, c, aim);
+    // the latch disk's near side; stay at the cube's side of the goal line (less sideways drag)
+    const double aim_y = goal_[1] + std::clamp(c[1] - goal_[1], -kLatchBand, kLatchBand);
+    // the flat face drags the cube sideways only while it also pushes it forward
+    const double aim_x =
+        std::max(goal_[0] - kLatchAim, c[0] + kMinForward * std::abs(aim_y - c[1]));
+    PushToward(&a, tcp.pos, c, {aim_x, aim_y, 0});
     if (switched_) e.stage = 2;
-  } else if (e.stage == 2 || e.stage == 3) {
-    const Vec3 p = behind(start_, e.stage == 2 ? 0.09 : kPushZ);
-    SetPosition(&a, p, tcp.pos, 1.0);
-    if (e.stage == 2 && dist_xy(p, tcp.pos) < 0.01) e.stage = 3;
-    if (e.stage == 3 && tcp.pos[2] < kPushZ + 0.01) e.stage = 4;
-    if (e.stage == 2 && tcp.pos[2] < 0.07) {  // rise first, then cross over
-      a[0] = a[1] = 0;
+  } else if (e.stage == 2) {  // back off from the cube's face, open
+    const Vec3 off{c[0] - kPushBack - 0.012, c[1], kPushZ};
+    SetPosition(&a, off, tcp.pos, 1.0, 0.3);
+    if (c[0] - tcp.pos[0] > kPushBack + 0.006) a[6] = 1;
+    if (FingerOpening() > kSlideOpening) e.stage = 3;
+  } else if (e.stage == 3) {  // slide forward: the pads pass either side of the cube
+    a[6] = 1;
+    const Vec3 g = GraspPoint(c);
+    SetPosition(&a, g, tcp.pos, 1.0, 0.5);
+    if (dist_xy(g, tcp.pos) < 0.006) e.stage = 4;
+  } else if (e.stage == 4) {  // close
+    a[6] = kCloseAction;
+    if (FingerOpening() < 2 * kHalf + 0.002) e.stage = 5;  // both pads on the cube
+  } else {  // drag it back (on the table), then hold
+    a[6] = kGripAction;
+    if (e.stage == 5) {
+      const Vec3 to{tcp.pos[0] + start_[0] - c[0], tcp.pos[1] + start_[1] - c[1], kPushZ};
+      SetPosition(&a, to, tcp.pos, 1.0, 0.4);
+      if (dist_xy(c, start_) < 0.01) e.stage = 6;
     }
-  } else if (e.stage == 4) {
-    PushToward(&a, tcp.pos, c, start_);
-    if (dist_xy(c, start_) < 0.015) e.stage = 5;
   }
   SetRotation(&a, tcp.quat, e.quat);
   return a;
