@@ -16,7 +16,10 @@ namespace {
 
 // The robot. Numbers: formats-and-platform §9.8 (kinematic chain, limits) and spec §1.2
 // (drives). Link masses are the published Panda values rounded; capsule radii are muvla's
-// choice. Only the wrist links, the hand and the fingers collide (with the table and objects).
+// choice. Only the wrist links, the hand, the wrist camera's housing (a 2 cm sphere around the
+// camera: the camera never comes closer than its radius to a surface, twice the 1 cm near
+// plane, so it cannot look into or through an object) and the fingers collide (with the table
+// and objects).
 constexpr const char* kPandaXml = R"(
     <body name="link0" pos="-0.615 0 0">
       <geom class="visual_arm" type="cylinder" size="0.06 0.07" pos="0 0 0.07"/>
@@ -59,6 +62,8 @@ constexpr const char* kPandaXml = R"(
                       <site name="tcp" pos="0 0 0.1034" size="0.005" group="4"/>
                       <camera name="wrist" pos="0.05 0 0.03" xyaxes="0 1 0 0.959 0 0.282"
                               fovy="90"/>
+                      <geom name="wrist_camera_housing" class="wrist_arm" type="sphere"
+                            size="0.02" pos="0.05 0 0.03"/>
                       <body name="left_finger" pos="0 0 0.0584">
                         <inertial pos="0 0.01 0.027" mass="0.015" diaginertia="2e-6 2e-6 1e-6"/>
                         <joint name="finger_joint1" class="finger"/>

@@ -1,6 +1,7 @@
 // Rendering tests: images are upright (table at the bottom of the base view, spec §1.4 flip),
 // deterministic, the cue object is visible during the cue phase, absent in the empty phase,
-// and all candidates are visible after the reveal.
+// and all candidates are visible after the reveal; the ShellGame ball never shows in either
+// camera once the mugs cover it, also while the expert pushes a mug (wrist camera housing).
 #include <array>
 #include <cmath>
 #include <cstdlib>
@@ -84,6 +85,31 @@ TEST_F(RenderTest, ImagesAreUprightAndDeterministic) {
       bl += wrist.at(y, x)[2];
     }
   EXPECT_GT(r, bl);
+}
+
+// Regression (wrist-view leak): while the ShellGamePush expert pushed the ball's cup, the
+// wrist camera came within its 1 cm near plane of the mug's closed end (or, pushing lower,
+// inside the mug) and saw the red ball. The camera housing collides now and the expert pushes
+// with the camera above the mug: after the cue phase no red pixel may appear in any camera.
+TEST_F(RenderTest, ShellGameBallHiddenFromBothCamerasAfterTheCue) {
+  for (const char* name : {"ShellGamePush-VLA-v0", "ShellGameTouch-VLA-v0"}) {
+    auto task = MakeTask(name);
+    for (uint64_t seed : {4242424242ull, 4242424243ull, 4242424244ull, 4242424245ull}) {
+      core::Observation obs = task->Reset(seed);
+      const int cue = int(task->episode_info().at("cue_steps"));
+      while (true) {
+        if (obs.step >= cue) {
+          for (const char* cam : {"base", "wrist"}) {
+            EXPECT_EQ(CountColour(obs.camera(cam), {255, 0, 0}), 0)
+                << name << " seed " << seed << ": the ball shows in the " << cam
+                << " camera at t=" << obs.step;
+          }
+        }
+        if (task->done()) break;
+        obs = task->Step(task->ExpertAction()).observation;
+      }
+    }
+  }
 }
 
 }  // namespace

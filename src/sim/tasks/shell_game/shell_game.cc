@@ -25,6 +25,10 @@ constexpr double kCupSpacing = 0.2;        // MIN_DIST
 constexpr double kSuccessDistance = 0.08;  // 0.05 · 1.6
 constexpr double kTouchMaxMugShift = 0.05;
 constexpr double kFollowHeight = 0.05;     // the ball follows its cup below this lift
+// Push: TCP height. The pads (up to 4.5 cm above the TCP) push the upper wall, and the wrist
+// camera's housing (5.2 … 9.2 cm above the TCP, over the mug while pushing) clears the mug's
+// closed end (10.5 cm) by 1 cm: the camera never looks at the mug from close up.
+constexpr double kPushZ = 0.065;
 constexpr int kHorizon = 30;
 
 enum Stream : uint64_t { kStreamCue = 1, kStreamBall = 2, kStreamLayout = 3 };
@@ -268,7 +272,7 @@ class ShellGameTask final : public TabletopTask {
 
 // Scripted expert (privileged: reads cup k and its handle from the simulator).
 //   Touch: funnel move to 0.068 m above cup k's origin (pad tips 7 mm above the mug), hold.
-//   Push:  closed gripper; funnel move to (cup - 0.095 x, z 0.045), then push +x by 0.10 at
+//   Push:  closed gripper; funnel move to (cup - 0.095 x, z kPushZ), then push +x by 0.10 at
 //          ≤ 5 cm per step, then hold still.
 //   Pick:  open; turn the jaw across the handle bar while moving to it (TCP z 0.07), close
 //          for 2 steps, lift 0.10 m, hold.
@@ -289,7 +293,7 @@ core::Action ShellGameTask::ExpertAction() {
     a[6] = 0;
   } else if (mode_ == ShellGameMode::kPush) {
     a[6] = -1;
-    const std::array<double, 3> pre{cup[0] - kMugRadius - 0.035, cup[1], 0.045};
+    const std::array<double, 3> pre{cup[0] - kMugRadius - 0.035, cup[1], kPushZ};
     if (e.stage == 0) {
       SetPosition(&a, FunnelGoal(tcp.pos, pre, 1.5, 0.12), tcp.pos, 1.0);
       if (Dist(pre, tcp.pos) < 0.012) {
@@ -298,7 +302,7 @@ core::Action ShellGameTask::ExpertAction() {
       }
     }
     if (e.stage == 1) {
-      const std::array<double, 3> end{e.push_start[0] + 0.10, e.push_start[1], 0.045};
+      const std::array<double, 3> end{e.push_start[0] + 0.10, e.push_start[1], kPushZ};
       SetPosition(&a, end, tcp.pos, 1.0, 0.5);
       if (std::abs(end[0] - tcp.pos[0]) < 0.005) e.stage = 2;
     }
