@@ -132,7 +132,9 @@ constexpr const char* kHeader = R"(<mujoco model="muvla_tabletop">
     <geom name="ground" type="plane" size="4 4 1" pos="0 0 -0.9196" material="ground"
           contype="1" conaffinity="3"/>
     <geom name="table" type="box" size="0.6045 1.209 0.4598" pos="-0.12 0 -0.4598"
-          material="table" contype="1" conaffinity="3"/>
+          material="table" contype="0" conaffinity="0"/>
+    <geom name="table_top" type="plane" size="0.6045 1.209 0.01" pos="-0.12 0 0" group="4"
+          contype="1" conaffinity="3"/>
     <camera name="base" pos="0.3 0 0.6" xyaxes="0 1 0 -0.781 0 0.625" fovy="90"/>
 )";
 

@@ -4,7 +4,13 @@
 //   - the Intercept/InterceptGrab ball rolls: after 1 s its travelled distance is within
 //     [0.6, 0.9] · |v0| · 1 s (slides briefly, then rolls at ≈ 5/7 of its speed without rolling
 //     friction) and it still moves at ≥ 0.6 |v0| (a sliding box at μ 0.3 would stop after
-//     |v0| / μg ≤ 0.34 s); it stays on the table (z within 1 mm of its radius once landed).
+//     |v0| / μg ≤ 0.34 s); it stays on the table (z within 1 mm of its radius once landed);
+//   - expert episodes stay finite: regression for RotateStrictPos seed 4242424298, where the
+//     released peg, at rest on the table, was launched at step 78 by spurious 1.3 m-deep
+//     contacts from MuJoCo 2.2.2's box-box collider (small box on the big table box) and the
+//     integration diverged; the table top now collides as a plane. No contact may be deeper
+//     than 3 cm (the fingers squeeze soft contacts by ≤ 2 cm), the state stays finite and the
+//     peg on the table.
 #include <cmath>
 
 #include "sim_fixture.h"
@@ -90,6 +96,48 @@ INSTANTIATE_TEST_SUITE_P(Families, RollTest,
                          ::testing::Values("InterceptSlow-VLA-v0", "InterceptFast-VLA-v0",
                                            "InterceptGrabMedium-VLA-v0"),
                          [](const auto& info) { return TestName(info.param); });
+
+bool StateFinite(const mjModel* m, const mjData* d) {
+  for (int i = 0; i < m->nq; ++i) if (!std::isfinite(d->qpos[i])) return false;
+  for (int i = 0; i < m->nv; ++i) if (!std::isfinite(d->qvel[i])) return false;
+  return true;
+}
+
+struct ExpertRunCase {
+  std::string task;
+  std::vector<uint64_t> seeds;
+};
+
+class ExpertRunTest : public StrictMujocoTest,
+                      public ::testing::WithParamInterface<ExpertRunCase> {};
+
+TEST_P(ExpertRunTest, StaysFiniteWithoutSpuriousContacts) {
+  auto task = MakeTask(GetParam().task, {{"render", 0}});
+  TabletopTask* tt = AsTabletop(task.get());
+  ASSERT_NE(tt, nullptr);
+  for (uint64_t seed : GetParam().seeds) {
+    task->Reset(seed);
+    double deepest = 0;
+    while (!task->done()) {
+      task->Step(task->ExpertAction());
+      ASSERT_TRUE(StateFinite(tt->model(), tt->data()))
+          << "seed " << seed << " t=" << task->elapsed_steps();
+      for (int c = 0; c < tt->data()->ncon; ++c) {
+        deepest = std::min(deepest, tt->data()->contact[c].dist);
+      }
+      ASSERT_GT(deepest, -0.03) << "seed " << seed << " t=" << task->elapsed_steps();
+    }
+    EXPECT_LT(tt->ObjectPos(0)[2], 0.2) << "object 0 left the table: seed " << seed;
+    EXPECT_EQ(tt->mujoco_warnings(), 0) << "seed " << seed;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Families, ExpertRunTest,
+    ::testing::Values(ExpertRunCase{"RotateStrictPos-VLA-v0", {4242424298ull, 4242424332ull}},
+                      ExpertRunCase{"RotateStrictPosNeg-VLA-v0", {4242424299ull}},
+                      ExpertRunCase{"ShellGamePush-VLA-v0", {4242424320ull}}),
+    [](const auto& info) { return TestName(info.param.task); });
 
 }  // namespace
 }  // namespace muvla::sim

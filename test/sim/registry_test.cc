@@ -44,13 +44,8 @@ FamilyContract ContractOf(const TaskSpec& spec) {
 const std::set<std::string>& ExpertsBelowTheBar() {
   // measured with `expert_probe TASK 100` (seeds 4242424242 + i)
   static const std::set<std::string> kBelow = {
-      "InterceptSlow-VLA-v0",        // 0.27: passive deflection, the slow ball stops short
-      "InterceptGrabSlow-VLA-v0",    // 0.01: no two-pad grasp yet
-      "InterceptGrabMedium-VLA-v0",  // 0.01
-      "InterceptGrabFast-VLA-v0",    // 0.01
-      "RotateLenientPos-VLA-v0",     // 0.78: the wrist turns ≤ 0.045 rad/step (drive limit),
-                                     // alignment + a turn near π/2 do not fit in 60 steps
-      "TakeItBack-VLA-v0",           // 0.45: the return push often misses
+      "RotateLenientPos-VLA-v0",  // 0.78: the wrist turns ≤ 0.045 rad/step (drive limit),
+                                  // alignment + a turn near π/2 do not fit in 60 steps
   };
   return kBelow;
 }
