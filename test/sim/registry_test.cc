@@ -39,14 +39,10 @@ FamilyContract ContractOf(const TaskSpec& spec) {
 }
 
 // Experts below the 90 % bar on 100 seeds (docs/RESULTS.md, "Expert success on all 23 tasks"):
-// excluded from ExpertSolvesSmallSeedSet only, each with its measured rate. Everything else in
-// the sweep still runs for them.
+// excluded from ExpertSolvesSmallSeedSet only, each with its measured rate (`expert_probe TASK
+// 100`, seeds 4242424242 + i). Everything else in the sweep still runs for them. None at present.
 const std::set<std::string>& ExpertsBelowTheBar() {
-  // measured with `expert_probe TASK 100` (seeds 4242424242 + i)
-  static const std::set<std::string> kBelow = {
-      "RotateLenientPos-VLA-v0",  // 0.78: the wrist turns ≤ 0.045 rad/step (drive limit),
-                                  // alignment + a turn near π/2 do not fit in 60 steps
-  };
+  static const std::set<std::string> kBelow = {};
   return kBelow;
 }
 

@@ -25,6 +25,17 @@ constexpr double kAngleThreshold = 0.1;
 constexpr double kCentreTolerance = 0.05;
 constexpr double kGraspZ = 0.03;    // TCP height of the centre grasp (peg centre at 0.025)
 constexpr double kAboveZ = 0.10;    // approach height
+// Lenient push turn (PushTurnAction)
+constexpr double kTwistBudget = 2.0;    // rad of wrist rotation (alignment + turn) that fits in
+                                        // Lenient's 60 steps at ≈ 0.045 rad/step
+constexpr double kPushRadius = 0.10;    // push point from the peg centre (2 cm from its end)
+constexpr double kPaddleHalf = 0.016;   // closed pads' half-extent (≤ 1.6 cm in any direction)
+constexpr double kPushTurnZ = 0.025;    // TCP height (pad tips 1.6 cm above the table)
+constexpr double kPushGain = 0.1;      // push depth per rad of remaining error
+constexpr double kPushMaxDepth = 0.04;  // m past the face commanded per step (push speed)
+constexpr double kTurnDone = 0.03;      // rad: stop pushing
+constexpr double kTurnRetry = 0.08;     // rad: error after the stop that restarts the push
+constexpr double kBaseX = -0.615;       // robot base x (spec §1.2)
 enum Stream : uint64_t { kStreamPose = 1, kStreamTarget = 2 };
 enum Object { kPeg = 0 };
 
@@ -66,6 +77,7 @@ class RotateTask final : public TabletopTask {
             {"peg_x0", peg0_[0]}, {"peg_y0", peg0_[1]}};
   }
   core::Action ExpertAction() override;
+  core::Action PushTurnAction();
 
   // Peg yaw relative to its start and the signed remaining error (spec §5 angle measurement).
   double RelativeAngle() const { return WrapAngle(QuatYaw(ObjectQuat(kPeg)) - theta0_); }
@@ -130,6 +142,9 @@ class RotateTask final : public TabletopTask {
     int stage = 0;
     int hold = 0;
     bool planned = false;
+    bool push = false;     // Lenient: turn the peg by pushing one end (PushTurnAction)
+    int end = 1;           // the pushed end: +1 / -1 along the peg axis
+    Quat hold_quat{1, 0, 0, 0};
     Quat grasp_quat{1, 0, 0, 0};
     Vec3 lift{0, 0, 0};
   };
@@ -150,6 +165,8 @@ class RotateTask final : public TabletopTask {
 //   3: closed-loop twist: the hand turns by the peg's remaining error (≤ 0.1 rad per step), the
 //      TCP held over the start centre, until |error| < 0.02 and the peg is at rest;
 //   4: open (3 steps); 5: lift to z 0.10 and hold still.
+//   Lenient only: when alignment + turn exceed kTwistBudget (the wrist turns ≤ 0.045 rad per
+//     step: drive force limit), PushTurnAction (the spec's alternative) instead.
 core::Action RotateTask::ExpertAction() {
   core::Action a{};
   if (done()) return a;
@@ -169,7 +186,21 @@ core::Action RotateTask::ExpertAction() {
     if (!q7_ok(best)) best += best > 0 ? -M_PI : M_PI;
     e.grasp_quat = Compose(best, tcp.quat);
     e.planned = true;
+    // Lenient: alignment + twist beyond the wrist's budget -> push one end instead (2× faster)
+    if (!strict_ && std::abs(best) + std::abs(target_) > kTwistBudget) {
+      e.push = true;
+      e.hold_quat = tcp.quat;
+      const double yaw = QuatYaw(ObjectQuat(kPeg));
+      double best_d = 1e9;
+      for (int end : {1, -1}) {  // the end whose push point is nearer the robot (reach)
+        const double ex = p[0] + end * kPushRadius * std::cos(yaw);
+        const double ey = p[1] + end * kPushRadius * std::sin(yaw);
+        const double dist = std::hypot(ex - kBaseX, ey);
+        if (dist < best_d) best_d = dist, e.end = end;
+      }
+    }
   }
+  if (e.push) return PushTurnAction();
   Quat want = e.grasp_quat;
   auto xy = [](const Vec3& u, const Vec3& v) { return std::hypot(u[0] - v[0], u[1] - v[1]); };
   const double ang_left = 2 * std::acos(std::min(1.0, std::abs(
@@ -212,6 +243,56 @@ core::Action RotateTask::ExpertAction() {
     SetPosition(&a, e.lift, tcp.pos, 1.0);
   }
   SetRotation(&a, tcp.quat, want);
+  return a;
+}
+
+// RotateLenient, when the grasp-and-twist would not fit (alignment + turn > kTwistBudget of
+// wrist rotation at ≈ 0.045 rad/step): the closed gripper pushes the peg's side face 2 cm from
+// one end, perpendicular to the peg, the way that turns it toward the target (the peg also
+// drifts: Lenient allows it). Closed loop on the peg's pose: the push point and direction follow
+// the peg; the push depth shrinks with the remaining error; at |error| < kTurnDone the paddle
+// backs off and holds still. An overshoot past kTurnRetry restarts from the other side.
+//   10: over the pre-push point (3 cm off the face), descend beside the peg; 11: push;
+//   12: back off 1.5 cm and hold.
+core::Action RotateTask::PushTurnAction() {
+  core::Action a{};
+  const TcpPose tcp = Tcp();
+  const Vec3 c = ObjectPos(kPeg);
+  ExpertState& e = expert_;
+  a[6] = -1;
+  const double yaw = QuatYaw(ObjectQuat(kPeg));
+  const double err = AngleError();
+  const std::array<double, 2> u{std::cos(yaw), std::sin(yaw)}, n{-u[1], u[0]};
+  const double sign = (err >= 0 ? 1.0 : -1.0) * e.end;  // push along sign · n
+  const std::array<double, 2> d{sign * n[0], sign * n[1]};
+  // the face point pushed (on the -d side of the peg) and the paddle points relative to it
+  const double fx = c[0] + e.end * kPushRadius * u[0] - d[0] * kPegHalfWidth;
+  const double fy = c[1] + e.end * kPushRadius * u[1] - d[1] * kPegHalfWidth;
+  auto off_face = [&](double gap) {
+    return Vec3{fx - d[0] * (kPaddleHalf + gap), fy - d[1] * (kPaddleHalf + gap), kPushTurnZ};
+  };
+  if (e.stage < 10) e.stage = 10;
+  if (e.stage == 10) {
+    const Vec3 pre = off_face(0.015);
+    SetPosition(&a, FunnelGoal(tcp.pos, pre, 1.5, 0.08), tcp.pos, 1.0);
+    if (std::hypot(pre[0] - tcp.pos[0], pre[1] - tcp.pos[1]) < 0.006 &&
+        tcp.pos[2] < kPushTurnZ + 0.01) {
+      e.stage = 11;
+    }
+  } else if (e.stage == 11) {
+    const double depth = std::clamp(kPushGain * std::abs(err), 0.004, kPushMaxDepth);
+    SetPosition(&a, off_face(-depth), tcp.pos, 1.0);
+    if (std::abs(err) < kTurnDone) e.stage = 12;
+  } else {
+    if (std::abs(err) > kTurnRetry) {
+      e.stage = 10;  // overshot or slipped: start again on the right side
+    } else if (e.hold < 3) {
+      ++e.hold;
+      const Vec3 back = off_face(0.015);
+      SetPosition(&a, {back[0], back[1], tcp.pos[2]}, tcp.pos, 1.0, 0.3);
+    }
+  }
+  SetRotation(&a, tcp.quat, e.hold_quat);
   return a;
 }
 
