@@ -30,6 +30,11 @@ constexpr double kStraddleTolerance = 0.008;  // m, TCP over the ball centre (pa
 constexpr double kPushBelowSpeed = 0.36;
 constexpr double kPushSide = 0.05;      // m, the waiting paddle's offset beside the ball's path
 constexpr double kPushSpeed = 0.6;      // m/s, the ball speed toward the target to push up to
+// InterceptGrab holding action: finger target 0.015 m, 5 mm inside the ball (≈ 5 N per pad,
+// 10× the grasp threshold). A hard close (-1, ≈ 30 N) sinks the pads ~2 cm into the light
+// ball's soft contacts.
+constexpr float kGripAction = 0.0f;
+constexpr float kCloseAction = -0.6f;  // closing (finger target 0)
 constexpr int kHorizon = 60;
 constexpr uint64_t kStreamScene = 1;
 enum Object { kBall = 0, kTarget = 1 };
@@ -275,8 +280,9 @@ core::Action InterceptTask::GrabExpertAction() {
     a[6] = 1;
     SetPosition(&a, {lead[0], lead[1], kPaddleZ}, tcp.pos, 1.0);
     if (tcp.pos[2] < kPaddleZ + 0.004) e.stage = 5;
-  } else if (e.stage >= 5) {  // close and hold still
-    a[6] = -1;
+  } else if (e.stage >= 5) {  // close, hold still
+    if (e.stage == 5 && FingerOpening() < 2 * kBallRadius + 0.002) e.stage = 6;  // on the ball
+    a[6] = e.stage == 5 ? kCloseAction : kGripAction;
   }
   SetRotation(&a, tcp.quat, e.quat);
   return a;
