@@ -36,6 +36,7 @@ struct RestCase {
   std::string task;
   std::vector<int> objects;
 };
+void PrintTo(const RestCase& c, std::ostream* os) { *os << c.task; }
 
 class RestTest : public StrictMujocoTest, public ::testing::WithParamInterface<RestCase> {};
 
@@ -107,6 +108,8 @@ struct ExpertRunCase {
   std::string task;
   std::vector<uint64_t> seeds;
 };
+
+void PrintTo(const ExpertRunCase& c, std::ostream* os) { *os << c.task; }
 
 class ExpertRunTest : public StrictMujocoTest,
                       public ::testing::WithParamInterface<ExpertRunCase> {};

@@ -1,5 +1,5 @@
 // TakeItBack-VLA-v0 (spec §6): push the green cube (edge 0.04) onto the red target; when the
-// target turns purple, push the cube back to where it started. The start region (blue ring)
+// target turns purple, return the cube to where it started. The start region (blue ring)
 // is in the camera-hidden geom group 3, so the start must be remembered.
 //
 // Sampling (stream 1): start xy = (U[-0.05, 0.05], k·0.1 + U[0, 0.05]), k ~ U{-1, 0, 1};
