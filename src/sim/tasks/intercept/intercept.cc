@@ -28,6 +28,7 @@ constexpr double kStraddleTolerance = 0.008;  // m, TCP over the ball centre (pa
 // m/s at t = 2: Intercept pushes balls slower than this (≈ 5/7 · 0.5, the fastest Slow ball
 // once rolling) and deflects the others
 constexpr double kPushBelowSpeed = 0.36;
+constexpr double kDeflectAhead = 0.1;  // m: Intercept meets the ball this far before the target y
 constexpr double kPushSide = 0.05;      // m, the waiting paddle's offset beside the ball's path
 constexpr double kPushSpeed = 0.6;      // m/s, the ball speed toward the target to push up to
 // InterceptGrab holding action: finger target 0.015 m, 5 mm inside the ball (≈ 5 N per pad,
@@ -141,8 +142,8 @@ class InterceptTask final : public TabletopTask {
 
 // Scripted expert (privileged: ball position and velocity).
 //   Plan (once, at t = 2, after the drop): the meeting line y_m = max(-0.55, y + 0.8 s · v_y)
-//   (reachable, and late enough for the arm to be there first); the ball's x there by linear
-//   prediction. The closed gripper is a paddle (2 cm × 3.2 cm) whose long face runs along the
+//   (reachable, and late enough for the arm to be there first; Intercept: at most the target's
+//   y - kDeflectAhead); the ball's x there by linear prediction. The closed gripper is a paddle (2 cm × 3.2 cm) whose long face runs along the
 //   jaw axis.
 //   Intercept, ball rolling at ≥ kPushBelowSpeed at t = 2: the jaw runs along the line from the
 //     meeting point to the target centre, so the ball (restitution 0) loses its normal velocity
@@ -176,7 +177,9 @@ core::Action InterceptTask::DeflectExpertAction() {
       return a;
     }
     const double vy = std::max(0.05, v[1]);
-    const double y_m = std::max(-0.55, b[1] + 0.8 * vy);
+    // late enough for the arm to be there first, but short of the target's y by kDeflectAhead
+    // (the deflected ball keeps only its speed along the face, ∝ the face's y component)
+    const double y_m = std::max(-0.55, std::min(b[1] + 0.8 * vy, target_[1] - kDeflectAhead));
     const double x_m = b[0] + v[0] * (y_m - b[1]) / vy;
     const double dx = target_[0] - x_m, dy = target_[1] - y_m;
     const double n = std::hypot(dx, dy);
