@@ -122,7 +122,9 @@ class InterceptTask final : public TabletopTask {
  private:
   struct ExpertState {
     bool planned = false;
-    bool push = false;  // Intercept: push the ball to the target instead of deflecting it
+    bool decided = false;  // Intercept: `push` chosen
+    bool push = false;     // Intercept: push the ball to the target instead of deflecting it
+    bool oriented = false; // InterceptGrab: `quat` set
     int stage = 0;
     std::array<double, 3> paddle{0, 0, 0};  // TCP parking point on the ball's path
     std::array<double, 4> quat{1, 0, 0, 0};  // hand orientation with the jaw along `wall`
@@ -157,11 +159,12 @@ class InterceptTask final : public TabletopTask {
 core::Action InterceptTask::ExpertAction() {
   if (grab_) return GrabExpertAction();
   // a slow ball keeps too little speed along the paddle's face to reach the target in time
-  if (expert_.push || (t_ == 2 && ObjectLinVel(kBall)[1] < kPushBelowSpeed)) {
-    expert_.push = true;
-    return PushExpertAction();
+  // (decided once the drop has settled, at the first call from t = 2 on)
+  if (!expert_.decided && t_ >= 2) {
+    expert_.decided = true;
+    expert_.push = ObjectLinVel(kBall)[1] < kPushBelowSpeed;
   }
-  return DeflectExpertAction();
+  return expert_.push ? PushExpertAction() : DeflectExpertAction();
 }
 
 core::Action InterceptTask::DeflectExpertAction() {
@@ -244,7 +247,10 @@ core::Action InterceptTask::GrabExpertAction() {
   const auto b = ObjectPos(kBall);
   const auto v = ObjectLinVel(kBall);
   ExpertState& e = expert_;
-  if (t_ == 0) e.quat = JawAlong(tcp, {0, 1});
+  if (!e.oriented) {
+    e.quat = JawAlong(tcp, {0, 1});
+    e.oriented = true;
+  }
   a[6] = -1;
   const double dxy = std::hypot(b[0] - tcp.pos[0], b[1] - tcp.pos[1]);
   if (e.stage == 0) {  // wait on the meeting line with the paddle's narrow face toward the ball
