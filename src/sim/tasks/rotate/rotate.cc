@@ -31,7 +31,7 @@ constexpr double kTwistBudget = 2.0;    // rad of wrist rotation (alignment + tu
 constexpr double kPushRadius = 0.10;    // push point from the peg centre (2 cm from its end)
 constexpr double kPaddleHalf = 0.016;   // closed pads' half-extent (≤ 1.6 cm in any direction)
 constexpr double kPushTurnZ = 0.025;    // TCP height (pad tips 1.6 cm above the table)
-constexpr double kPushGain = 0.1;      // push depth per rad of remaining error
+constexpr double kPushGain = 0.1;       // push depth per rad of remaining error
 constexpr double kPushMaxDepth = 0.04;  // m past the face commanded per step (push speed)
 constexpr double kTurnDone = 0.03;      // rad: stop pushing
 constexpr double kTurnRetry = 0.08;     // rad: error after the stop that restarts the push
@@ -252,8 +252,8 @@ core::Action RotateTask::ExpertAction() {
 // drifts: Lenient allows it). Closed loop on the peg's pose: the push point and direction follow
 // the peg; the push depth shrinks with the remaining error; at |error| < kTurnDone the paddle
 // backs off and holds still. An overshoot past kTurnRetry restarts from the other side.
-//   10: over the pre-push point (3 cm off the face), descend beside the peg; 11: push;
-//   12: back off 1.5 cm and hold.
+//   0: over the pre-push point (3 cm off the face), descend beside the peg; 1: push;
+//   2: back off 1.5 cm and hold.
 core::Action RotateTask::PushTurnAction() {
   core::Action a{};
   const TcpPose tcp = Tcp();
@@ -271,21 +271,20 @@ core::Action RotateTask::PushTurnAction() {
   auto off_face = [&](double gap) {
     return Vec3{fx - d[0] * (kPaddleHalf + gap), fy - d[1] * (kPaddleHalf + gap), kPushTurnZ};
   };
-  if (e.stage < 10) e.stage = 10;
-  if (e.stage == 10) {
+  if (e.stage == 0) {
     const Vec3 pre = off_face(0.015);
     SetPosition(&a, FunnelGoal(tcp.pos, pre, 1.5, 0.08), tcp.pos, 1.0);
     if (std::hypot(pre[0] - tcp.pos[0], pre[1] - tcp.pos[1]) < 0.006 &&
         tcp.pos[2] < kPushTurnZ + 0.01) {
-      e.stage = 11;
+      e.stage = 1;
     }
-  } else if (e.stage == 11) {
+  } else if (e.stage == 1) {
     const double depth = std::clamp(kPushGain * std::abs(err), 0.004, kPushMaxDepth);
     SetPosition(&a, off_face(-depth), tcp.pos, 1.0);
-    if (std::abs(err) < kTurnDone) e.stage = 12;
+    if (std::abs(err) < kTurnDone) e.stage = 2, e.hold = 0;
   } else {
     if (std::abs(err) > kTurnRetry) {
-      e.stage = 10;  // overshot or slipped: start again on the right side
+      e.stage = 0;  // overshot or slipped: start again on the right side
     } else if (e.hold < 3) {
       ++e.hold;
       const Vec3 back = off_face(0.015);
