@@ -120,6 +120,12 @@ DimStats ComputeDimStats(const std::vector<std::vector<float>>& rows,
   return s;
 }
 
+std::vector<bool> NormStats::VaryingActionDims() const {
+  std::vector<bool> out(action.min.size());
+  for (size_t d = 0; d < out.size(); ++d) out[d] = action.min[d] != action.max[d];
+  return out;
+}
+
 void NormStats::NormalizeAction(const float* in, float* out) const {
   CheckDims(action, core::kActionDim, "action");
   Normalize(action, in, out, core::kActionDim);

@@ -26,6 +26,9 @@ struct NormStats {
   int64_t num_transitions = 0;   // steps the statistics were computed over (informational)
   int64_t num_trajectories = 0;  // episodes the statistics were computed over (informational)
 
+  // Action dimensions that vary in the data (min != max). A constant dimension un-normalises to
+  // its constant whatever the model predicts, so it carries no training signal.
+  std::vector<bool> VaryingActionDims() const;
   void NormalizeAction(const float* in, float* out) const;
   void UnnormalizeAction(const float* in, float* out) const;
   void NormalizeProprio(const float* in, float* out) const;

@@ -12,6 +12,7 @@ namespace muvla::model {
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
   X(vit_heads) X(vit_mlp) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
+  X(action_queries)                                                                          \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -131,6 +132,7 @@ ModelConfig Llama7bConfig() {
   c.vocab_size = 32064;
   c.max_text_tokens = 64;
   c.memory_tokens = 64;
+  c.action_queries = false;  // OFT: zero placeholders on a pretrained Llama
   c.lora_rank = 32;
   c.lora_alpha = 16.0f;
   c.dtype = "bfloat16";

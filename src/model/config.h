@@ -36,6 +36,11 @@ struct ModelConfig {
   int action_dim = 7;           // A
   int proprio_dim = 7;          // P
   int head_blocks = 2;          // MLPResNet residual blocks
+  // Action placeholder inputs: false = zero vectors (OpenVLA-OFT with a pretrained backbone,
+  // vla-model.md §2.3); true = a learned (H·A, D) query embedding per placeholder (the spec's
+  // from-scratch choice). Zero placeholders attend uniformly in layer 1 and start identical: a
+  // from-scratch backbone then learns to ignore vision (docs/RESULTS.md, "the blind policy").
+  bool action_queries = true;
   // memory
   int memory_tokens = 8;        // m; 0 = memoryless baseline through the same code
   float memory_init_std = 0.02f;

@@ -58,6 +58,8 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     embed_->weight.normal_(0.0, 0.02);
   }
   memory_init_ = register_parameter("memory_init", torch::randn({c.memory_tokens, D}) * c.memory_init_std);
+  if (c.action_queries)
+    action_query_ = register_parameter("action_query", torch::randn({c.action_tokens(), D}) * 0.02);
   blocks_ = register_module("blocks", torch::nn::ModuleList());
   for (int i = 0; i < c.layers; ++i) {
     Block b(MakeBlockOptions(D, c.heads, c.mlp_hidden, r, a, /*llama=*/true, c.norm_eps,
@@ -176,6 +178,9 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
                 Shape(in.action_inputs));
     torch::Tensor idx = action_pos.unsqueeze(-1).expand({B, HA, D});
     suffix = suffix.scatter(1, idx, in.action_inputs.to(fopts));
+  } else if (action_query_.defined()) {
+    torch::Tensor idx = action_pos.unsqueeze(-1).expand({B, HA, D});
+    suffix = suffix.scatter(1, idx, action_query_.unsqueeze(0).expand({B, HA, D}));
   }
 
   torch::Tensor x = torch::cat({bos, vision, proprio, in.memory.to(fopts), suffix}, 1);
@@ -206,7 +211,7 @@ void VlaImpl::ConfigureTrainable() {
     const std::string& name = item.key();
     const bool adapter = name.find("lora_") != std::string::npos;
     const bool full = name.rfind("head_", 0) == 0 || name.rfind("proprio", 0) == 0 ||
-                      name == "memory_init";
+                      name == "memory_init" || name == "action_query";
     item.value().set_requires_grad(adapter || full);
   }
 }

@@ -2,7 +2,7 @@
 //
 // Per-step sequence (per sample i, n_i = its number of prompt tokens):
 //   BOS | vision: N_img × (S/p)² patch tokens | PROPRIO | MEM × m | TEXT × n_i |
-//   ACTION × H·A (zero vectors) | STOP | pad ...
+//   ACTION × H·A (zero vectors, or learned queries) | STOP | pad ...
 // positions 0..L−1 (RoPE). Attention mask (MaskMode::kCustom, the memory-action guard): every
 // context row (BOS … TEXT) is blocked from the ACTION and STOP columns; ACTION/STOP rows see
 // everything; pad columns are blocked for every row; the boundary is computed per sample.
@@ -76,6 +76,7 @@ class VlaImpl : public torch::nn::Module {
   LoraLinear proprio1_{nullptr}, proprio2_{nullptr};
   torch::nn::Embedding embed_{nullptr};
   torch::Tensor memory_init_;  // (m, D)
+  torch::Tensor action_query_;  // (H·A, D) when config.action_queries, else undefined
   // backbone
   torch::nn::ModuleList blocks_;
   std::vector<Block> block_list_;

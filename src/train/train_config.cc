@@ -11,11 +11,15 @@ namespace muvla::train {
 
 #define MUVLA_TRAIN_FIELDS(X)                                                                  \
   X(data) X(loader) X(batch) X(seed) X(augment) X(gripper_normalized) X(write_rule) X(tbptt_k)  \
+  X(loss_dims) X(loss)                                                                        \
   X(ema_alpha) X(steps) X(grad_accum) X(lr) X(schedule) X(warmup_steps) X(warmup_start)         \
   X(lr_min_ratio) X(decay_step) X(weight_decay) X(beta1) X(beta2) X(adam_eps) X(grad_clip)      \
   X(log_every) X(checkpoint_every) X(threads) X(out) X(init)
 
 void TrainConfig::Validate() const {
+  MUVLA_CHECK(loss == "l1" || loss == "mse", "train config: loss must be l1 or mse, got '{}'", loss);
+  MUVLA_CHECK(loss_dims == "varying" || loss_dims == "all",
+              "train config: loss_dims must be varying or all, got '{}'", loss_dims);
   MUVLA_CHECK(loader == "episodic" || loader == "shuffled",
               "train config: loader must be episodic or shuffled, got '{}'", loader);
   MUVLA_CHECK(write_rule == "tbptt" || write_rule == "ema",

@@ -19,6 +19,13 @@ struct TrainConfig {
   uint64_t seed = 42;               // rank r uses DeriveSeed(seed, r)
   bool augment = true;              // random 90%-area crop + colour jitter
   bool gripper_normalized = false;  // OFT EEF-delta datasets leave the gripper raw
+  // L1 over the action dims that vary in the data (varying) or over all of them (all, OFT's
+  // real-robot case where every dim varies). See MaskedL1.
+  std::string loss_dims = "varying";
+  // l1 (OFT, the paper) | mse. L1 sits at the median of sparse targets: an action dimension that
+  // is zero at most steps and ±1 at the few decisive ones (DelayedCue's lateral move) stays at
+  // 0 for thousands of steps, where squared error learns it (docs/RESULTS.md).
+  std::string loss = "l1";
   // write rule
   std::string write_rule = "tbptt";  // tbptt | ema
   int tbptt_k = 2;                   // K

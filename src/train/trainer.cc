@@ -1,5 +1,6 @@
 #include "train/trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -28,12 +29,27 @@ std::unique_ptr<WriteRule> MakeWriteRule(const std::string& name, int k, double 
   MUVLA_FAIL("unknown write rule '{}' (valid: tbptt, ema)", name);
 }
 
-torch::Tensor MaskedL1(const torch::Tensor& pred, const torch::Tensor& target,
-                       const torch::Tensor& mask, torch::Tensor* per_sample) {
-  const int64_t A = pred.size(2);
-  torch::Tensor err = (pred - target).abs().sum(-1) * mask;  // (B, H)
+torch::Tensor MaskedActionLoss(const torch::Tensor& pred, const torch::Tensor& target,
+                               const torch::Tensor& mask, bool squared, torch::Tensor* per_sample,
+                               const torch::Tensor& dims) {
+  torch::Tensor abs = squared ? (pred - target).pow(2) : (pred - target).abs();  // (B, H, A)
+  double A = double(pred.size(2));
+  if (dims.defined()) {
+    MUVLA_CHECK(dims.dim() == 1 && dims.size(0) == pred.size(2),
+                "MaskedActionLoss: dims must be (A = {}), got {} elements", pred.size(2), dims.numel());
+    abs = abs * dims.to(abs.dtype()).view({1, 1, -1});
+    A = std::max(1.0, dims.sum().item<double>());
+  }
+  torch::Tensor err = abs.sum(-1) * mask;  // (B, H)
   if (per_sample) *per_sample = (err.sum(-1) / (mask.sum(-1).clamp_min(1) * A)).detach();
   return err.sum() / (mask.sum().clamp_min(1) * A);
+}
+
+torch::Tensor LossActionDims(const data::NormStats& stats, torch::Device device) {
+  const std::vector<bool> varying = stats.VaryingActionDims();
+  torch::Tensor dims = torch::zeros({int64_t(varying.size())});
+  for (size_t d = 0; d < varying.size(); ++d) dims[int64_t(d)] = varying[d] ? 1.0f : 0.0f;
+  return dims.to(device);
 }
 
 model::VlaInput ToVlaInput(const data::StepBatch& b, const model::Tokenizer& tokenizer,
@@ -76,7 +92,8 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
   model::VlaInput in = batch.input;
   in.memory = s.memory_in;
   model::VlaOutput out = model.forward(in);
-  s.loss = MaskedL1(out.actions, batch.target, batch.mask, &s.per_sample);
+  s.loss = MaskedActionLoss(out.actions, batch.target, batch.mask, batch.squared_loss, &s.per_sample,
+                            batch.action_dims);
   s.actions = out.actions;
   memory = rule.Next(out.memory, s.memory_in);
   return s;
@@ -132,6 +149,7 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   loader_ = config_.loader == "episodic" ? data::MakeEpisodicStreams(pool_, stats_, lo)
                                          : data::MakeShuffledSteps(pool_, stats_, lo);
   memory_ = model_->InitialMemory(config_.batch).detach().clone();
+  if (config_.loss_dims == "varying") loss_dims_ = LossActionDims(stats_, device_);
 }
 
 StepMetrics Trainer::TrainStep() {
@@ -151,11 +169,14 @@ StepMetrics Trainer::TrainStep() {
     torch::Tensor acc;
     for (int k = 0; k < window; ++k) {
       TrainBatch batch = MakeTrainBatch(loader_->Next(), tokenizer_, model_config_, device_);
+      batch.action_dims = loss_dims_;
+      batch.squared_loss = config_.loss == "mse";
       RecurrentStep r = ForwardStep(*model_, *rule_, batch, memory_);
       acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
       loss_sum += r.loss.item<double>();
       step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
-                            batch.mask.slice(1, 0, 1)).item<double>();
+                            batch.mask.slice(1, 0, 1), nullptr, batch.action_dims)
+                       .item<double>();
       auto ps = r.per_sample.to(torch::kCPU);
       for (size_t b = 0; b < batch.phases.size(); ++b) {
         auto& e = by_phase[batch.phases[b]];

@@ -36,9 +36,20 @@ struct StepMetrics {
   double seconds = 0;        // wall time of this optimizer step
 };
 
-// Masked mean L1: pred, target (B, H, A), mask (B, H) -> scalar; also per-sample (B).
-torch::Tensor MaskedL1(const torch::Tensor& pred, const torch::Tensor& target,
-                       const torch::Tensor& mask, torch::Tensor* per_sample = nullptr);
+// Masked mean action loss: pred, target (B, H, A), mask (B, H) -> scalar; also per-sample (B).
+// `squared` = false: L1 (OFT's loss); true: squared error. `dims` (A, optional, 0/1) restricts
+// the mean to the action dimensions that vary in the data: on a constant dimension the L1
+// subgradient is ±1 noise at every step (the prediction is never exactly the constant) that
+// drowns the rare informative targets of the varying ones.
+torch::Tensor MaskedActionLoss(const torch::Tensor& pred, const torch::Tensor& target,
+                               const torch::Tensor& mask, bool squared,
+                               torch::Tensor* per_sample = nullptr,
+                               const torch::Tensor& dims = {});
+inline torch::Tensor MaskedL1(const torch::Tensor& pred, const torch::Tensor& target,
+                              const torch::Tensor& mask, torch::Tensor* per_sample = nullptr,
+                              const torch::Tensor& dims = {}) {
+  return MaskedActionLoss(pred, target, mask, /*squared=*/false, per_sample, dims);
+}
 
 // Converts a loader batch into model inputs (memory left undefined).
 model::VlaInput ToVlaInput(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
@@ -50,10 +61,14 @@ struct TrainBatch {
   torch::Tensor is_first;   // (B) uint8
   torch::Tensor target;     // (B, H, A) normalised actions
   torch::Tensor mask;       // (B, H)
+  torch::Tensor action_dims;  // (A) 0/1: dimensions in the loss (undefined = all)
+  bool squared_loss = false;  // TrainConfig::loss == "mse"
   std::vector<std::string> phases;
 };
 TrainBatch MakeTrainBatch(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
                           const model::ModelConfig& config, torch::Device device);
+// The loss dimensions of TrainBatch::action_dims: 1 where NormStats::VaryingActionDims.
+torch::Tensor LossActionDims(const data::NormStats& stats, torch::Device device);
 
 // One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
 // memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
@@ -96,6 +111,7 @@ class Trainer {
   TrainConfig config_;
   std::shared_ptr<const data::EpisodePool> pool_;
   data::NormStats stats_;
+  torch::Tensor loss_dims_;  // LossActionDims(stats_)
   model::Tokenizer tokenizer_;
   torch::Device device_;
   model::Vla model_{nullptr};

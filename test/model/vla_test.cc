@@ -177,8 +177,35 @@ TEST(Vla, LoraFreezesBaseKeepsHeadsAndMemory) {
   for (auto& p : vla->named_parameters()) {
     const std::string& n = p.key();
     const bool expect = n.find("lora_") != std::string::npos || n.rfind("head_", 0) == 0 ||
-                        n.rfind("proprio", 0) == 0 || n == "memory_init";
+                        n.rfind("proprio", 0) == 0 || n == "memory_init" || n == "action_query";
     EXPECT_EQ(p.value().requires_grad(), expect) << n;
+  }
+}
+
+// Learned action queries (the from-scratch choice) enter at the placeholder positions, each
+// sample's own, and the OFT setting (action_queries = false) leaves exact zeros there.
+TEST(Vla, ActionQueriesFillThePlaceholdersOnly) {
+  for (bool queries : {true, false}) {
+    ModelConfig c = Tiny(MaskMode::kCustom);
+    c.action_queries = queries;
+    torch::manual_seed(5);
+    Vla vla(c);
+    VlaInput in = RandomInput(vla, 2, {3, 5});  // different prompt lengths: per-sample positions
+    torch::NoGradGuard g;
+    VlaOutput out = vla->forward(in);
+    const int64_t HA = c.action_tokens();
+    torch::Tensor query;
+    for (auto& p : vla->named_parameters())
+      if (p.key() == "action_query") query = p.value();
+    EXPECT_EQ(query.defined(), queries);
+    for (int64_t b = 0; b < 2; ++b) {
+      const int64_t start = out.context_length[b].item<int64_t>();
+      torch::Tensor placeholders = out.inputs[b].slice(0, start, start + HA);
+      if (queries)
+        EXPECT_TRUE(torch::equal(placeholders, query)) << "sample " << b;
+      else
+        EXPECT_EQ(placeholders.abs().max().item<float>(), 0.0f) << "sample " << b;
+    }
   }
 }
 

@@ -2,6 +2,7 @@
 // refusal with clear messages, the learning-rate schedule.
 #include "train/trainer.h"
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 
@@ -68,6 +69,54 @@ std::string TempDir(const std::string& name) {
   return d;
 }
 
+// MaskedL1 against explicit loops: the mean over unmasked chunk steps and the selected dims.
+TEST(MaskedL1, MatchesExplicitLoopsWithStepAndDimMasks) {
+  torch::manual_seed(3);
+  const int64_t B = 3, H = 4, A = 7;
+  torch::Tensor pred = torch::randn({B, H, A}), target = torch::randn({B, H, A});
+  torch::Tensor mask = (torch::rand({B, H}) > 0.3).to(torch::kFloat32);
+  mask[0][0] = 1.0f;
+  torch::Tensor dims = torch::tensor({1.f, 1.f, 0.f, 0.f, 0.f, 0.f, 1.f});
+  for (bool with_dims : {false, true}) {
+    double sum = 0, count = 0;
+    std::vector<double> per(B, 0.0), per_count(B, 0.0);
+    for (int64_t b = 0; b < B; ++b)
+      for (int64_t h = 0; h < H; ++h) {
+        if (mask[b][h].item<float>() == 0.0f) continue;
+        for (int64_t a = 0; a < A; ++a) {
+          if (with_dims && dims[a].item<float>() == 0.0f) continue;
+          const double e = std::fabs(pred[b][h][a].item<double>() - target[b][h][a].item<double>());
+          sum += e;
+          per[b] += e;
+          count += 1;
+          per_count[b] += 1;
+        }
+      }
+    torch::Tensor per_sample;
+    const double got =
+        MaskedL1(pred, target, mask, &per_sample, with_dims ? dims : torch::Tensor()).item<double>();
+    EXPECT_NEAR(got, sum / count, 1e-6) << (with_dims ? "with dims" : "all dims");
+    for (int64_t b = 0; b < B; ++b)
+      if (per_count[b] > 0)
+        EXPECT_NEAR(per_sample[b].item<double>(), per[b] / per_count[b], 1e-6) << "sample " << b;
+  }
+  // no gradient reaches a dimension outside the loss
+  torch::Tensor p = pred.clone().requires_grad_(true);
+  MaskedL1(p, target, mask, nullptr, dims).backward();
+  EXPECT_EQ(p.grad().select(2, 3).abs().max().item<float>(), 0.0f);
+  EXPECT_GT(p.grad().select(2, 0).abs().max().item<float>(), 0.0f);
+}
+
+// Constant action dimensions of the data (DelayedCue: dims 2-5 and the gripper) leave the loss.
+TEST(MaskedL1, LossDimsAreTheVaryingOnes) {
+  auto pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(6, 0, 16, 3, {}));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  torch::Tensor dims = LossActionDims(stats, torch::kCPU);
+  ASSERT_EQ(dims.numel(), 7);
+  const std::vector<float> want = {1, 1, 0, 0, 0, 0, 0};
+  for (int a = 0; a < 7; ++a) EXPECT_EQ(dims[a].item<float>(), want[a]) << "dim " << a;
+}
+
 TEST(Trainer, ResumeContinuesExactly) {
   Fixture f = MakeFixture();
   const std::string a = TempDir("resume_a"), b = TempDir("resume_b");
@@ -101,15 +150,19 @@ TEST(Trainer, LossDecreasesOnTheSyntheticTask) {
   Fixture f = MakeFixture();
   const std::string out = TempDir("decrease");
   TrainConfig tc = TinyTrain(out);
-  tc.steps = 40;
+  tc.steps = 60;
+  tc.batch = 16;
   tc.lr = 1e-3f;
   std::vector<double> losses;
   Trainer t(TinyModel(), tc, f.pool, f.stats, f.tokenizer);
   t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss); });
+  // the loss covers only the varying action dims (dx, dy), so it starts near 0.7 and falls
+  // slowly under L1 (measured: 0.70 -> 0.60 in 60 steps), not like the all-dims value that the
+  // five constant dims pull down within a few steps
   double first = 0, last = 0;
   for (int i = 0; i < 5; ++i) first += losses[size_t(i)] / 5;
-  for (int i = 35; i < 40; ++i) last += losses[size_t(i)] / 5;
-  EXPECT_LT(last, 0.7 * first) << "first " << first << " last " << last;
+  for (int i = 55; i < 60; ++i) last += losses[size_t(i)] / 5;
+  EXPECT_LT(last, 0.9 * first) << "first " << first << " last " << last;
   fs::remove_all(out);
 }
 

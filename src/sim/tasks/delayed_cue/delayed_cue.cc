@@ -14,7 +14,7 @@ constexpr double kStepSize = 0.25;      // agent displacement per unit action
 constexpr double kSuccessRadius = 0.1;
 constexpr double kStaticMove = 0.02;
 constexpr double kRowY = 0.5;
-constexpr double kSquareHalf = 0.14;    // candidate half-size (world units)
+constexpr double kSquareHalf = 0.25;    // candidate half-size (world units): 4 px at 32 px
 constexpr double kCueHalf = 0.25;
 constexpr double kAgentRadius = 0.06;
 
@@ -98,10 +98,14 @@ class DelayedCueTask final : public Task {
     core::Action a{};
     a[6] = 1.0f;
     if (t_ < cue_steps_ + empty_steps_) return a;
-    const double dx = SlotX(target_slot_) - x_;
-    const double dy = kRowY - y_;
-    a[0] = float(std::clamp(dx / kStepSize, -1.0, 1.0));
-    a[1] = float(std::clamp(dy / kStepSize, -1.0, 1.0));
+    // Straight line to the target: the displacement in step units, scaled down so that neither
+    // component exceeds 1. The lateral action is then one value per episode while moving (its
+    // sign names the cued square), not a short burst followed by zeros.
+    const double dx = (SlotX(target_slot_) - x_) / kStepSize;
+    const double dy = (kRowY - y_) / kStepSize;
+    const double scale = std::max({1.0, std::fabs(dx), std::fabs(dy)});
+    a[0] = float(dx / scale);
+    a[1] = float(dy / scale);
     return a;
   }
 
