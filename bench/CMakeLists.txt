@@ -6,3 +6,8 @@ foreach(src ${MUVLA_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE benchmark::benchmark muvla::core muvla::sim muvla::data
                         muvla::model muvla::train muvla::eval muvla_warnings ${CMAKE_DL_LIBS})
 endforeach()
+
+# Linear probes of a trained DelayedCue checkpoint (memory -> cue colour, read-out -> dx).
+add_executable(probe_memory probe_memory.cc)
+target_link_libraries(probe_memory PRIVATE muvla::core muvla::sim muvla::data muvla::model
+                      muvla::train muvla::eval muvla_warnings ${CMAKE_DL_LIBS})

@@ -1,0 +1,129 @@
+// probe_memory CHECKPOINT EPISODE_DIR: does the memory carry the cue, and does the backbone
+// carry the lateral action? Two linear probes on a trained DelayedCue checkpoint, evaluated on
+// a held-out third of the samples (docs/RESULTS.md, "Still open"):
+//   1. ridge regression from the memory read at the first free step (written during the empty
+//      phase, so the colour can only have been carried) to the one-hot cue colour: accuracy;
+//   2. ridge regression from the final hidden states at chunk step 0's read-out positions to
+//      the normalised dx target, against the model's own head (R², both on the same samples);
+//   3. the head's dx error at the first free step (the decisive one) against predicting 0.
+// The episodes stream through the recurrent loop as in training (TBPTT(1) write rule, no
+// augmentation), so the memory is what the policy would carry.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "core/error.h"
+#include "train/checkpoint.h"
+#include "train/trainer.h"
+
+namespace {
+
+using namespace muvla;
+
+// Ridge solution of X w = Y on the first `train` rows (X gets a bias column).
+torch::Tensor Ridge(const torch::Tensor& x, const torch::Tensor& y, int64_t train, double lambda) {
+  torch::Tensor a = x.slice(0, 0, train);
+  return torch::linalg_solve(a.t().mm(a) + lambda * torch::eye(a.size(1)),
+                             a.t().mm(y.slice(0, 0, train)));
+}
+
+torch::Tensor WithBias(const torch::Tensor& x) {
+  return torch::cat({x, torch::ones({x.size(0), 1})}, 1);
+}
+
+double R2(const torch::Tensor& pred, const torch::Tensor& target) {
+  const double ss = (pred - target).pow(2).sum().item<double>();
+  const double st = (target - target.mean()).pow(2).sum().item<double>();
+  return 1.0 - ss / std::max(st, 1e-12);
+}
+
+int Run(const std::string& checkpoint, const std::string& episodes, int batches) {
+  train::LoadedCheckpoint ck = train::LoadCheckpoint(checkpoint);
+  auto pool = data::EpisodePool::Load({episodes});
+  data::LoaderOptions lo;
+  lo.batch = 16;
+  lo.chunk = ck.model_config.chunk;
+  lo.image.out_size = ck.model_config.image_size;
+  lo.augment = false;
+  auto loader = data::MakeEpisodicStreams(pool, ck.stats, lo);
+  train::TbpttRule rule(1);
+  torch::NoGradGuard no_grad;
+  torch::Tensor memory = ck.model->InitialMemory(lo.batch);
+  const int64_t A = ck.model_config.action_dim;
+  std::vector<torch::Tensor> mem_x, read_x, dx, head_dx;
+  std::vector<int64_t> colour;
+  double first_err = 0, first_zero = 0;
+  int first_n = 0;
+  for (int i = 0; i < batches; ++i) {
+    data::StepBatch sb = loader->Next();
+    train::TrainBatch tb = train::MakeTrainBatch(sb, ck.tokenizer, ck.model_config, torch::kCPU);
+    model::VlaInput in = tb.input;
+    in.memory = model::ApplyReset(memory, tb.is_first, ck.model->InitialMemory(lo.batch));
+    model::VlaOutput out = ck.model->forward(in);
+    for (int b = 0; b < lo.batch; ++b) {
+      const int64_t start = out.context_length[b].item<int64_t>() - 1;
+      read_x.push_back(out.hidden[b].slice(0, start, start + A).reshape({-1}));
+      dx.push_back(tb.target[b][0][0]);
+      head_dx.push_back(out.actions[b][0][0]);
+      const auto& info = pool->episodes()[size_t(sb.episode[size_t(b)])].info;
+      MUVLA_CHECK(info.count("cue_steps") && info.count("empty_steps") && info.count("target_colour"),
+                  "{}: episodes lack the DelayedCue info (cue_steps, empty_steps, target_colour)",
+                  episodes);
+      if (sb.step[size_t(b)] == int(info.at("cue_steps") + info.at("empty_steps")) &&
+          ck.model_config.memory_tokens > 0) {
+        mem_x.push_back(in.memory[b].reshape({-1}));
+        colour.push_back(int64_t(info.at("target_colour")));
+      }
+      if (sb.step[size_t(b)] == int(info.at("cue_steps") + info.at("empty_steps"))) {
+        first_err += std::fabs(out.actions[b][0][0].item<double>() - tb.target[b][0][0].item<double>());
+        first_zero += std::fabs(tb.target[b][0][0].item<double>());
+        ++first_n;
+      }
+    }
+    memory = rule.Next(out.memory, in.memory);
+  }
+  if (!mem_x.empty()) {
+    const int64_t n = int64_t(mem_x.size()), train = n * 2 / 3;
+    torch::Tensor x = WithBias(torch::stack(mem_x));
+    const int64_t classes = *std::max_element(colour.begin(), colour.end()) + 1;
+    torch::Tensor y = torch::zeros({n, classes});
+    for (int64_t i = 0; i < n; ++i) y[i][colour[size_t(i)]] = 1.0f;
+    torch::Tensor pred = x.slice(0, train).mm(Ridge(x, y, train, 1.0)).argmax(1);
+    int64_t correct = 0;
+    for (int64_t i = train; i < n; ++i) correct += pred[i - train].item<int64_t>() == colour[size_t(i)];
+    std::printf("memory at the first free step -> cue colour: held-out accuracy %.3f "
+                "(%lld train, %lld test samples; chance %.3f)\n",
+                double(correct) / double(n - train), (long long)train, (long long)(n - train),
+                1.0 / double(classes));
+  } else {
+    std::printf("memory probe skipped: the model has no memory tokens\n");
+  }
+  const int64_t n = int64_t(read_x.size()), train = n * 2 / 3;
+  torch::Tensor x = WithBias(torch::stack(read_x)), y = torch::stack(dx).view({n, 1});
+  torch::Tensor probe = x.slice(0, train).mm(Ridge(x, y, train, 1.0));
+  torch::Tensor head = torch::stack(head_dx).view({n, 1}).slice(0, train);
+  std::printf("chunk step 0 dx, %lld held-out samples: R2 of a linear probe on the read-out "
+              "hidden states %.3f, of the model's head %.3f\n",
+              (long long)(n - train), R2(probe, y.slice(0, train)), R2(head, y.slice(0, train)));
+  std::printf("first free step (the decisive one, %d samples): head |dx error| %.3f, predicting 0 "
+              "%.3f\n", first_n, first_err / std::max(first_n, 1), first_zero / std::max(first_n, 1));
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 3 || argc > 4) {
+    std::fprintf(stderr, "usage: probe_memory CHECKPOINT EPISODE_DIR [BATCHES=600]\n");
+    return 2;
+  }
+  try {
+    const int batches = argc == 4 ? std::atoi(argv[3]) : 600;
+    MUVLA_CHECK(batches > 0, "BATCHES must be a positive integer, got '{}'", argv[3]);
+    return Run(argv[1], argv[2], batches);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "probe_memory: %s\n", e.what());
+    return 1;
+  }
+}
