@@ -21,15 +21,19 @@ namespace {
 
 using namespace muvla;
 
-// Ridge solution of X w = Y on the first `train` rows (X gets a bias column).
+// Ridge solution of X w = Y on the first `train` rows.
 torch::Tensor Ridge(const torch::Tensor& x, const torch::Tensor& y, int64_t train, double lambda) {
   torch::Tensor a = x.slice(0, 0, train);
   return torch::linalg_solve(a.t().mm(a) + lambda * torch::eye(a.size(1)),
                              a.t().mm(y.slice(0, 0, train)));
 }
 
-torch::Tensor WithBias(const torch::Tensor& x) {
-  return torch::cat({x, torch::ones({x.size(0), 1})}, 1);
+// Features standardised with the statistics of the first `train` rows (so the ridge penalty
+// does not depend on the feature scale, e.g. memory_write_scale), plus a bias column.
+torch::Tensor Standardise(const torch::Tensor& x, int64_t train) {
+  torch::Tensor head = x.slice(0, 0, train);
+  torch::Tensor z = (x - head.mean(0)) / (head.std(0) + 1e-6);
+  return torch::cat({z, torch::ones({x.size(0), 1})}, 1);
 }
 
 double R2(const torch::Tensor& pred, const torch::Tensor& target) {
@@ -85,7 +89,7 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   }
   if (!mem_x.empty()) {
     const int64_t n = int64_t(mem_x.size()), train = n * 2 / 3;
-    torch::Tensor x = WithBias(torch::stack(mem_x));
+    torch::Tensor x = Standardise(torch::stack(mem_x), train);
     const int64_t classes = *std::max_element(colour.begin(), colour.end()) + 1;
     torch::Tensor y = torch::zeros({n, classes});
     for (int64_t i = 0; i < n; ++i) y[i][colour[size_t(i)]] = 1.0f;
@@ -100,7 +104,7 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     std::printf("memory probe skipped: the model has no memory tokens\n");
   }
   const int64_t n = int64_t(read_x.size()), train = n * 2 / 3;
-  torch::Tensor x = WithBias(torch::stack(read_x)), y = torch::stack(dx).view({n, 1});
+  torch::Tensor x = Standardise(torch::stack(read_x), train), y = torch::stack(dx).view({n, 1});
   torch::Tensor probe = x.slice(0, train).mm(Ridge(x, y, train, 1.0));
   torch::Tensor head = torch::stack(head_dx).view({n, 1}).slice(0, train);
   std::printf("chunk step 0 dx, %lld held-out samples: R2 of a linear probe on the read-out "
