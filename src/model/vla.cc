@@ -171,17 +171,18 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   torch::Tensor suffix = embed_(ids) * text_mask +
                          embed_->weight[Tokenizer::kStop].view({1, 1, D}) * stop_mask;
   torch::Tensor action_pos = n + torch::arange(HA, lopts).view({1, HA});  // (B, HA) in suffix
+  // placeholder inputs: the learned queries, or the caller's (tests); none = OFT's zeros
+  torch::Tensor placeholders;
+  if (action_query_.defined()) placeholders = action_query_.unsqueeze(0).expand({B, HA, D});
   if (in.action_inputs.defined()) {
     MUVLA_CHECK(in.action_inputs.dim() == 3 && in.action_inputs.size(0) == B &&
                     in.action_inputs.size(1) == HA && in.action_inputs.size(2) == D,
                 "Vla::forward: action_inputs must be (B, {}, {}), got {}", HA, D,
                 Shape(in.action_inputs));
-    torch::Tensor idx = action_pos.unsqueeze(-1).expand({B, HA, D});
-    suffix = suffix.scatter(1, idx, in.action_inputs.to(fopts));
-  } else if (action_query_.defined()) {
-    torch::Tensor idx = action_pos.unsqueeze(-1).expand({B, HA, D});
-    suffix = suffix.scatter(1, idx, action_query_.unsqueeze(0).expand({B, HA, D}));
+    placeholders = in.action_inputs.to(fopts);
   }
+  if (placeholders.defined())
+    suffix = suffix.scatter(1, action_pos.unsqueeze(-1).expand({B, HA, D}), placeholders);
 
   torch::Tensor x = torch::cat({bos, vision, proprio, in.memory.to(fopts), suffix}, 1);
   torch::Tensor inputs = x;

@@ -20,7 +20,7 @@ struct TrainConfig {
   bool augment = true;              // random 90%-area crop + colour jitter
   bool gripper_normalized = false;  // OFT EEF-delta datasets leave the gripper raw
   // L1 over the action dims that vary in the data (varying) or over all of them (all, OFT's
-  // real-robot case where every dim varies). See MaskedL1.
+  // real-robot case where every dim varies). See MaskedActionLoss.
   std::string loss_dims = "varying";
   // l1 (OFT, the paper) | mse. L1 sits at the median of sparse targets: an action dimension that
   // is zero at most steps and ±1 at the few decisive ones (DelayedCue's lateral move) stays at

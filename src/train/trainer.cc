@@ -1,6 +1,5 @@
 #include "train/trainer.h"
 
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -33,12 +32,13 @@ torch::Tensor MaskedActionLoss(const torch::Tensor& pred, const torch::Tensor& t
                                const torch::Tensor& mask, bool squared, torch::Tensor* per_sample,
                                const torch::Tensor& dims) {
   torch::Tensor abs = squared ? (pred - target).pow(2) : (pred - target).abs();  // (B, H, A)
-  double A = double(pred.size(2));
+  torch::Tensor A = torch::full({}, double(pred.size(2)), abs.options());
   if (dims.defined()) {
     MUVLA_CHECK(dims.dim() == 1 && dims.size(0) == pred.size(2),
                 "MaskedActionLoss: dims must be (A = {}), got {} elements", pred.size(2), dims.numel());
-    abs = abs * dims.to(abs.dtype()).view({1, 1, -1});
-    A = std::max(1.0, dims.sum().item<double>());
+    torch::Tensor weights = dims.to(abs.options());
+    abs = abs * weights.view({1, 1, -1});
+    A = weights.sum().clamp_min(1);  // stays on the device: no host sync per batch
   }
   torch::Tensor err = abs.sum(-1) * mask;  // (B, H)
   if (per_sample) *per_sample = (err.sum(-1) / (mask.sum(-1).clamp_min(1) * A)).detach();

@@ -96,9 +96,11 @@ TEST(MaskedL1, MatchesExplicitLoopsWithStepAndDimMasks) {
     const double got =
         MaskedL1(pred, target, mask, &per_sample, with_dims ? dims : torch::Tensor()).item<double>();
     EXPECT_NEAR(got, sum / count, 1e-6) << (with_dims ? "with dims" : "all dims");
-    for (int64_t b = 0; b < B; ++b)
-      if (per_count[b] > 0)
+    for (int64_t b = 0; b < B; ++b) {
+      if (per_count[b] > 0) {
         EXPECT_NEAR(per_sample[b].item<double>(), per[b] / per_count[b], 1e-6) << "sample " << b;
+      }
+    }
   }
   // no gradient reaches a dimension outside the loss
   torch::Tensor p = pred.clone().requires_grad_(true);
