@@ -11,3 +11,8 @@ endforeach()
 add_executable(probe_memory probe_memory.cc)
 target_link_libraries(probe_memory PRIVATE muvla::core muvla::sim muvla::data muvla::model
                       muvla::train muvla::eval muvla_warnings ${CMAKE_DL_LIBS})
+
+# Two-step recall through the real Vla: does an optimizer setting learn at all (docs/RESULTS.md).
+add_executable(memory_toy memory_toy.cc)
+target_link_libraries(memory_toy PRIVATE muvla::core muvla::model muvla::train muvla_warnings
+                      ${CMAKE_DL_LIBS})

@@ -5,7 +5,10 @@
 //      phase, so the colour can only have been carried) to the one-hot cue colour: accuracy;
 //   2. ridge regression from the final hidden states at chunk step 0's read-out positions to
 //      the normalised dx target, against the model's own head (R², both on the same samples);
-//   3. the head's dx error at the first free step (the decisive one) against predicting 0.
+//   3. the head's dx error at the first free step (the decisive one) against predicting 0;
+//   4. the head's dx error per step relative to the first free step (r = -4 … +5) and chunk
+//      entry, against predicting 0: where the colour-dependent targets are learned at all
+//      (r < 0 with the cue visible, r < 0 in the empty phase from memory, r = 0 decisive).
 // The episodes stream through the recurrent loop as in training (TBPTT(1) write rule, no
 // augmentation), so the memory is what the policy would carry.
 #include <algorithm>
@@ -59,6 +62,10 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   std::vector<int64_t> colour;
   double first_err = 0, first_zero = 0;
   int first_n = 0;
+  constexpr int kFirstRel = -4, kRels = 10;
+  const int64_t H = ck.model_config.chunk;
+  std::vector<double> grid_err(size_t(kRels * H)), grid_zero(size_t(kRels * H)),
+      grid_n(size_t(kRels * H));
   for (int i = 0; i < batches; ++i) {
     data::StepBatch sb = loader->Next();
     train::TrainBatch tb = train::MakeTrainBatch(sb, ck.tokenizer, ck.model_config, torch::kCPU);
@@ -74,12 +81,20 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       MUVLA_CHECK(info.count("cue_steps") && info.count("empty_steps") && info.count("target_colour"),
                   "{}: episodes lack the DelayedCue info (cue_steps, empty_steps, target_colour)",
                   episodes);
-      if (sb.step[size_t(b)] == int(info.at("cue_steps") + info.at("empty_steps")) &&
-          ck.model_config.memory_tokens > 0) {
+      const int rel = sb.step[size_t(b)] - int(info.at("cue_steps") + info.at("empty_steps"));
+      if (rel == 0 && ck.model_config.memory_tokens > 0) {
         mem_x.push_back(in.memory[b].reshape({-1}));
         colour.push_back(int64_t(info.at("target_colour")));
       }
-      if (sb.step[size_t(b)] == int(info.at("cue_steps") + info.at("empty_steps"))) {
+      for (int64_t k = 0; k < H && rel >= kFirstRel && rel < kFirstRel + kRels; ++k) {
+        if (tb.mask[b][k].item<float>() == 0.0f) continue;
+        const size_t cell = size_t((rel - kFirstRel) * H + k);
+        grid_err[cell] +=
+            std::fabs(out.actions[b][k][0].item<double>() - tb.target[b][k][0].item<double>());
+        grid_zero[cell] += std::fabs(tb.target[b][k][0].item<double>());
+        grid_n[cell] += 1;
+      }
+      if (rel == 0) {
         first_err += std::fabs(out.actions[b][0][0].item<double>() - tb.target[b][0][0].item<double>());
         first_zero += std::fabs(tb.target[b][0][0].item<double>());
         ++first_n;
@@ -112,6 +127,17 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
               (long long)(n - train), R2(probe, y.slice(0, train)), R2(head, y.slice(0, train)));
   std::printf("first free step (the decisive one, %d samples): head |dx error| %.3f, predicting 0 "
               "%.3f\n", first_n, first_err / std::max(first_n, 1), first_zero / std::max(first_n, 1));
+  std::printf("head |dx error| / predicting 0, by step r relative to the first free step "
+              "(rows) and chunk entry (columns):\n");
+  for (int r = 0; r < kRels; ++r) {
+    std::printf("r = %+d ", r + kFirstRel);
+    for (int64_t k = 0; k < H; ++k) {
+      const size_t cell = size_t(r * H + k);
+      const double n = std::max(grid_n[cell], 1.0);
+      std::printf(" %.2f/%.2f", grid_err[cell] / n, grid_zero[cell] / n);
+    }
+    std::printf("\n");
+  }
   return 0;
 }
 

@@ -19,6 +19,7 @@
 //   [train]   conditions = [...]  config_dir = ".."  set = ["train.steps=300", ...]  threads = 2
 //   [conditions.<name>] set = [...]  chunk = 8  config = "file.toml"  (all optional)
 //   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 2  threads = 2
+//   [preset]  task_params = ["cue_steps=2", ...]  (optional; collect and eval both use them)
 // Command-line overrides win over the preset; --set applies to every condition's run file.
 #include <algorithm>
 #include <chrono>
@@ -41,6 +42,7 @@
 #include "eval/splits.h"
 #include "eval/table.h"
 #include "eval/vla_policy.h"
+#include "sim/task_util.h"
 #include "train/checkpoint.h"
 
 namespace muvla::cli {
@@ -74,6 +76,7 @@ struct Preset {
   std::map<std::string, int> collect_episodes;  // per task
   uint64_t collect_seed = 0;
   int collect_min_length = 10;
+  sim::TaskParams task_params;  // collect and eval alike
   std::vector<Condition> conditions;
   int train_threads = 0;
   std::vector<std::string> eval_tasks;
@@ -115,6 +118,7 @@ Preset LoadPreset(const ReproduceArgs& args) {
   const core::Config cfg = core::Config::Load(p.source);
   const fs::path base = fs::path(p.source).parent_path();
   cfg.GetString("preset.description", "");
+  p.task_params = sim::ParseTaskParams(cfg.GetStrings("preset.task_params", {}));
 
   p.collect_tasks = eval::ResolveTaskList(cfg.GetStrings("collect.tasks", {"train"}));
   const int episodes = int(cfg.GetInt("collect.episodes", 50));
@@ -276,7 +280,8 @@ void RunReproduce(const ReproduceArgs& args) {
     nlohmann::json want = {{"task", task},
                            {"episodes", episodes},
                            {"seed", p.collect_seed},
-                           {"min_length", p.collect_min_length}};
+                           {"min_length", p.collect_min_length},
+                           {"task_params", p.task_params}};
     if (core::FileExists(marker)) {
       const nlohmann::json have = nlohmann::json::parse(core::ReadFile(marker));
       if (have.value("request", nlohmann::json()) == want) {
@@ -290,6 +295,7 @@ void RunReproduce(const ReproduceArgs& args) {
     cc.seed = p.collect_seed;
     cc.out_dir = data_dir;
     cc.min_length = p.collect_min_length;
+    cc.params = p.task_params;
     const eval::CollectStats s = eval::CollectDemonstrations(cc);
     MUVLA_CHECK(s.kept >= episodes,
                 "collect {}: kept only {} of {} episodes after {} attempts "
@@ -353,6 +359,7 @@ void RunReproduce(const ReproduceArgs& args) {
     eval::BenchmarkConfig bc;
     bc.tasks = p.eval_tasks;
     bc.episodes = p.eval_episodes;
+    bc.params = p.task_params;
     bc.num_envs = p.eval_num_envs;
     bc.env_threads = p.eval_env_threads;
     bc.out_path = path;
