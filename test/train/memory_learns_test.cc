@@ -64,6 +64,9 @@ double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
 }
 
 TEST(MemoryLearns, TbpttBeatsNoMemoryOnDelayedCue) {
+  // The thresholds were measured with 2 intra-op threads; pinned so that a machine with more
+  // cores reproduces the same float sums (and the same episodes).
+  torch::set_num_threads(2);
   const std::string base = (fs::temp_directory_path() / ("muvla_learns_" + std::to_string(getpid()))).string();
   const double with_memory = TrainAndEvaluate(/*memory_tokens=*/4, /*k=*/3, base + "_m4");
   const double without = TrainAndEvaluate(/*memory_tokens=*/0, /*k=*/1, base + "_m0");
