@@ -60,8 +60,6 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   const int64_t A = ck.model_config.action_dim;
   std::vector<torch::Tensor> mem_x, read_x, dx, head_dx;
   std::vector<int64_t> colour;
-  double first_err = 0, first_zero = 0;
-  int first_n = 0;
   constexpr int kFirstRel = -4, kRels = 10;
   const int64_t H = ck.model_config.chunk;
   std::vector<double> grid_err(size_t(kRels * H)), grid_zero(size_t(kRels * H)),
@@ -72,6 +70,9 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     model::VlaInput in = tb.input;
     in.memory = model::ApplyReset(memory, tb.is_first, ck.model->InitialMemory(lo.batch));
     model::VlaOutput out = ck.model->forward(in);
+    const auto pred = out.actions.accessor<float, 3>();
+    const auto target = tb.target.accessor<float, 3>();
+    const auto mask = tb.mask.accessor<float, 2>();
     for (int b = 0; b < lo.batch; ++b) {
       const int64_t start = out.context_length[b].item<int64_t>() - 1;
       read_x.push_back(out.hidden[b].slice(0, start, start + A).reshape({-1}));
@@ -87,17 +88,11 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
         colour.push_back(int64_t(info.at("target_colour")));
       }
       for (int64_t k = 0; k < H && rel >= kFirstRel && rel < kFirstRel + kRels; ++k) {
-        if (tb.mask[b][k].item<float>() == 0.0f) continue;
+        if (mask[b][k] == 0.0f) continue;
         const size_t cell = size_t((rel - kFirstRel) * H + k);
-        grid_err[cell] +=
-            std::fabs(out.actions[b][k][0].item<double>() - tb.target[b][k][0].item<double>());
-        grid_zero[cell] += std::fabs(tb.target[b][k][0].item<double>());
+        grid_err[cell] += std::fabs(double(pred[b][k][0]) - double(target[b][k][0]));
+        grid_zero[cell] += std::fabs(double(target[b][k][0]));
         grid_n[cell] += 1;
-      }
-      if (rel == 0) {
-        first_err += std::fabs(out.actions[b][0][0].item<double>() - tb.target[b][0][0].item<double>());
-        first_zero += std::fabs(tb.target[b][0][0].item<double>());
-        ++first_n;
       }
     }
     memory = rule.Next(out.memory, in.memory);
@@ -125,8 +120,11 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   std::printf("chunk step 0 dx, %lld held-out samples: R2 of a linear probe on the read-out "
               "hidden states %.3f, of the model's head %.3f\n",
               (long long)(n - train), R2(probe, y.slice(0, train)), R2(head, y.slice(0, train)));
-  std::printf("first free step (the decisive one, %d samples): head |dx error| %.3f, predicting 0 "
-              "%.3f\n", first_n, first_err / std::max(first_n, 1), first_zero / std::max(first_n, 1));
+  // the decisive step is the grid's cell r = 0, chunk entry 0 (always unmasked)
+  const size_t first = size_t(-kFirstRel * H);
+  const double first_n = std::max(grid_n[first], 1.0);
+  std::printf("first free step (the decisive one, %.0f samples): head |dx error| %.3f, predicting 0 "
+              "%.3f\n", grid_n[first], grid_err[first] / first_n, grid_zero[first] / first_n);
   std::printf("head |dx error| / predicting 0, by step r relative to the first free step "
               "(rows) and chunk entry (columns):\n");
   for (int r = 0; r < kRels; ++r) {
