@@ -17,15 +17,24 @@
 //   [collect] tasks = ["train"]  episodes = 24  seed = 0  min_length = 10
 //   [collect.episodes_per_task] "RememberColor5-VLA-v0" = 40       (optional, per task)
 //   [train]   conditions = [...]  config_dir = ".."  set = ["train.steps=300", ...]  threads = 2
+//             parallel = 2  (conditions trained at once, each a `muvla train` child process with
+//             threads / parallel intra-op threads and its log in DIR/runs/<cond>.log)
 //   [conditions.<name>] set = [...]  chunk = 8  config = "file.toml"  (all optional)
 //   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 2  threads = 2
 //   [preset]  task_params = ["cue_steps=2", ...]  (optional; collect and eval both use them)
 // Command-line overrides win over the preset; --set applies to every condition's run file.
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
+#include <thread>
 
 #include <torch/torch.h>
 #include <nlohmann/json.hpp>
@@ -60,6 +69,7 @@ struct ReproduceArgs {
   int collect_episodes = 0;
   std::vector<std::string> eval_tasks;
   std::vector<std::string> set;
+  int parallel = 0;
   bool plan = false;
 };
 
@@ -79,6 +89,7 @@ struct Preset {
   sim::TaskParams task_params;  // collect and eval alike
   std::vector<Condition> conditions;
   int train_threads = 0;
+  int train_parallel = 1;
   std::vector<std::string> eval_tasks;
   int eval_episodes = 100;
   int eval_num_envs = 8;
@@ -132,6 +143,10 @@ Preset LoadPreset(const ReproduceArgs& args) {
   const std::string config_dir = (base / cfg.GetString("train.config_dir", "..")).string();
   const std::vector<std::string> common_set = cfg.GetStrings("train.set", {});
   p.train_threads = int(cfg.GetInt("train.threads", 0));
+  p.train_parallel = int(cfg.GetInt("train.parallel", 1));
+  if (args.parallel > 0) p.train_parallel = args.parallel;
+  MUVLA_CHECK(p.train_parallel >= 1, "{}: [train] parallel = {} (must be >= 1)", p.source,
+              p.train_parallel);
   const std::vector<std::string> all = cfg.GetStrings("train.conditions", {});
   MUVLA_CHECK(!all.empty(), "{}: [train] conditions lists no condition", p.source);
   std::vector<Condition> conditions;
@@ -217,28 +232,161 @@ int64_t TrainedSteps(const std::string& run_dir) {
   return nlohmann::json::parse(core::ReadFile(ck + "/trainer.json")).value("step", int64_t(-1));
 }
 
+// "[reproduce i/N] what ..." when a stage starts and "[reproduce i/N] what: result (time)" when
+// it ends. Stages may overlap (parallel trainings): each keeps the index it started with.
 class StageLog {
  public:
+  struct Stage {
+    int index = 0;
+    std::string what;
+    std::chrono::steady_clock::time_point start;
+  };
   explicit StageLog(int total) : total_(total) {}
-  void Begin(const std::string& what) {
-    what_ = what;
-    start_ = std::chrono::steady_clock::now();
-    std::printf("[reproduce %d/%d] %s ...\n", ++index_, total_, what.c_str());
+  Stage Start(const std::string& what) {
+    Stage s{++index_, what, std::chrono::steady_clock::now()};
+    std::printf("[reproduce %d/%d] %s ...\n", s.index, total_, what.c_str());
+    std::fflush(stdout);
+    return s;
+  }
+  void Finish(const Stage& s, const std::string& result) {
+    const double sec =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - s.start).count();
+    std::printf("[reproduce %d/%d] %s: %s (%s)\n", s.index, total_, s.what.c_str(),
+                result.c_str(), core::FormatDuration(sec).c_str());
     std::fflush(stdout);
   }
-  void End(const std::string& result) {
-    const double s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-    std::printf("[reproduce %d/%d] %s: %s (%s)\n", index_, total_, what_.c_str(), result.c_str(),
-                core::FormatDuration(s).c_str());
-    std::fflush(stdout);
-  }
+  // one stage at a time
+  void Begin(const std::string& what) { current_ = Start(what); }
+  void End(const std::string& result) { Finish(current_, result); }
 
  private:
   int total_, index_ = 0;
-  std::string what_;
-  std::chrono::steady_clock::time_point start_;
+  Stage current_;
 };
+
+struct PendingTrain {
+  std::string name;
+  TrainRequest req;
+};
+
+// Starts `muvla train` (this executable) for one condition, stdout and stderr appended to
+// `log_path`; OpenMP and OpenBLAS limited to the child's intra-op threads.
+pid_t SpawnTrain(const TrainRequest& req, int threads, const std::string& log_path) {
+  const std::string exe = fs::read_symlink("/proc/self/exe").string();
+  std::vector<std::string> args = {exe, "train", "--config", req.config, "--out", req.out};
+  if (req.resume) args.push_back("--resume");
+  if (threads > 0) {
+    args.push_back("--threads");
+    args.push_back(std::to_string(threads));
+  }
+  for (const std::string& s : req.set) {
+    args.push_back("--set");
+    args.push_back(s);
+  }
+  std::vector<std::string> env;
+  for (char** e = environ; *e != nullptr; ++e) {
+    const std::string v = *e;
+    if (v.rfind("OMP_NUM_THREADS=", 0) != 0 && v.rfind("OPENBLAS_NUM_THREADS=", 0) != 0)
+      env.push_back(v);
+  }
+  if (threads > 0) {
+    env.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
+    env.push_back("OPENBLAS_NUM_THREADS=" + std::to_string(threads));
+  }
+  std::vector<char*> argv, envp;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  for (std::string& e : env) envp.push_back(e.data());
+  envp.push_back(nullptr);
+
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log_path.c_str(),
+                                   O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&fa);
+  MUVLA_CHECK(rc == 0, "cannot start '{} train' for {}: {}", exe, req.out, std::strerror(rc));
+  return pid;
+}
+
+// The last non-empty line of a log file ("" when there is none).
+std::string LastLogLine(const std::string& path) {
+  if (!core::FileExists(path)) return "";
+  const std::string text = core::ReadFile(path);
+  size_t end = text.find_last_not_of("\r\n");
+  if (end == std::string::npos) return "";
+  const size_t start = text.find_last_of("\r\n", end);
+  return text.substr(start == std::string::npos ? 0 : start + 1,
+                     end - (start == std::string::npos ? 0 : start + 1) + 1);
+}
+
+// Trains the pending conditions `parallel` at a time, each in a child process with
+// threads / parallel intra-op threads (at least 1). Each child's output goes to
+// <runs_dir>/<name>.log; every minute one line per running child repeats its latest progress.
+// A failed child is reported with its log's last line; the others still finish (their
+// checkpoints are kept), then the stage fails naming every failed condition.
+void TrainInParallel(const std::vector<PendingTrain>& pending, int parallel, int threads,
+                     const std::string& runs_dir, StageLog* log) {
+  const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
+  const int child_threads = std::max(1, (threads > 0 ? threads : hw) / parallel);
+  core::MakeDirs(runs_dir);
+  struct Running {
+    pid_t pid;
+    const PendingTrain* job;
+    std::string log_path;
+    StageLog::Stage stage;
+  };
+  std::vector<Running> running;
+  std::vector<std::string> failed;
+  size_t next = 0;
+  auto last_report = std::chrono::steady_clock::now();
+  while (next < pending.size() || !running.empty()) {
+    while (next < pending.size() && int(running.size()) < parallel) {
+      const PendingTrain& job = pending[next++];
+      Running r;
+      r.job = &job;
+      r.log_path = runs_dir + "/" + job.name + ".log";
+      r.stage = log->Start(fmt::format("train {} (child process, {} thread{}, log {})", job.name,
+                                       child_threads, child_threads == 1 ? "" : "s", r.log_path));
+      r.stage.what = "train " + job.name;
+      r.pid = SpawnTrain(job.req, child_threads, r.log_path);
+      running.push_back(r);
+    }
+    int status = 0;
+    const pid_t done = waitpid(-1, &status, WNOHANG);
+    MUVLA_CHECK(done >= 0 || errno == EINTR, "waitpid: {}", std::strerror(errno));
+    auto it = std::find_if(running.begin(), running.end(),
+                           [&](const Running& r) { return r.pid == done; });
+    if (done > 0 && it != running.end()) {
+      if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
+        log->Finish(it->stage, "checkpoint " + train::ResolveCheckpoint(it->job->req.out));
+      } else {
+        const std::string why = WIFEXITED(status)
+                                    ? fmt::format("exit status {}", WEXITSTATUS(status))
+                                    : fmt::format("signal {}", WTERMSIG(status));
+        log->Finish(it->stage, fmt::format("FAILED ({}): {}; see {}", why,
+                                           LastLogLine(it->log_path), it->log_path));
+        failed.push_back(it->job->name);
+      }
+      running.erase(it);
+      continue;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    if (std::chrono::steady_clock::now() - last_report > std::chrono::seconds(60)) {
+      last_report = std::chrono::steady_clock::now();
+      for (const Running& r : running) {
+        std::printf("  %s: %s\n", r.job->name.c_str(), LastLogLine(r.log_path).substr(0, 110).c_str());
+      }
+      std::fflush(stdout);
+    }
+  }
+  std::string names;
+  for (const std::string& n : failed) names += (names.empty() ? "" : ", ") + n;
+  MUVLA_CHECK(failed.empty(), "training failed for {} (logs in {}/<condition>.log)", names,
+              runs_dir);
+}
 
 void RunReproduce(const ReproduceArgs& args) {
   const Preset p = LoadPreset(args);
@@ -309,22 +457,32 @@ void RunReproduce(const ReproduceArgs& args) {
   }
 
   // 2. train
+  std::vector<PendingTrain> pending;
   for (const Condition& c : p.conditions) {
-    log.Begin("train " + c.name);
-    TrainRequest req;
-    req.config = c.config;
-    req.out = out + "/runs/" + c.name;
-    req.resume = true;
-    req.set = TrainOverrides(p, c, data_dir);
-    req.threads = p.train_threads;
-    const int64_t want_steps = LoadRunConfig(req.config, req.set).train.steps;
-    const int64_t have_steps = TrainedSteps(req.out);
+    PendingTrain t;
+    t.name = c.name;
+    t.req.config = c.config;
+    t.req.out = out + "/runs/" + c.name;
+    t.req.resume = true;
+    t.req.set = TrainOverrides(p, c, data_dir);
+    t.req.threads = p.train_threads;
+    const int64_t want_steps = LoadRunConfig(t.req.config, t.req.set).train.steps;
+    const int64_t have_steps = TrainedSteps(t.req.out);
     if (have_steps >= want_steps) {
+      log.Begin("train " + c.name);
       log.End(fmt::format("skipped (checkpoint at step {} of {})", have_steps, want_steps));
       continue;
     }
-    const std::string ck = TrainCondition(req);
-    log.End("checkpoint " + ck);
+    pending.push_back(t);
+  }
+  if (p.train_parallel > 1 && pending.size() > 1) {
+    TrainInParallel(pending, p.train_parallel, p.train_threads, out + "/runs", &log);
+  } else {
+    for (const PendingTrain& t : pending) {
+      log.Begin("train " + t.name);
+      const std::string ck = TrainCondition(t.req);
+      log.End("checkpoint " + ck);
+    }
   }
 
   // 3. eval
@@ -404,6 +562,8 @@ void AddReproduceCommand(CLI::App& app) {
   cmd->add_option("--eval-tasks", args->eval_tasks, "Split or comma list of task ids to evaluate");
   cmd->add_option("--set", args->set,
                   "Run-file override for every condition, e.g. --set train.batch=8 (repeatable)");
+  cmd->add_option("--parallel", args->parallel,
+                  "Conditions trained at once in child processes (train.parallel)");
   cmd->add_flag("--plan", args->plan, "Print the stages and their commands, run nothing");
   cmd->callback([args] {
     ReproduceArgs a = *args;

@@ -43,7 +43,10 @@ PRESET="$SRC/test/cli/testdata/tiny_preset.toml"
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --plan > "$WORK/plan.txt"
 grep -q "train   synthetic-k2: muvla train --config .*synthetic-k2.toml" "$WORK/plan.txt" || fail "plan"
 grep -q "train.data=\[\"$WORK/rep/data/DelayedCue3-v0\"\]" "$WORK/plan.txt" || fail "plan data override"
-"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" > "$WORK/rep1.txt" 2> "$WORK/rep1.err"
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --parallel 2 > "$WORK/rep1.txt" 2> "$WORK/rep1.err"
+grep -q "^\[reproduce 2/6\] train synthetic-k2 (child process, 1 thread, log " "$WORK/rep1.txt" \
+  || fail "parallel train stage: $(cat "$WORK/rep1.txt")"
+grep -q "trained 2 steps" "$WORK/rep/runs/synthetic-m0.log" || fail "child training log"
 grep -q "^\[reproduce 1/6\] collect DelayedCue3-v0 (6 episodes): kept 6" "$WORK/rep1.txt" || fail "collect stage"
 grep -q "^\[reproduce 3/6\] train synthetic-m0: checkpoint" "$WORK/rep1.txt" || fail "train stage"
 grep -q "^\[reproduce 5/6\] eval synthetic-m0: mean SR" "$WORK/rep1.txt" || fail "eval stage"
@@ -52,6 +55,13 @@ grep -q "^| Environment | synthetic-k2 | synthetic-m0 |$" "$WORK/rep1.txt" || fa
 grep -q '"chunk": 4' "$WORK/rep/results/synthetic-m0.json" || fail "chunk recorded"
 grep -q '"weights_sha256": "[0-9a-f]\{64\}"' "$WORK/rep/results/synthetic-k2.json" || fail "sha recorded"
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" > "$WORK/rep2.txt" 2> /dev/null
+# the same preset trained in-process, one condition after the other: the same weights
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/seq" > "$WORK/seq.txt" 2> /dev/null
+for c in synthetic-k2 synthetic-m0; do
+  a="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/rep/results/$c.json")"
+  b="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/seq/results/$c.json")"
+  [ -n "$a" ] && [ "$a" = "$b" ] || fail "$c: parallel and sequential training differ: $a vs $b"
+done
 [ "$(grep -c "skipped" "$WORK/rep2.txt")" -eq 5 ] || fail "rerun skips: $(cat "$WORK/rep2.txt")"
 # more training steps: only the train and eval stages of that run are redone
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --conditions synthetic-k2 --steps 3 \
