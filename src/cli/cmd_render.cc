@@ -1,8 +1,11 @@
 // muvla render --task NAME --seed S --out FILE.png: a contact sheet of one episode (default:
 // the scripted expert), every observation o_0 … o_T with both cameras, the step index and the
 // phase drawn on each tile. The same listing (step, phase, action, success) is printed and
-// written next to the image as FILE.png.txt.
+// written next to the image as FILE.png.txt. With --checkpoint the episode is a trained VLA's,
+// and the listing puts the privileged expert's action for the same state beside each policy
+// action (where the policy departs from the demonstrations).
 #include <cstdio>
+#include <memory>
 
 #include "cli/commands.h"
 #include "core/error.h"
@@ -11,7 +14,10 @@
 #include "eval/contact_sheet.h"
 #include "eval/policies.h"
 #include "eval/rollout.h"
+#include "eval/vla_policy.h"
+#include "sim/task.h"
 #include "sim/task_util.h"
+#include "train/checkpoint.h"
 
 namespace muvla::cli {
 
@@ -25,21 +31,62 @@ struct RenderArgs {
   int columns = 6;
   int downscale = 1;
   std::vector<std::string> params;
+  std::string checkpoint;
+  int chunk = 1;
+};
+
+// Acts with `inner` and records what the scripted expert would do in the same state.
+class ExpertShadow final : public eval::Policy {
+ public:
+  explicit ExpertShadow(std::unique_ptr<eval::Policy> inner) : inner_(std::move(inner)) {}
+  std::string name() const override { return inner_->name(); }
+  void Reset(int num_envs) override { inner_->Reset(num_envs); }
+  void BeginEpisode(int env) override { inner_->BeginEpisode(env); }
+  std::vector<core::Action> Act(const std::vector<eval::PolicyInput>& inputs) override {
+    MUVLA_CHECK(inputs.size() == 1 && inputs[0].task != nullptr,
+                "render: one environment with task access expected");
+    expert_action_ = inputs[0].task->ExpertAction();
+    return inner_->Act(inputs);
+  }
+  const core::Action& expert_action() const { return expert_action_; }
+
+ private:
+  std::unique_ptr<eval::Policy> inner_;
+  core::Action expert_action_;
 };
 
 void RunRender(const RenderArgs& args) {
-  auto policy = eval::MakeReferencePolicy(args.policy, args.seed);
+  std::unique_ptr<eval::Policy> policy;
+  ExpertShadow* shadow = nullptr;
+  std::string policy_name = args.policy;
+  if (!args.checkpoint.empty()) {
+    auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(args.checkpoint));
+    eval::VlaPolicyOptions options;
+    options.chunk_exec = args.chunk;
+    auto s = std::make_unique<ExpertShadow>(std::make_unique<eval::VlaPolicy>(ck, options));
+    shadow = s.get();
+    policy_name = s->name();
+    policy = std::move(s);
+  } else {
+    MUVLA_CHECK(args.chunk == 1, "--chunk {} needs --checkpoint", args.chunk);
+    policy = eval::MakeReferencePolicy(args.policy, args.seed);
+  }
   eval::RolloutConfig rc{sim::FindTask(args.task).name, sim::ParseTaskParams(args.params), 1};
   std::vector<core::Observation> frames;
-  std::string listing = fmt::format("# {} seed {} policy {}\n# step phase success action[7]\n",
-                                    rc.task, args.seed, args.policy);
+  std::string listing = fmt::format("# {} seed {} policy {}\n# step phase success reward action[7]{}\n",
+                                    rc.task, args.seed, policy_name,
+                                    shadow ? " | expert action[7] in the same state" : "");
   core::Observation last;
   eval::RunEpisodes(rc, policy.get(), {args.seed},
                     [&](int, const core::Observation& obs, const core::Action& a,
                         const sim::StepResult& r) {
                       frames.push_back(obs);
-                      listing += fmt::format("{:3d} {:6s} {:d} {:+.3f}\n", obs.step, obs.phase,
-                                             int(r.success), fmt::join(a, " "));
+                      listing += fmt::format("{:3d} {:6s} {:d} {:.3f} {:+.3f}", obs.step,
+                                             obs.phase, int(r.success), r.reward,
+                                             fmt::join(a, " "));
+                      if (shadow)
+                        listing += fmt::format(" | {:+.3f}", fmt::join(shadow->expert_action(), " "));
+                      listing += "\n";
                       last = r.observation;
                     },
                     [&](const eval::EpisodeRecord& r) {
@@ -73,6 +120,11 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--downscale", args->downscale, "Shrink camera images by this factor")
       ->capture_default_str();
   cmd->add_option("--param", args->params, "Task parameter override key=value (repeatable)");
+  cmd->add_option("--checkpoint", args->checkpoint,
+                  "A trained VLA acts (checkpoint dir or run dir); the expert's action is listed "
+                  "beside each of its actions");
+  cmd->add_option("--chunk", args->chunk, "VLA: actions executed per query (1 = receding horizon)")
+      ->capture_default_str();
   cmd->callback([args] { RunRender(*args); });
 }
 

@@ -47,6 +47,13 @@ grep -q "train.data=\[\"$WORK/rep/data/DelayedCue3-v0\"\]" "$WORK/plan.txt" || f
 grep -q "^\[reproduce 2/6\] train synthetic-k2 (child process, 1 thread, log " "$WORK/rep1.txt" \
   || fail "parallel train stage: $(cat "$WORK/rep1.txt")"
 grep -q "trained 2 steps" "$WORK/rep/runs/synthetic-m0.log" || fail "child training log"
+# render a trained VLA's episode with the expert's action in the same state beside each action
+"$MUVLA" render --task DelayedCue3-v0 --seed 1 --checkpoint "$WORK/rep/runs/synthetic-k2" \
+  --out "$WORK/vla.png" > "$WORK/vla.txt"
+[ -s "$WORK/vla.png" ] || fail "render --checkpoint wrote no PNG"
+grep -q "policy vla:" "$WORK/vla.txt" || fail "render: policy name"
+grep -q "| expert action\[7\] in the same state" "$WORK/vla.txt" || fail "render header"
+grep -q "^  0 cue .* | " "$WORK/vla.txt" || fail "render listing lacks the expert column"
 grep -q "^\[reproduce 1/6\] collect DelayedCue3-v0 (6 episodes): kept 6" "$WORK/rep1.txt" || fail "collect stage"
 grep -q "^\[reproduce 3/6\] train synthetic-m0: checkpoint" "$WORK/rep1.txt" || fail "train stage"
 grep -q "^\[reproduce 5/6\] eval synthetic-m0: mean SR" "$WORK/rep1.txt" || fail "eval stage"
