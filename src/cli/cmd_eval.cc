@@ -62,6 +62,7 @@ void RunEval(const EvalArgs& args) {
     config.checkpoint = eval::CheckpointJson(*ck, args.checkpoint);
     config.config = eval::CheckpointConfigJson(*ck);
     config.run_config = eval::CheckpointRunConfigJson(*ck);
+    config.training_cost = eval::CheckpointTrainingCostJson(*ck);
     if (config.condition.empty() && config.run_config.is_object())
       config.condition = config.run_config.value("name", "");
     config.eval_mode = args.chunk > 1 ? "chunk" : "receding";

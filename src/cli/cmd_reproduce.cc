@@ -525,6 +525,7 @@ void RunReproduce(const ReproduceArgs& args) {
     bc.checkpoint = eval::CheckpointJson(*ck, run_dir);
     bc.config = eval::CheckpointConfigJson(*ck);
     bc.run_config = eval::CheckpointRunConfigJson(*ck);
+    bc.training_cost = eval::CheckpointTrainingCostJson(*ck);
     bc.condition = c.name;
     bc.eval_mode = c.chunk > 1 ? "chunk" : "receding";
     bc.chunk = c.chunk;

@@ -1,6 +1,13 @@
 #include "cli/train_runner.h"
 
+#include <sys/resource.h>
+
+#include <chrono>
 #include <cstdio>
+#include <fstream>
+#include <map>
+
+#include <nlohmann/json.hpp>
 
 #include <torch/torch.h>
 
@@ -13,6 +20,59 @@
 #include "train/trainer.h"
 
 namespace muvla::cli {
+
+namespace {
+
+// Seconds of optimizer steps 1..`steps` in <out>/metrics.jsonl (the last record of a step wins:
+// a resumed run re-logs the steps after its checkpoint).
+double TrainSeconds(const std::string& out, int64_t steps) {
+  std::ifstream in(out + "/metrics.jsonl");
+  std::map<int64_t, double> seconds;
+  std::string line;
+  while (std::getline(in, line)) {
+    const nlohmann::json j = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (!j.is_object() || !j.contains("step") || !j.contains("seconds")) continue;  // torn line
+    const int64_t step = j["step"].get<int64_t>();
+    if (step <= steps) seconds[step] = j["seconds"].get<double>();
+  }
+  double sum = 0;
+  for (const auto& [step, s] : seconds) sum += s;
+  return sum;
+}
+
+// <out>/cost.json: what the run cost so far, over every session that trained it.
+void WriteTrainingCost(const RunConfig& rc, int64_t steps, double session_wall_s) {
+  const std::string path = rc.train.out + "/cost.json";
+  double wall = 0, peak_mib = 0;
+  int sessions = 0;
+  if (core::FileExists(path)) {
+    const nlohmann::json old =
+        nlohmann::json::parse(core::ReadFile(path), nullptr, /*allow_exceptions=*/false);
+    if (old.is_object()) {
+      wall = old.value("wall_seconds", 0.0);
+      peak_mib = old.value("peak_rss_mib", 0.0);
+      sessions = old.value("sessions", 0);
+    }
+  }
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  const double rss_mib = double(ru.ru_maxrss) / 1024.0;  // Linux: kilobytes
+  const int64_t batches = steps * rc.train.window() * rc.train.grad_accum;  // per rank
+  nlohmann::json j = {
+      {"format", "muvla-train-cost"},
+      {"steps", steps},
+      {"batches", batches},
+      {"samples", batches * rc.train.batch},
+      {"train_seconds", TrainSeconds(rc.train.out, steps)},
+      {"wall_seconds", wall + session_wall_s},
+      {"peak_rss_mib", std::max(peak_mib, rss_mib)},
+      {"sessions", sessions + 1},
+      {"threads", at::get_num_threads()},
+  };
+  core::WriteFileAtomic(path, j.dump(2) + "\n");
+}
+
+}  // namespace
 
 std::string TrainCondition(const TrainRequest& args) {
   RunConfig rc = LoadRunConfig(args.config, args.set);
@@ -49,7 +109,10 @@ std::string TrainCondition(const TrainRequest& args) {
   if (resuming) trainer.Resume(rc.train.out);
   core::MakeDirs(rc.train.out);
   core::WriteFileAtomic(rc.train.out + "/run_config.json", RunConfigJson(rc));
+  const auto start = std::chrono::steady_clock::now();
   trainer.Run();
+  WriteTrainingCost(rc, trainer.step(),
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
   const std::string checkpoint = train::ResolveCheckpoint(rc.train.out);
   std::printf("trained %lld steps; checkpoint: %s\n", (long long)trainer.step(),
               checkpoint.c_str());

@@ -124,6 +124,8 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
     doc["params"] = params;
     doc["tasks"] = nlohmann::json::object();
   }
+  // informational (the run may have been trained further): the latest record wins
+  if (!config.training_cost.is_null()) doc["training_cost"] = config.training_cost;
   const std::vector<uint64_t> all_seeds = BenchmarkSeeds(config.episodes);
   int64_t total = int64_t(config.tasks.size()) * config.episodes, done = 0;
   core::Progress progress("eval " + policy->name(), total);

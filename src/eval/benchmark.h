@@ -8,6 +8,7 @@
 //     "eval_mode": "receding" | "chunk", "chunk": N,
 //     "checkpoint": {"path", "dir", "step", "weights_sha256"} | null,
 //     "config": {...the checkpoint's config.json...} | null, "run_config": {...} | null,
+//     "training_cost": {...the run directory's cost.json...}   (absent when unknown)
 //     "seed_base": 4242424242, "episodes_per_task": N, "params": {...},
 //     "tasks": { "<task>": { "success_rate": x, "episodes_done": n, "mean_length": l,
 //                             "episodes": [ {"i", "seed", "success_once", "length",
@@ -49,6 +50,7 @@ struct BenchmarkConfig {
   nlohmann::json checkpoint;       // null for reference policies
   nlohmann::json config;           // the checkpoint's resolved config.json, or null
   nlohmann::json run_config;       // the run directory's run_config.json, or null
+  nlohmann::json training_cost;    // the run directory's cost.json, or null (not checked)
 };
 
 // True when the results file at `path` exists and holds `episodes` episodes for every task.

@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/progress.h"
 #include "eval/splits.h"
 
 namespace muvla::eval {
@@ -71,6 +72,13 @@ TableColumn LoadTableColumn(const std::string& path) {
     if (done == 0) continue;  // nothing measured yet: a missing cell, not 0
     col.sr[task] = t["success_rate"].get<double>();
     col.episodes_done[task] = done;
+  }
+  const nlohmann::json cost = doc.value("training_cost", nlohmann::json());
+  if (cost.is_object()) {
+    col.train_wall_s = cost.value("wall_seconds", kMissing);
+    col.peak_rss_mib = cost.value("peak_rss_mib", kMissing);
+    col.train_steps = cost.value("steps", int64_t(-1));
+    col.train_samples = cost.value("samples", int64_t(-1));
   }
   return col;
 }
@@ -168,7 +176,12 @@ std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
   }
   out += "\n";
   for (const TableColumn& c : columns) {
-    out += fmt::format("- {}: {} ({} episodes per task)\n", c.title, c.source, c.episodes);
+    out += fmt::format("- {}: {} ({} episodes per task)", c.title, c.source, c.episodes);
+    if (!std::isnan(c.train_wall_s))
+      out += fmt::format("; trained {} steps ({} samples) in {}, peak memory {:.2f} GiB",
+                         c.train_steps, c.train_samples, core::FormatDuration(c.train_wall_s),
+                         c.peak_rss_mib / 1024.0);
+    out += "\n";
   }
   return out;
 }
@@ -189,6 +202,22 @@ std::string FormatTableCsv(const std::vector<TableColumn>& columns,
       if (!std::isnan(r.value[c])) out += fmt::format("{:.4f}", r.value[c]);
     }
     out += "\n";
+  }
+  const bool any_cost = std::any_of(columns.begin(), columns.end(), [](const TableColumn& c) {
+    return !std::isnan(c.train_wall_s);
+  });
+  if (any_cost) {
+    auto cost_row = [&](const char* name, auto value) {
+      out += std::string("cost,cost,") + name;
+      for (const TableColumn& c : columns) {
+        out += ",";
+        if (!std::isnan(c.train_wall_s)) out += value(c);
+      }
+      out += "\n";
+    };
+    cost_row("train_wall_s", [](const TableColumn& c) { return fmt::format("{:.1f}", c.train_wall_s); });
+    cost_row("peak_rss_mib", [](const TableColumn& c) { return fmt::format("{:.1f}", c.peak_rss_mib); });
+    cost_row("train_samples", [](const TableColumn& c) { return std::to_string(c.train_samples); });
   }
   return out;
 }

@@ -11,6 +11,8 @@
 // average. Torch-free.
 #pragma once
 
+#include <cstdint>
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -23,6 +25,10 @@ struct TableColumn {
   int episodes = 0;                          // episodes_per_task
   std::map<std::string, double> sr;          // task id -> success rate
   std::map<std::string, int> episodes_done;  // task id -> episodes in the file
+  // the file's training_cost (absent: NaN / -1)
+  double train_wall_s = std::numeric_limits<double>::quiet_NaN();
+  double peak_rss_mib = std::numeric_limits<double>::quiet_NaN();
+  int64_t train_steps = -1, train_samples = -1;
 };
 
 // Reads a results JSON (format "muvla-eval"); errors name the file and what is wrong.
@@ -40,11 +46,13 @@ struct TableRow {
 // The table's rows (paper layout). Column titles that repeat get " #2", " #3" appended.
 std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns);
 
-// Markdown: a pipe table (values with 2 decimals as in the paper) and a list of the sources.
+// Markdown: a pipe table (values with 2 decimals as in the paper) and a list of the sources with
+// each run's training cost (steps, samples, wall time, peak memory) when the file records it.
 std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
                                 const std::vector<TableRow>& rows);
 // CSV: header "split,kind,environment,<title>..." (kind: task | average | overall; group title
-// rows are left out); values with 4 decimals; missing = "". Fields are quoted when needed.
+// rows are left out); values with 4 decimals; missing = "". Fields are quoted when needed. Then
+// rows "cost,cost,train_wall_s|peak_rss_mib|train_samples,..." when any file records a cost.
 std::string FormatTableCsv(const std::vector<TableColumn>& columns,
                            const std::vector<TableRow>& rows);
 

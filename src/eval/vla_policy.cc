@@ -141,15 +141,27 @@ nlohmann::json CheckpointConfigJson(const train::LoadedCheckpoint& checkpoint) {
   }
 }
 
-nlohmann::json CheckpointRunConfigJson(const train::LoadedCheckpoint& checkpoint) {
-  const std::string file =
-      (std::filesystem::path(checkpoint.dir).parent_path() / "run_config.json").string();
+namespace {
+
+// A JSON file of the training run directory (the checkpoint's parent), or null when absent.
+nlohmann::json RunDirJson(const train::LoadedCheckpoint& checkpoint, const std::string& name) {
+  const std::string file = (std::filesystem::path(checkpoint.dir).parent_path() / name).string();
   if (!core::FileExists(file)) return nullptr;
   try {
     return nlohmann::json::parse(core::ReadFile(file));
   } catch (const nlohmann::json::exception& e) {
     MUVLA_FAIL("{}: not valid JSON: {}", file, e.what());
   }
+}
+
+}  // namespace
+
+nlohmann::json CheckpointRunConfigJson(const train::LoadedCheckpoint& checkpoint) {
+  return RunDirJson(checkpoint, "run_config.json");
+}
+
+nlohmann::json CheckpointTrainingCostJson(const train::LoadedCheckpoint& checkpoint) {
+  return RunDirJson(checkpoint, "cost.json");
 }
 
 }  // namespace muvla::eval

@@ -55,5 +55,7 @@ nlohmann::json CheckpointConfigJson(const train::LoadedCheckpoint& checkpoint);
 // The training run's run_config.json (written by `muvla train` into the run directory, the
 // checkpoint's parent), or null when there is none.
 nlohmann::json CheckpointRunConfigJson(const train::LoadedCheckpoint& checkpoint);
+// The training run's cost.json (wall time, peak memory, samples: cli/train_runner.h), or null.
+nlohmann::json CheckpointTrainingCostJson(const train::LoadedCheckpoint& checkpoint);
 
 }  // namespace muvla::eval

@@ -60,6 +60,10 @@ grep -q "^\[reproduce 5/6\] eval synthetic-m0: mean SR" "$WORK/rep1.txt" || fail
 grep -q "^| Environment | synthetic-k2 | synthetic-m0 |$" "$WORK/rep1.txt" || fail "reproduce table"
 [ -s "$WORK/rep/table.csv" ] || fail "table.csv"
 grep -q '"chunk": 4' "$WORK/rep/results/synthetic-m0.json" || fail "chunk recorded"
+grep -q '"peak_rss_mib"' "$WORK/rep/runs/synthetic-k2/cost.json" || fail "training cost written"
+grep -q '"training_cost"' "$WORK/rep/results/synthetic-k2.json" || fail "training cost recorded"
+grep -q "^- synthetic-k2: .*; trained 2 steps (16 samples) in .*, peak memory" "$WORK/rep1.txt" \
+  || fail "training cost in the table's sources"
 grep -q '"weights_sha256": "[0-9a-f]\{64\}"' "$WORK/rep/results/synthetic-k2.json" || fail "sha recorded"
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" > "$WORK/rep2.txt" 2> /dev/null
 # the same preset trained in-process, one condition after the other: the same weights

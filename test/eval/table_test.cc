@@ -23,14 +23,16 @@ std::string TempDir(const std::string& name) {
   return dir;
 }
 
-// A results file with the given success rates (episodes_done = 10 each).
+// A results file with the given success rates (episodes_done = 10 each) and training cost.
 std::string WriteResults(const std::string& path, const std::string& condition,
-                         const std::map<std::string, double>& sr) {
+                         const std::map<std::string, double>& sr,
+                         const nlohmann::json& cost = nullptr) {
   nlohmann::json doc;
   doc["format"] = "muvla-eval";
   doc["format_version"] = 2;
   if (!condition.empty()) doc["condition"] = condition;
   doc["episodes_per_task"] = 10;
+  if (!cost.is_null()) doc["training_cost"] = cost;
   doc["tasks"] = nlohmann::json::object();
   for (const auto& [task, v] : sr) {
     doc["tasks"][task]["success_rate"] = v;
@@ -59,7 +61,9 @@ std::vector<TableColumn> FabricatedColumns(const std::string& dir) {
                     {"TakeItBack-VLA-v0", 1.0},
                     {"RememberColor5-VLA-v0", 0.9},
                     {"RememberShapeAndColor3x3-VLA-v0", 0.85},
-                    {"RememberShape3-VLA-v0", 0.35}}),
+                    {"RememberShape3-VLA-v0", 0.35}},
+                   {{"steps", 2000}, {"samples", 64000}, {"wall_seconds", 1570.4},
+                    {"peak_rss_mib", 1536.0}}),
       WriteResults(dir + "/expert-run.json", "",
                    {{"RememberColor5-VLA-v0", 1.0}, {"DelayedCue3-v0", 1.0}}),
   };
