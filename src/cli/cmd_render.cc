@@ -33,26 +33,38 @@ struct RenderArgs {
   std::vector<std::string> params;
   std::string checkpoint;
   int chunk = 1;
+  bool expert_acts = false;
 };
 
-// Acts with `inner` and records what the scripted expert would do in the same state.
+// Acts with `inner` and records what the scripted expert would do in the same state; with
+// `expert_acts` the roles swap: the expert acts (the demonstrations' states) and the inner
+// policy's answer is what gets recorded.
 class ExpertShadow final : public eval::Policy {
  public:
-  explicit ExpertShadow(std::unique_ptr<eval::Policy> inner) : inner_(std::move(inner)) {}
+  ExpertShadow(std::unique_ptr<eval::Policy> inner, bool expert_acts)
+      : inner_(std::move(inner)), expert_acts_(expert_acts) {}
   std::string name() const override { return inner_->name(); }
   void Reset(int num_envs) override { inner_->Reset(num_envs); }
   void BeginEpisode(int env) override { inner_->BeginEpisode(env); }
   std::vector<core::Action> Act(const std::vector<eval::PolicyInput>& inputs) override {
     MUVLA_CHECK(inputs.size() == 1 && inputs[0].task != nullptr,
                 "render: one environment with task access expected");
-    expert_action_ = inputs[0].task->ExpertAction();
-    return inner_->Act(inputs);
+    core::Action expert = inputs[0].task->ExpertAction();
+    std::vector<core::Action> own = inner_->Act(inputs);
+    if (!expert_acts_) {
+      shadow_action_ = expert;
+      return own;
+    }
+    shadow_action_ = own[0];
+    return {expert};
   }
-  const core::Action& expert_action() const { return expert_action_; }
+  // the action that was not executed
+  const core::Action& shadow_action() const { return shadow_action_; }
 
  private:
   std::unique_ptr<eval::Policy> inner_;
-  core::Action expert_action_;
+  bool expert_acts_;
+  core::Action shadow_action_;
 };
 
 void RunRender(const RenderArgs& args) {
@@ -63,19 +75,25 @@ void RunRender(const RenderArgs& args) {
     auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(args.checkpoint));
     eval::VlaPolicyOptions options;
     options.chunk_exec = args.chunk;
-    auto s = std::make_unique<ExpertShadow>(std::make_unique<eval::VlaPolicy>(ck, options));
+    auto s = std::make_unique<ExpertShadow>(std::make_unique<eval::VlaPolicy>(ck, options),
+                                            args.expert_acts);
     shadow = s.get();
     policy_name = s->name();
     policy = std::move(s);
   } else {
-    MUVLA_CHECK(args.chunk == 1, "--chunk {} needs --checkpoint", args.chunk);
+    MUVLA_CHECK(args.chunk == 1 && !args.expert_acts, "--chunk and --expert-acts need --checkpoint");
     policy = eval::MakeReferencePolicy(args.policy, args.seed);
   }
   eval::RolloutConfig rc{sim::FindTask(args.task).name, sim::ParseTaskParams(args.params), 1};
   std::vector<core::Observation> frames;
   std::string listing = fmt::format("# {} seed {} policy {}\n# step phase success reward action[7]{}\n",
-                                    rc.task, args.seed, policy_name,
-                                    shadow ? " | expert action[7] in the same state" : "");
+                                    rc.task, args.seed,
+                                    args.expert_acts ? "expert (VLA " + policy_name + " shadowed)"
+                                                     : policy_name,
+                                    !shadow ? ""
+                                    : args.expert_acts
+                                        ? " | VLA action[7] in the same state (not executed)"
+                                        : " | expert action[7] in the same state");
   core::Observation last;
   eval::RunEpisodes(rc, policy.get(), {args.seed},
                     [&](int, const core::Observation& obs, const core::Action& a,
@@ -85,7 +103,7 @@ void RunRender(const RenderArgs& args) {
                                              obs.phase, int(r.success), r.reward,
                                              fmt::join(a, " "));
                       if (shadow)
-                        listing += fmt::format(" | {:+.3f}", fmt::join(shadow->expert_action(), " "));
+                        listing += fmt::format(" | {:+.3f}", fmt::join(shadow->shadow_action(), " "));
                       listing += "\n";
                       last = r.observation;
                     },
@@ -123,6 +141,9 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--checkpoint", args->checkpoint,
                   "A trained VLA acts (checkpoint dir or run dir); the expert's action is listed "
                   "beside each of its actions");
+  cmd->add_flag("--expert-acts", args->expert_acts,
+               "With --checkpoint: the expert acts and the VLA's action is listed beside it "
+               "(the policy on the demonstrations' states)");
   cmd->add_option("--chunk", args->chunk, "VLA: actions executed per query (1 = receding horizon)")
       ->capture_default_str();
   cmd->callback([args] { RunRender(*args); });

@@ -1,5 +1,6 @@
 #include "model/weights.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "core/error.h"
@@ -81,20 +82,36 @@ void SaveModule(torch::nn::Module& module, const std::string& path,
   core::WriteSafetensors(path, file);
 }
 
-void LoadModule(torch::nn::Module& module, const std::string& path, const LoadOptions& options) {
-  LoadModule(module, core::ReadSafetensors(path), path, options);
+std::vector<std::string> LoadModule(torch::nn::Module& module, const std::string& path,
+                                    const LoadOptions& options) {
+  return LoadModule(module, core::ReadSafetensors(path), path, options);
 }
 
-void LoadModule(torch::nn::Module& module, const core::SafetensorsFile& file,
-                const std::string& source, const LoadOptions& options) {
+std::vector<std::string> LoadModule(torch::nn::Module& module, const core::SafetensorsFile& file,
+                                    const std::string& source, const LoadOptions& options) {
   std::map<std::string, torch::Tensor> state = NamedState(module);
   for (const auto& [name, data] : file.tensors) {
     MUVLA_CHECK(state.count(name), "{}: tensor '{}' does not exist in the model (wrong model "
                 "config for this checkpoint?)", source, name);
   }
+  auto fresh_ok = [&](const std::string& name) {
+    return std::find(options.fresh_if_mismatched.begin(), options.fresh_if_mismatched.end(),
+                     name) != options.fresh_if_mismatched.end();
+  };
+  std::vector<std::string> fresh;
   torch::NoGradGuard no_grad;
   for (auto& [name, t] : state) {
     auto it = file.tensors.find(name);
+    if (it != file.tensors.end() && fresh_ok(name) && it->second.shape != t.sizes().vec()) {
+      fresh.push_back(fmt::format("{} (file shape {}, model shape {})", name,
+                                  ShapeStr(it->second.shape), ShapeStr(t.sizes().vec())));
+      continue;
+    }
+    if (it == file.tensors.end() && fresh_ok(name)) {
+      fresh.push_back(fmt::format("{} (absent from the file, model shape {})", name,
+                                  ShapeStr(t.sizes().vec())));
+      continue;
+    }
     if (it == file.tensors.end()) {
       const bool lora = name.find("lora_") != std::string::npos;
       MUVLA_CHECK(options.allow_missing_lora && lora, "{}: tensor '{}' is missing from the checkpoint",
@@ -109,6 +126,7 @@ void LoadModule(torch::nn::Module& module, const core::SafetensorsFile& file,
                 core::DTypeName(d.dtype), c10::toString(t.scalar_type()));
     t.copy_(FromTensorData(d).to(t.device()));
   }
+  return fresh;
 }
 
 }  // namespace muvla::model

@@ -3,6 +3,7 @@
 
 #include <map>
 #include <string>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -21,11 +22,18 @@ void SaveModule(torch::nn::Module& module, const std::string& path,
 
 struct LoadOptions {
   bool allow_missing_lora = false;  // --init from a base checkpoint into a LoRA model
+  // Tensors the condition adds to its base (--init of a memory model from a memoryless or
+  // other-m base: "memory_init"): absent from the file or shaped differently there, they keep
+  // the module's fresh initialisation. A dtype mismatch is still an error.
+  std::vector<std::string> fresh_if_mismatched;
 };
 // Copies every tensor of the file into the module. A missing or unexpected tensor, or a shape
-// or dtype that differs, throws Error naming the tensor, the file, and both values.
-void LoadModule(torch::nn::Module& module, const std::string& path, const LoadOptions& options = {});
-void LoadModule(torch::nn::Module& module, const core::SafetensorsFile& file,
-                const std::string& source, const LoadOptions& options = {});
+// or dtype that differs, throws Error naming the tensor, the file, and both values. Returns the
+// tensors left at their fresh initialisation (options.fresh_if_mismatched), each described as
+// "name (file shape (..) / absent, model shape (..))".
+std::vector<std::string> LoadModule(torch::nn::Module& module, const std::string& path,
+                                    const LoadOptions& options = {});
+std::vector<std::string> LoadModule(torch::nn::Module& module, const core::SafetensorsFile& file,
+                                    const std::string& source, const LoadOptions& options = {});
 
 }  // namespace muvla::model

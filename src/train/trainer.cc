@@ -115,8 +115,10 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     const std::string dir = ResolveCheckpoint(config_.init);
     model::LoadOptions lo;
     lo.allow_missing_lora = model_config_.lora_rank > 0;
-    model::LoadModule(*model_, dir + "/model.safetensors", lo);
+    lo.fresh_if_mismatched = {"memory_init"};  // a base with another memory count (m = 0)
+    const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
     LOG_INF("initialised weights from {}", dir);
+    for (const std::string& f : fresh) LOG_INF("  kept at its fresh initialisation: {}", f);
   }
   model_->to(device_, model_config_.dtype == "bfloat16" ? torch::kBFloat16 : torch::kFloat32);
   model_->ConfigureTrainable();

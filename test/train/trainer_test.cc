@@ -206,6 +206,69 @@ TEST(Checkpoint, LoadsAndRefusesMismatchesClearly) {
   fs::remove_all(out);
 }
 
+// --init of every condition from one base: a memoryless base (m = 0) fine-tuned with LoRA into
+// a memory model keeps a fresh M_init and copies every base tensor; any other mismatch is
+// still refused.
+TEST(Checkpoint, InitFromAMemorylessBase) {
+  Fixture f = MakeFixture();
+  const std::string base_out = TempDir("init_base"), out = TempDir("init_k2");
+  model::ModelConfig base = TinyModel();
+  base.memory_tokens = 0;
+  TrainConfig tc = TinyTrain(base_out);
+  tc.steps = 1;
+  tc.tbptt_k = 1;
+  Trainer(base, tc, f.pool, f.stats, f.tokenizer).Run();
+  const std::string base_dir = ResolveCheckpoint(base_out);
+
+  model::ModelConfig k2 = TinyModel();  // m = 2
+  k2.lora_rank = 2;
+  model::Vla fresh_model(k2);
+  const torch::Tensor m_init = model::NamedState(*fresh_model).at("memory_init").clone();
+  model::LoadOptions lo;
+  lo.allow_missing_lora = true;
+  lo.fresh_if_mismatched = {"memory_init"};
+  const std::vector<std::string> fresh =
+      model::LoadModule(*fresh_model, base_dir + "/model.safetensors", lo);
+  ASSERT_EQ(fresh.size(), 1u);
+  EXPECT_NE(fresh[0].find("memory_init (file shape (0, 32), model shape (2, 32))"),
+            std::string::npos)
+      << fresh[0];
+  EXPECT_TRUE(torch::equal(model::NamedState(*fresh_model).at("memory_init"), m_init));
+  model::Vla base_model(base);
+  model::LoadModule(*base_model, base_dir + "/model.safetensors");
+  const auto want = model::NamedState(*base_model);
+  const auto have = model::NamedState(*fresh_model);
+  int copied = 0;
+  for (const auto& [name, t] : want) {
+    if (name == "memory_init") continue;
+    ASSERT_TRUE(have.count(name)) << name;
+    EXPECT_TRUE(torch::equal(have.at(name), t)) << name << " not copied from the base";
+    ++copied;
+  }
+  EXPECT_GT(copied, 10);
+
+  // the trainer does the same for --init, and trains
+  TrainConfig kc = TinyTrain(out);
+  kc.steps = 2;
+  kc.init = base_out;
+  Trainer t(k2, kc, f.pool, f.stats, f.tokenizer);
+  t.Run();
+  EXPECT_EQ(t.step(), 2);
+
+  // without the allowance the same file is refused naming the tensor
+  model::Vla strict(k2);
+  model::LoadOptions strict_lo;
+  strict_lo.allow_missing_lora = true;
+  try {
+    model::LoadModule(*strict, base_dir + "/model.safetensors", strict_lo);
+    FAIL() << "expected a memory_init shape error";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'memory_init' has shape"), std::string::npos) << e.what();
+  }
+  fs::remove_all(base_out);
+  fs::remove_all(out);
+}
+
 TEST(Schedule, WarmupCosineAndMinimum) {
   TrainConfig c;
   c.lr = 1.0f;
