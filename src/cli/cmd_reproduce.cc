@@ -267,6 +267,7 @@ class StageLog {
 struct PendingTrain {
   std::string name;
   TrainRequest req;
+  int64_t batches = 0;  // left to train: the scheduling weight
 };
 
 // Starts `muvla train` (this executable) for one condition, stdout and stderr appended to
@@ -323,12 +324,15 @@ std::string LastLogLine(const std::string& path) {
 }
 
 // Trains the pending conditions `parallel` at a time, each in a child process with
-// threads / parallel intra-op threads (at least 1). Each child's output goes to
+// threads / parallel intra-op threads (at least 1), the most batches first (so the longest
+// run does not start last). Each child's output goes to
 // <runs_dir>/<name>.log; every minute one line per running child repeats its latest progress.
 // A failed child is reported with its log's last line; the others still finish (their
 // checkpoints are kept), then the stage fails naming every failed condition.
-void TrainInParallel(const std::vector<PendingTrain>& pending, int parallel, int threads,
+void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int threads,
                      const std::string& runs_dir, StageLog* log) {
+  std::stable_sort(pending.begin(), pending.end(),
+                   [](const PendingTrain& a, const PendingTrain& b) { return a.batches > b.batches; });
   const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
   const int child_threads = std::max(1, (threads > 0 ? threads : hw) / parallel);
   core::MakeDirs(runs_dir);
@@ -466,8 +470,11 @@ void RunReproduce(const ReproduceArgs& args) {
     t.req.resume = true;
     t.req.set = TrainOverrides(p, c, data_dir);
     t.req.threads = p.train_threads;
-    const int64_t want_steps = LoadRunConfig(t.req.config, t.req.set).train.steps;
+    const RunConfig rc = LoadRunConfig(t.req.config, t.req.set);
+    const int64_t want_steps = rc.train.steps;
     const int64_t have_steps = TrainedSteps(t.req.out);
+    t.batches = (want_steps - std::max<int64_t>(have_steps, 0)) * rc.train.window() *
+                rc.train.grad_accum;
     if (have_steps >= want_steps) {
       log.Begin("train " + c.name);
       log.End(fmt::format("skipped (checkpoint at step {} of {})", have_steps, want_steps));
