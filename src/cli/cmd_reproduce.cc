@@ -306,7 +306,8 @@ pid_t SpawnTrain(const TrainRequest& req, int threads, const std::string& log_pa
                                    O_WRONLY | O_CREAT | O_APPEND, 0644);
   posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), envp.data());
+  // /proc/self/exe is this process's own image even when the file was rebuilt meanwhile
+  const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   MUVLA_CHECK(rc == 0, "cannot start '{} train' for {}: {}", exe, req.out, std::strerror(rc));
   return pid;
@@ -415,6 +416,9 @@ void RunReproduce(const ReproduceArgs& args) {
         std::printf(" --set '%s'", s.c_str());
       std::printf("\n");
     }
+    if (p.train_parallel > 1)
+      std::printf("  (train: %d conditions at a time in child processes, the most batches first)\n",
+                  p.train_parallel);
     for (const Condition& c : p.conditions)
       std::printf("  eval    %s: --chunk %d -> %s/results/%s.json\n", c.name.c_str(), c.chunk,
                   out.c_str(), c.name.c_str());
@@ -558,10 +562,13 @@ void AddReproduceCommand(CLI::App& app) {
   auto args = std::make_shared<ReproduceArgs>();
   CLI::App* cmd = app.add_subcommand(
       "reproduce", "collect -> train -> eval -> table for a preset, skipping finished stages");
-  cmd->add_option("--preset", args->preset, "quick | full | a preset TOML file")
-      ->capture_default_str();
+  // the last --preset / --out wins, so `scripts/run --preset synthetic --out DIR` overrides
+  cmd->add_option("--preset", args->preset, "quick | full | synthetic | a preset TOML file")
+      ->capture_default_str()
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cmd->add_option("--out", args->out, "Output directory (data/, runs/, results/, table.*)")
-      ->required();
+      ->required()
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cmd->add_option("--conditions", args->conditions,
                   "Only these conditions of the preset (comma list)");
   cmd->add_option("--steps", args->steps, "Training steps of every condition (train.steps)");
