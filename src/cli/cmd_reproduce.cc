@@ -119,7 +119,7 @@ std::string PresetPath(const std::string& preset) {
   if (core::FileExists(path)) return path;
   MUVLA_FAIL(
       "preset '{}' not found: neither a file nor {} (run from the repository root; "
-      "presets: quick, full)",
+      "presets: quick, full, synthetic)",
       preset, path);
 }
 
