@@ -14,5 +14,6 @@ target_link_libraries(probe_memory PRIVATE muvla::core muvla::sim muvla::data mu
 
 # Two-step recall through the real Vla: does an optimizer setting learn at all (docs/RESULTS.md).
 add_executable(memory_toy memory_toy.cc)
-target_link_libraries(memory_toy PRIVATE muvla::core muvla::model muvla::train muvla_warnings
-                      ${CMAKE_DL_LIBS})
+target_link_libraries(memory_toy PRIVATE muvla_cli muvla::core muvla::model muvla::train
+                      muvla_warnings ${CMAKE_DL_LIBS})
+target_compile_definitions(memory_toy PRIVATE MUVLA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -1,5 +1,6 @@
 // memory_toy LR [ITERS=400] [MEMORY_TOKENS=8]: the smallest recall problem through the real
-// Vla at the synthetic-base size (D = 128, 4 layers, ViT 64 wide, 32 px, 16 px patches), to
+// Vla at the synthetic-base size (configs/synthetic-base.toml's [model]: D = 128, 4 layers,
+// ViT 64 wide, 32 px, 16 px patches), to
 // separate "can this optimizer setting learn at all" from the data and the task.
 // Each iteration is one TBPTT window of two steps on a fresh batch of 16:
 //   step 1: the base camera shows a red, green or blue square at the centre;
@@ -13,6 +14,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "cli/run_config.h"
 #include "core/error.h"
 #include "model/vla.h"
 #include "train/trainer.h"
@@ -22,20 +24,11 @@ namespace {
 using namespace muvla;
 
 int Run(double lr, int iters, int memory_tokens) {
-  model::ModelConfig c;
-  c.image_size = 32;
-  c.patch_size = 16;
-  c.vit_width = 64;
-  c.vit_layers = 2;
-  c.vit_heads = 4;
-  c.vit_mlp = 128;
-  c.width = 128;
-  c.layers = 4;
-  c.heads = 4;
-  c.mlp_hidden = 344;
-  c.vocab_size = 64;
-  c.chunk = 8;
-  c.memory_tokens = memory_tokens;
+  // the model sizes of the synthetic conditions, from their shared run file
+  const model::ModelConfig c =
+      cli::LoadRunConfig(std::string(MUVLA_SOURCE_DIR) + "/configs/synthetic-base.toml",
+                         {"model.memory_tokens=" + std::to_string(memory_tokens)})
+          .model;
   torch::manual_seed(0);
   model::Vla model(c);
   torch::optim::AdamW opt(model->parameters(), torch::optim::AdamWOptions(lr).weight_decay(0.01));

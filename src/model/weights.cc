@@ -102,17 +102,15 @@ std::vector<std::string> LoadModule(torch::nn::Module& module, const core::Safet
   torch::NoGradGuard no_grad;
   for (auto& [name, t] : state) {
     auto it = file.tensors.find(name);
-    if (it != file.tensors.end() && fresh_ok(name) && it->second.shape != t.sizes().vec()) {
-      fresh.push_back(fmt::format("{} (file shape {}, model shape {})", name,
-                                  ShapeStr(it->second.shape), ShapeStr(t.sizes().vec())));
-      continue;
-    }
-    if (it == file.tensors.end() && fresh_ok(name)) {
-      fresh.push_back(fmt::format("{} (absent from the file, model shape {})", name,
+    const bool absent = it == file.tensors.end();
+    if (fresh_ok(name) && (absent || it->second.shape != t.sizes().vec())) {
+      fresh.push_back(fmt::format("{} ({}, model shape {})", name,
+                                  absent ? "absent from the file"
+                                         : "file shape " + ShapeStr(it->second.shape),
                                   ShapeStr(t.sizes().vec())));
       continue;
     }
-    if (it == file.tensors.end()) {
+    if (absent) {
       const bool lora = name.find("lora_") != std::string::npos;
       MUVLA_CHECK(options.allow_missing_lora && lora, "{}: tensor '{}' is missing from the checkpoint",
                   source, name);

@@ -24,7 +24,8 @@ struct LoadOptions {
   bool allow_missing_lora = false;  // --init from a base checkpoint into a LoRA model
   // Tensors the condition adds to its base (--init of a memory model from a memoryless or
   // other-m base: "memory_init"): absent from the file or shaped differently there, they keep
-  // the module's fresh initialisation. A dtype mismatch is still an error.
+  // the module's fresh initialisation. Present with the model's shape, they load as usual
+  // (dtype checked).
   std::vector<std::string> fresh_if_mismatched;
 };
 // Copies every tensor of the file into the module. A missing or unexpected tensor, or a shape
