@@ -18,10 +18,11 @@ struct CollectArgs {
 void RunCollect(CollectArgs args) {
   args.config.params = sim::ParseTaskParams(args.params);
   const eval::CollectStats s = eval::CollectDemonstrations(args.config);
-  std::printf("collect %s: kept %d (%d already on disk), failed %d, too short %d, attempts %d, "
-              "mean length %.1f, next seed %llu\n", args.config.task.c_str(), s.kept, s.resumed,
-              s.failed, s.too_short, s.attempts, s.mean_length,
-              static_cast<unsigned long long>(s.next_seed));
+  std::printf(
+      "collect %s: kept %d (%d already on disk), failed %d, too short %d, attempts %d, "
+      "mean length %.1f, next seed %llu\n",
+      args.config.task.c_str(), s.kept, s.resumed, s.failed, s.too_short, s.attempts, s.mean_length,
+      static_cast<unsigned long long>(s.next_seed));
 }
 
 }  // namespace
@@ -37,6 +38,9 @@ void AddCollectCommand(CLI::App& app) {
   cmd->add_option("--min-length", c.min_length, "Drop kept episodes shorter than this")
       ->capture_default_str();
   cmd->add_option("--max-attempts", c.max_attempts, "Give up after this many seeds (0 = auto)")
+      ->capture_default_str();
+  cmd->add_option("--noise", c.noise,
+                  "DART: σ of Gaussian noise on the executed translation (labels stay clean)")
       ->capture_default_str();
   cmd->add_option("--param", args->params, "Task parameter override key=value (repeatable)");
   cmd->callback([args] { RunCollect(*args); });

@@ -20,13 +20,14 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
       config.max_attempts > 0 ? config.max_attempts : 4 * config.episodes + 100;
   MUVLA_CHECK(config.seed + uint64_t(max_attempts) <= kEvalSeedBase || config.seed >= eval_end,
               "collect: seeds {}…{} overlap the evaluation seeds starting at {}; pick another "
-              "--seed", config.seed, config.seed + max_attempts, kEvalSeedBase);
+              "--seed",
+              config.seed, config.seed + max_attempts, kEvalSeedBase);
   const std::string task_name = sim::FindTask(config.task).name;
   const std::string dir = config.out_dir + "/" + task_name;
   core::MakeDirs(dir);
 
   CollectStats stats;
-  ExpertPolicy expert;
+  NoisyExpertPolicy expert(config.noise);  // sigma 0: the plain expert
   core::Progress progress("collect " + task_name, config.episodes);
   double length_sum = 0;
   int written = 0;
@@ -45,19 +46,22 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
     ep.task = task_name;
     ep.seed = seed;
     int first_success = -1;
-    RunEpisodes(rc, &expert, {seed},
-                [&](int, const core::Observation& obs, const core::Action& a,
-                    const sim::StepResult& r) {
-                  if (first_success >= 0) return;  // cut at the first success
-                  core::Action clipped = a;
-                  for (float& v : clipped) v = std::min(1.0f, std::max(-1.0f, v));
-                  ep.Append(obs, clipped, r.reward);
-                  if (r.success) first_success = ep.length();
-                },
-                [&](const EpisodeRecord& r) {
-                  ep.success_once = r.success_once;
-                  ep.info = r.info;
-                });
+    expert.SeedEpisode(0, seed);
+    RunEpisodes(
+        rc, &expert, {seed},
+        [&](int, const core::Observation& obs, const core::Action& /*executed*/,
+            const sim::StepResult& r) {
+          if (first_success >= 0) return;          // cut at the first success
+          core::Action clipped = expert.clean(0);  // the label, not the executed a
+          for (float& v : clipped) v = std::min(1.0f, std::max(-1.0f, v));
+          ep.Append(obs, clipped, r.reward);
+          if (r.success) first_success = ep.length();
+        },
+        [&](const EpisodeRecord& r) {
+          ep.success_once = r.success_once;
+          ep.info = r.info;
+          if (config.noise > 0) ep.info["expert_noise"] = config.noise;
+        });
     if (first_success < 0) {
       ++stats.failed;
     } else if (ep.length() < config.min_length) {
@@ -70,8 +74,7 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
     }
     ++seed;
     if (config.progress) {
-      progress.Update(stats.kept, fmt::format("failed {} short {}", stats.failed,
-                                              stats.too_short));
+      progress.Update(stats.kept, fmt::format("failed {} short {}", stats.failed, stats.too_short));
     }
   }
   if (config.progress) progress.Finish();
@@ -79,8 +82,9 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
   stats.mean_length = written ? length_sum / written : 0;
   MUVLA_CHECK(stats.kept >= config.episodes,
               "collect: only {} of {} episodes kept after {} attempts ({} failed, {} too short); "
-              "the expert is below the bar for {}", stats.kept, config.episodes, stats.attempts,
-              stats.failed, stats.too_short, task_name);
+              "the expert is below the bar for {}",
+              stats.kept, config.episodes, stats.attempts, stats.failed, stats.too_short,
+              task_name);
   return stats;
 }
 

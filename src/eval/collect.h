@@ -7,6 +7,16 @@
 // is free: a seed whose file exists is counted as kept and not re-run; rejected seeds are
 // re-simulated (deterministic, so they are rejected again). Seeds overlapping the evaluation
 // range [4242424242, 4242424242 + 100000) are refused.
+//
+// Noise injection (DART, Laskey et al. 2017): with `noise` > 0 the executed action is the
+// expert's plus N(0, noise²) on the translation dims 0–2, scaled by the step's commanded speed
+// (see NoisyExpertPolicy; clipped to [-1, 1]), while the
+// recorded label stays the expert's clean action in the state the noisy rollout reached. The
+// demonstrations then cover states off the expert's own path, labelled with the correction, and
+// continuing the motion seen in the proprio no longer fits the labels: the direction has to be
+// read from the images. The noise stream restarts from the episode seed
+// (NoisyExpertPolicy::SeedEpisode), so the same seed gives the same episode. Episodes record
+// the sigma as info.expert_noise.
 #pragma once
 
 #include <cstdint>
@@ -18,23 +28,24 @@ namespace muvla::eval {
 
 struct CollectConfig {
   std::string task;
-  int episodes = 250;          // episodes to keep
-  uint64_t seed = 0;           // first seed
+  int episodes = 250;  // episodes to keep
+  uint64_t seed = 0;   // first seed
   std::string out_dir;
-  int min_length = 10;         // upstream rule: drop episodes shorter than 10 steps
-  int max_attempts = 0;        // 0 = 4 × episodes + 100
+  int min_length = 10;   // upstream rule: drop episodes shorter than 10 steps
+  int max_attempts = 0;  // 0 = 4 × episodes + 100
   sim::TaskParams params;
+  double noise = 0;  // σ of the executed-action noise (translation dims), 0 = none
   bool progress = true;
 };
 
 struct CollectStats {
-  int kept = 0;                // including files already present
-  int resumed = 0;             // of which were already on disk
-  int failed = 0;              // no success within the horizon
-  int too_short = 0;           // success but shorter than min_length
+  int kept = 0;       // including files already present
+  int resumed = 0;    // of which were already on disk
+  int failed = 0;     // no success within the horizon
+  int too_short = 0;  // success but shorter than min_length
   int attempts = 0;
   uint64_t next_seed = 0;
-  double mean_length = 0;      // of the episodes written in this run
+  double mean_length = 0;  // of the episodes written in this run
 };
 
 CollectStats CollectDemonstrations(const CollectConfig& config);

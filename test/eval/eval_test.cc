@@ -1,6 +1,8 @@
 // Eval layer: reference policies, the batched rollout loop, the benchmark protocol (seeds,
 // success_once, incremental + resumable results JSON), demonstration collection (filter, cut,
 // min length, resume) and contact sheets.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 
@@ -14,6 +16,7 @@
 #include "eval/contact_sheet.h"
 #include "eval/policies.h"
 #include "eval/rollout.h"
+#include "sim/task.h"
 
 namespace muvla::eval {
 namespace {
@@ -74,7 +77,8 @@ TEST(RolloutTest, ZeroAndRandomPoliciesRarelySucceed) {
   const std::vector<uint64_t> seeds = {1, 2, 3, 4};
   for (Policy* p : std::vector<Policy*>{&zero, &random}) {
     int successes = 0;
-    for (const auto& r : RunEpisodes({kTask, {{"render", 0}}, 2}, p, seeds)) successes += r.success_once;
+    for (const auto& r : RunEpisodes({kTask, {{"render", 0}}, 2}, p, seeds))
+      successes += r.success_once;
     EXPECT_LE(successes, 1) << p->name();
   }
 }
@@ -119,8 +123,8 @@ TEST(BenchmarkTest, ResumeAgainstAnotherCheckpointIsRefused) {
   config.out_path = out;
   config.progress = false;
   config.condition = "muvla-k2";
-  config.checkpoint = {{"path", "runs/a"}, {"dir", "runs/a/step-10"}, {"step", 10},
-                       {"weights_sha256", "aaaa"}};
+  config.checkpoint = {
+      {"path", "runs/a"}, {"dir", "runs/a/step-10"}, {"step", 10}, {"weights_sha256", "aaaa"}};
   config.config = {{"model", {{"width", 32}}}};
   const nlohmann::json doc = RunBenchmark(config, &zero);
   EXPECT_EQ(doc["condition"], "muvla-k2");
@@ -194,6 +198,60 @@ TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
   // evaluation seeds are refused
   config.seed = kEvalSeedBase;
   EXPECT_THROW(CollectDemonstrations(config), core::Error);
+}
+
+TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
+  // the policy: Act returns the expert's action plus noise, clean() the expert's own action
+  auto task = sim::MakeTask(kTask);
+  core::Observation obs = task->Reset(7);
+  NoisyExpertPolicy noisy(0.3);
+  noisy.SeedEpisode(0, 7);
+  float worst_label_gap = 0, noise_seen = 0;
+  while (!task->done()) {
+    const core::Action expert = task->ExpertAction();
+    const core::Action executed = noisy.Act({{0, &obs, task.get()}}).at(0);
+    for (int d = 0; d < 7; ++d) {
+      worst_label_gap = std::max(worst_label_gap, std::abs(noisy.clean(0)[d] - expert[d]));
+      if (d >= 3) {
+        EXPECT_EQ(executed[d], expert[d]) << "noise on rotation/gripper dim " << d;
+      }
+      EXPECT_LE(std::abs(executed[d]), 1.0f);
+    }
+    float speed = 0;
+    for (int d = 0; d < 3; ++d) speed = std::max(speed, std::abs(expert[d]));
+    for (int d = 0; d < 3; ++d) {
+      noise_seen = std::max(noise_seen, std::abs(executed[d] - expert[d]));
+      if (speed == 0) {
+        EXPECT_EQ(executed[d], 0.0f) << "noise while the expert holds still";
+      }
+    }
+    obs = task->Step(executed).observation;
+  }
+  EXPECT_EQ(worst_label_gap, 0.0f);
+  EXPECT_GT(noise_seen, 0.1f);
+
+  // the collector: deterministic per seed, the rollout leaves the expert's path, labels in range
+  auto collect = [](const std::string& name, double sigma) {
+    CollectConfig config;
+    config.task = kTask;
+    config.episodes = 1;
+    config.seed = 100;
+    config.out_dir = TempDir(name);
+    config.progress = false;
+    config.noise = sigma;
+    CollectDemonstrations(config);
+    return data::ReadEpisode(core::ListFiles(config.out_dir + "/" + kTask, ".safetensors")[0]);
+  };
+  const data::Episode clean = collect("clean", 0), a = collect("noisy_a", 0.3),
+                      b = collect("noisy_b", 0.3);
+  EXPECT_EQ(clean.info.count("expert_noise"), 0u);
+  EXPECT_DOUBLE_EQ(a.info.at("expert_noise"), 0.3);
+  EXPECT_EQ(a.proprio, b.proprio);
+  EXPECT_EQ(a.actions, b.actions);
+  const size_t n = size_t(std::min(a.length(), clean.length()));
+  EXPECT_FALSE(std::equal(a.proprio.begin(), a.proprio.begin() + n, clean.proprio.begin()));
+  for (const core::Action& act : a.actions)
+    for (float v : act) EXPECT_LE(std::abs(v), 1.0f);
 }
 
 TEST(ContactSheetTest, TilesEveryFrameWithLabels) {
