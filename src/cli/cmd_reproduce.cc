@@ -29,7 +29,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -324,12 +326,39 @@ std::string LastLogLine(const std::string& path) {
                      end - (start == std::string::npos ? 0 : start + 1) + 1);
 }
 
+// The signal that asked the reproduce process to stop while children train (0: none).
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void OnStopSignal(int sig) { g_stop_signal = sig; }
+
+// SIGTERM / SIGINT / SIGHUP handlers for the lifetime of the object, the previous ones restored.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_stop_signal = 0;
+    struct sigaction sa {};
+    sa.sa_handler = OnStopSignal;
+    sigemptyset(&sa.sa_mask);
+    for (size_t i = 0; i < kSignals.size(); ++i) sigaction(kSignals[i], &sa, &previous_[i]);
+  }
+  ~StopSignals() {
+    for (size_t i = 0; i < kSignals.size(); ++i) sigaction(kSignals[i], &previous_[i], nullptr);
+  }
+  int received() const { return g_stop_signal; }
+
+ private:
+  static constexpr std::array<int, 3> kSignals = {SIGTERM, SIGINT, SIGHUP};
+  std::array<struct sigaction, 3> previous_{};
+};
+
 // Trains the pending conditions `parallel` at a time, each in a child process with
 // threads / parallel intra-op threads (at least 1), the most batches first (so the longest
 // run does not start last). Each child's output goes to
 // <runs_dir>/<name>.log; every minute one line per running child repeats its latest progress.
 // A failed child is reported with its log's last line; the others still finish (their
-// checkpoints are kept), then the stage fails naming every failed condition.
+// checkpoints are kept), then the stage fails naming every failed condition. SIGTERM, SIGINT or
+// SIGHUP to this process is passed on to every running child (SIGTERM), which are waited for
+// before the stage fails: no training outlives an interrupted reproduce; their last
+// checkpoints are kept, and a rerun resumes them.
 void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int threads,
                      const std::string& runs_dir, StageLog* log) {
   std::stable_sort(pending.begin(), pending.end(),
@@ -347,7 +376,20 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
   std::vector<std::string> failed;
   size_t next = 0;
   auto last_report = std::chrono::steady_clock::now();
+  const StopSignals stop;
   while (next < pending.size() || !running.empty()) {
+    if (stop.received() != 0) {
+      for (const Running& r : running) kill(r.pid, SIGTERM);
+      for (const Running& r : running) {
+        int status = 0;
+        while (waitpid(r.pid, &status, 0) < 0 && errno == EINTR) {
+        }
+        log->Finish(r.stage, "stopped (signal " + std::to_string(stop.received()) + ")");
+      }
+      MUVLA_FAIL("reproduce interrupted by signal {}: stopped {} training child process{} (the "
+                 "last checkpoints are kept; rerun to resume)",
+                 int(stop.received()), running.size(), running.size() == 1 ? "" : "es");
+    }
     while (next < pending.size() && int(running.size()) < parallel) {
       const PendingTrain& job = pending[next++];
       Running r;

@@ -15,10 +15,11 @@ std::string FormatDuration(double seconds) {
   return fmt::format("{}h{:02d}m", s / 3600, int((s % 3600) / 60));
 }
 
-Progress::Progress(std::string label, int64_t total, double interval_s)
+Progress::Progress(std::string label, int64_t total, double interval_s, int64_t first)
     : label_(std::move(label)),
       total_(total),
       interval_s_(interval_s),
+      first_(first),
       start_(std::chrono::steady_clock::now()),
       last_print_(start_) {}
 
@@ -40,7 +41,7 @@ void Progress::Print(int64_t done, const std::string& extra, bool final_line) {
   last_print_ = std::chrono::steady_clock::now();
   printed_ = true;
   double elapsed = ElapsedSeconds();
-  double rate = elapsed > 0.0 ? double(done) / elapsed : 0.0;
+  double rate = elapsed > 0.0 ? double(done - first_) / elapsed : 0.0;
   std::string line = fmt::format("{}  {}/{}  {:.1f} it/s", label_, done, total_, rate);
   if (final_line) {
     line += "  done in " + FormatDuration(elapsed);

@@ -10,7 +10,9 @@ namespace muvla::core {
 
 class Progress {
  public:
-  Progress(std::string label, int64_t total, double interval_s = 2.0);
+  // `first` items were done before this process started (a resumed run): the line counts from
+  // them, the rate and the ETA only from the items done here.
+  Progress(std::string label, int64_t total, double interval_s = 2.0, int64_t first = 0);
   // Advances to `done` items; `extra` is appended to the line (e.g. "loss 0.123").
   void Update(int64_t done, const std::string& extra = "");
   void Finish(const std::string& extra = "");
@@ -21,6 +23,7 @@ class Progress {
   std::string label_;
   int64_t total_;
   double interval_s_;
+  int64_t first_;
   std::chrono::steady_clock::time_point start_;
   std::chrono::steady_clock::time_point last_print_;
   bool printed_ = false;

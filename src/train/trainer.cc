@@ -223,7 +223,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
   const bool lead = rank() == 0;  // rank 0 alone writes metrics and shows progress
   std::ofstream metrics;
   if (lead) metrics.open(config_.out + "/metrics.jsonl", std::ios::app);
-  core::Progress progress(world() > 1 ? "train[rank 0]" : "train", end);
+  core::Progress progress(world() > 1 ? "train[rank 0]" : "train", end, 2.0, /*first=*/step_);
   double loss_window = 0;
   int64_t n_window = 0;
   while (step_ < end) {

@@ -7,6 +7,14 @@ SRC="$2"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
+# the PIDs whose parent is $1 (from /proc: procps may not be installed)
+children_of() {
+  local d
+  for d in /proc/[0-9]*; do
+    [ "$(awk '/^PPid:/ {print $2}' "$d/status" 2> /dev/null)" = "$1" ] && echo "${d#/proc/}"
+  done
+  return 0
+}
 
 # eval --tasks: comma list, threaded environments, results files with a condition name
 "$MUVLA" eval --policy expert --tasks DelayedCue3-v0,DelayedCue5-v0 --episodes 4 --num-envs 4 \
@@ -87,4 +95,21 @@ grep -q '"episodes_per_task": 4' "$WORK/rep/results/synthetic-m0.json" || fail "
 if "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --conditions nope 2> "$WORK/err3.txt"; then
   fail "unknown condition accepted"; fi
 grep -q "'nope' is not a condition" "$WORK/err3.txt" || fail "unknown condition message"
+# SIGTERM to a reproduce whose children train: it stops them, waits for them, and fails
+"$MUVLA" reproduce --preset "$PRESET" --out "$WORK/sig" --parallel 2 --steps 100000 \
+  > "$WORK/sig.txt" 2>&1 &
+REP=$!
+for _ in $(seq 1 300); do
+  [ "$(children_of "$REP" | wc -l)" -eq 2 ] && break
+  sleep 0.2
+done
+CHILDREN="$(children_of "$REP" | tr '\n' ' ')"
+[ "$(echo $CHILDREN | wc -w)" -eq 2 ] || fail "reproduce --parallel 2 started: '$CHILDREN'"
+kill -TERM "$REP"
+if wait "$REP"; then fail "an interrupted reproduce exited 0"; fi
+for c in $CHILDREN; do
+  if kill -0 "$c" 2> /dev/null; then kill -9 "$c"; fail "training child $c outlived its parent"; fi
+done
+grep -q "reproduce interrupted by signal 15: stopped 2 training child processes" "$WORK/sig.txt" \
+  || fail "interrupt message: $(tail -3 "$WORK/sig.txt")"
 echo "eval CLI tests passed"

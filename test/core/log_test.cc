@@ -1,4 +1,9 @@
-// Tests for core/log and core/progress: level threshold skips formatting, duration format.
+// Tests for core/log and core/progress: level threshold skips formatting, duration format, the
+// rate of a resumed run.
+#include <chrono>
+#include <cstdio>
+#include <thread>
+
 #include <gtest/gtest.h>
 
 #include "core/log.h"
@@ -56,6 +61,19 @@ TEST(ProgressTest, FinishPrintsCountsAndRate) {
   EXPECT_NE(err.find("it/s"), std::string::npos) << err;
   EXPECT_NE(err.find("ok\n"), std::string::npos) << err;
   EXPECT_EQ(err.find("3/10"), std::string::npos) << err;
+}
+
+TEST(ProgressTest, ResumedItemsDoNotCountIntoTheRate) {
+  testing::internal::CaptureStderr();
+  Progress p("train", 100, /*interval_s=*/0.0, /*first=*/90);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  p.Update(95);
+  const std::string err = testing::internal::GetCapturedStderr();
+  double rate = -1;
+  ASSERT_EQ(std::sscanf(err.c_str(), "train  95/100  %lf it/s", &rate), 1) << err;
+  // 5 items in >= 0.2 s: at most 25 it/s (counting the 90 resumed ones would give >= 95 / 0.2 s)
+  EXPECT_GT(rate, 0.0) << err;
+  EXPECT_LE(rate, 25.0) << err;
 }
 
 }  // namespace
