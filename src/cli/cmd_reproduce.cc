@@ -14,7 +14,7 @@
 // One progress line per stage on stdout ("[reproduce 3/8] train muvla-k2 ... done in 12m3s").
 //
 // Preset file (configs/presets/<name>.toml; paths relative to the preset file):
-//   [collect] tasks = ["train"]  episodes = 24  seed = 0  min_length = 10
+//   [collect] tasks = ["train"]  episodes = 24  seed = 0  min_length = 10  noise = 0.0 (DART)
 //   [collect.episodes_per_task] "RememberColor5-VLA-v0" = 40       (optional, per task)
 //   [train]   conditions = [...]  config_dir = ".."  set = ["train.steps=300", ...]  threads = 2
 //             parallel = 2  (conditions trained at once, each a `muvla train` child process with
@@ -88,6 +88,7 @@ struct Preset {
   std::map<std::string, int> collect_episodes;  // per task
   uint64_t collect_seed = 0;
   int collect_min_length = 10;
+  double collect_noise = 0;     // DART noise of the expert's executed actions (collect --noise)
   sim::TaskParams task_params;  // collect and eval alike
   std::vector<Condition> conditions;
   int train_threads = 0;
@@ -141,6 +142,7 @@ Preset LoadPreset(const ReproduceArgs& args) {
   }
   p.collect_seed = uint64_t(cfg.GetInt("collect.seed", 0));
   p.collect_min_length = int(cfg.GetInt("collect.min_length", 10));
+  p.collect_noise = cfg.GetDouble("collect.noise", 0.0);
 
   const std::string config_dir = (base / cfg.GetString("train.config_dir", "..")).string();
   const std::vector<std::string> common_set = cfg.GetStrings("train.set", {});
@@ -448,9 +450,10 @@ void RunReproduce(const ReproduceArgs& args) {
       p.eval_tasks.size(), p.eval_episodes);
   if (args.plan) {
     for (const std::string& t : p.collect_tasks)
-      std::printf("  collect %s: %d episodes from seed %llu -> %s/%s\n", t.c_str(),
-                  p.collect_episodes.at(t), (unsigned long long)p.collect_seed, data_dir.c_str(),
-                  t.c_str());
+      std::printf("  collect %s: %d episodes from seed %llu%s -> %s/%s\n", t.c_str(),
+                  p.collect_episodes.at(t), (unsigned long long)p.collect_seed,
+                  p.collect_noise > 0 ? fmt::format(", noise {}", p.collect_noise).c_str() : "",
+                  data_dir.c_str(), t.c_str());
     for (const Condition& c : p.conditions) {
       std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
                   c.config.c_str(), out.c_str(), c.name.c_str());
@@ -480,6 +483,7 @@ void RunReproduce(const ReproduceArgs& args) {
                            {"seed", p.collect_seed},
                            {"min_length", p.collect_min_length},
                            {"task_params", p.task_params}};
+    if (p.collect_noise > 0) want["noise"] = p.collect_noise;  // old markers stay valid
     if (core::FileExists(marker)) {
       const nlohmann::json have = nlohmann::json::parse(core::ReadFile(marker));
       if (have.value("request", nlohmann::json()) == want) {
@@ -493,6 +497,7 @@ void RunReproduce(const ReproduceArgs& args) {
     cc.seed = p.collect_seed;
     cc.out_dir = data_dir;
     cc.min_length = p.collect_min_length;
+    cc.noise = p.collect_noise;
     cc.params = p.task_params;
     const eval::CollectStats s = eval::CollectDemonstrations(cc);
     MUVLA_CHECK(s.kept >= episodes,

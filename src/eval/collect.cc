@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include <nlohmann/json.hpp>
+
 #include "core/error.h"
 #include "core/files.h"
 #include "core/progress.h"
@@ -25,6 +27,29 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
   const std::string task_name = sim::FindTask(config.task).name;
   const std::string dir = config.out_dir + "/" + task_name;
   core::MakeDirs(dir);
+  // What the files in `dir` were collected with: resuming under other settings would mix two
+  // kinds of demonstration under one seed range, so it is refused.
+  const nlohmann::json manifest = {{"format", "muvla-collect"},
+                                   {"task", task_name},
+                                   {"noise", config.noise},
+                                   {"params", config.params}};
+  const std::string manifest_path = dir + "/collect.json";
+  if (core::FileExists(manifest_path)) {
+    nlohmann::json have;
+    try {
+      have = nlohmann::json::parse(core::ReadFile(manifest_path));
+    } catch (const nlohmann::json::exception& e) {
+      MUVLA_FAIL("collect: {} is not valid JSON: {}", manifest_path, e.what());
+    }
+    MUVLA_CHECK(have == manifest,
+                "collect: {} holds demonstrations collected with {}, not {}; collect into "
+                "another --out", dir, have.dump(), manifest.dump());
+  } else {
+    MUVLA_CHECK(config.noise == 0 || core::ListFiles(dir, ".safetensors").empty(),
+                "collect: {} already holds demonstrations without a collect.json (clean ones); "
+                "collect the --noise {} ones into another --out", dir, config.noise);
+    core::WriteFileAtomic(manifest_path, manifest.dump(2) + "\n");
+  }
 
   CollectStats stats;
   NoisyExpertPolicy expert(config.noise);  // sigma 0: the plain expert

@@ -3,7 +3,9 @@
 // (the step at which success first holds is the last one kept), drop episodes shorter than
 // `min_length`, store obs_t before action_t, actions clipped to [-1, 1].
 //
-// Files: <out>/<task>/ep_<seed>.safetensors (data::WriteEpisode, atomic per episode). Resuming
+// Files: <out>/<task>/ep_<seed>.safetensors (data::WriteEpisode, atomic per episode) and
+// <out>/<task>/collect.json (task, noise, task parameters: resuming under other ones is
+// refused, so clean and noisy demonstrations never share a directory). Resuming
 // is free: a seed whose file exists is counted as kept and not re-run; rejected seeds are
 // re-simulated (deterministic, so they are rejected again). Seeds overlapping the evaluation
 // range [4242424242, 4242424242 + 100000) are refused.

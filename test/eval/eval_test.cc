@@ -252,6 +252,19 @@ TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
   EXPECT_FALSE(std::equal(a.proprio.begin(), a.proprio.begin() + n, clean.proprio.begin()));
   for (const core::Action& act : a.actions)
     for (float v : act) EXPECT_LE(std::abs(v), 1.0f);
+  // noisy demonstrations are never added to a directory of clean ones (collect.json)
+  CollectConfig mixed;
+  mixed.task = kTask;
+  mixed.episodes = 2;
+  mixed.out_dir = ::testing::TempDir() + "/muvla_eval_test_clean";
+  mixed.progress = false;
+  mixed.noise = 0.3;
+  try {
+    CollectDemonstrations(mixed);
+    ADD_FAILURE() << "noisy collection into a clean directory was accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("collected with"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ContactSheetTest, TilesEveryFrameWithLabels) {
