@@ -1,5 +1,7 @@
 #include "model/config.h"
 
+#include <algorithm>
+
 #include <nlohmann/json.hpp>
 
 #include "core/config.h"
@@ -10,7 +12,7 @@ namespace muvla::model {
 // One table of fields, used by JSON and TOML readers and the writer, so they cannot drift.
 #define MUVLA_MODEL_FIELDS(X)                                                               \
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
-  X(vit_heads) X(vit_mlp) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
+  X(vit_heads) X(vit_mlp) X(vit_stem) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
   X(action_queries)                                                                          \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
@@ -53,8 +55,21 @@ void ModelConfig::Validate() const {
               "model config: vit_width {} is not divisible by vit_heads {}", vit_width, vit_heads);
   MUVLA_CHECK(vit_layers >= 0 && head_blocks >= 0 && memory_tokens >= 0 && lora_rank >= 0,
               "model config: vit_layers, head_blocks, memory_tokens and lora_rank must be >= 0");
+  MUVLA_CHECK(vit_stem == "patch" || vit_stem == "conv",
+              "model config: vit_stem must be patch or conv, got '{}'", vit_stem);
+  MUVLA_CHECK(vit_stem != "conv" || (patch_size >= 2 && (patch_size & (patch_size - 1)) == 0),
+              "model config: vit_stem = \"conv\" needs a power-of-2 patch_size, got {}",
+              patch_size);
   MUVLA_CHECK(dtype == "float32" || dtype == "bfloat16",
               "model config: dtype must be float32 or bfloat16, got '{}'", dtype);
+}
+
+std::vector<int> ModelConfig::conv_stem_channels() const {
+  int n = 0;
+  while ((1 << (n + 1)) <= patch_size) ++n;  // log2(patch_size) stride-2 layers
+  std::vector<int> channels(n);
+  for (int i = 0; i < n; ++i) channels[i] = std::max(16, vit_width >> (n - 1 - i));
+  return channels;
 }
 
 std::string ModelConfig::ToJson() const {
@@ -149,6 +164,16 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   const double p_in = 3.0 * c.patch_size * c.patch_size;
   // vision, per image: patch embedding, blocks (qkvo + GELU MLP + attention), projector
   double vit = np * p_in * W;
+  if (c.vit_stem == "conv") {  // 3×3 stride-2 layers, then 1×1 to W
+    vit = 0;
+    double side = c.image_size, in = 3;
+    for (int out : c.conv_stem_channels()) {
+      side /= 2;
+      vit += side * side * in * out * 9;
+      in = out;
+    }
+    vit += np * in * W;
+  }
   vit += c.vit_layers * (np * (4 * W * W + 2 * W * c.vit_mlp) + 2 * np * np * W);
   vit += np * (W * 4 * W + 4 * W * D + D * D);
   double flops = c.num_images() * vit;

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace muvla::core { class Config; }
 
@@ -22,6 +23,11 @@ struct ModelConfig {
   int vit_layers = 2;
   int vit_heads = 4;
   int vit_mlp = 128;
+  // How pixels become tokens: "patch" = ViT linear patch embedding; "conv" = log2(patch_size)
+  // 3×3 stride-2 convolutions with GELU, then a 1×1 one to vit_width (Xiao et al. 2021, "Early
+  // convolutions help transformers see better"): filters shared across positions, so an object
+  // of a few pixels is detected wherever it falls in a patch (patch_size a power of 2).
+  std::string vit_stem = "patch";
   // backbone (Llama-style: RMSNorm, RoPE, SwiGLU, bidirectional multi-head attention)
   int width = 128;              // D
   int layers = 4;
@@ -53,6 +59,8 @@ struct ModelConfig {
   std::string dtype = "float32";  // float32 | bfloat16
   std::string device = "cpu";     // cpu | cuda | cuda:N
 
+  // conv stem: output channels of its 3×3 layers (the last feeds the 1×1 to vit_width)
+  std::vector<int> conv_stem_channels() const;
   int patches_per_image() const { return (image_size / patch_size) * (image_size / patch_size); }
   int num_images() const { return num_cameras + (first_frame ? 1 : 0); }
   // BOS + vision + proprio: the fixed prefix before memory

@@ -38,7 +38,18 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   const double a = c.lora_alpha;
   const int64_t patch_in = 3 * c.patch_size * c.patch_size;
 
-  patch_embed_ = register_module("vit_patch_embed", LoraLinear(Lin(patch_in, W, r, a)));
+  if (c.vit_stem == "conv") {
+    vit_stem_ = register_module("vit_stem", torch::nn::ModuleList());
+    int64_t in = 3;
+    for (int out : c.conv_stem_channels()) {
+      vit_stem_->push_back(torch::nn::Conv2d(
+          torch::nn::Conv2dOptions(in, out, 3).stride(2).padding(1)));
+      in = out;
+    }
+    vit_stem_->push_back(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, W, 1)));
+  } else {
+    patch_embed_ = register_module("vit_patch_embed", LoraLinear(Lin(patch_in, W, r, a)));
+  }
   vit_pos_ = register_parameter("vit_pos", torch::randn({c.patches_per_image(), W}) * 0.02);
   vit_blocks_ = register_module("vit_blocks", torch::nn::ModuleList());
   for (int i = 0; i < c.vit_layers; ++i)
@@ -94,10 +105,21 @@ torch::Tensor VlaImpl::InitialMemory(int64_t batch) const {
 torch::Tensor VlaImpl::EncodeImages(const torch::Tensor& images) {
   const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
                 p = config_.patch_size, g = S / p;
-  // (B·N, 3, g, p, g, p) -> (B·N, g, g, 3, p, p) -> (B·N, g·g, 3·p·p)
-  torch::Tensor x = (images.reshape({B * N, 3, g, p, g, p}) - 0.5) / 0.5;
-  x = x.permute({0, 2, 4, 1, 3, 5}).reshape({B * N, g * g, 3 * p * p});
-  x = patch_embed_(x) + vit_pos_;
+  torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
+  if (vit_stem_) {
+    // (B·N, 3, S, S) -> stride-2 3×3 layers -> (B·N, W, g, g) -> (B·N, g·g, W)
+    const size_t n = vit_stem_->size();
+    for (size_t i = 0; i < n; ++i) {
+      x = vit_stem_[i]->as<torch::nn::Conv2dImpl>()->forward(x);
+      if (i + 1 < n) x = torch::gelu(x);
+    }
+    x = x.flatten(2).transpose(1, 2);
+  } else {
+    // (B·N, 3, g, p, g, p) -> (B·N, g, g, 3, p, p) -> (B·N, g·g, 3·p·p)
+    x = x.reshape({B * N, 3, g, p, g, p}).permute({0, 2, 4, 1, 3, 5}).reshape({B * N, g * g, 3 * p * p});
+    x = patch_embed_(x);
+  }
+  x = x + vit_pos_;
   for (const auto& blk : *vit_blocks_) x = blk->as<BlockImpl>()->forward(x, torch::Tensor());
   x = vit_norm_(x);
   x = proj3_(torch::gelu(proj2_(torch::gelu(proj1_(x)))));

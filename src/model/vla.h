@@ -67,7 +67,8 @@ class VlaImpl : public torch::nn::Module {
 
   ModelConfig config_;
   // vision
-  LoraLinear patch_embed_{nullptr};
+  LoraLinear patch_embed_{nullptr};  // vit_stem = "patch"
+  torch::nn::ModuleList vit_stem_{nullptr};  // vit_stem = "conv": 3×3 stride-2 convs, then 1×1
   torch::Tensor vit_pos_;  // (np, vit_width) learned 2-D positions (flattened grid)
   torch::nn::ModuleList vit_blocks_;
   torch::nn::LayerNorm vit_norm_{nullptr};

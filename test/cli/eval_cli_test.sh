@@ -107,9 +107,12 @@ CHILDREN="$(children_of "$REP" | tr '\n' ' ')"
 [ "$(echo $CHILDREN | wc -w)" -eq 2 ] || fail "reproduce --parallel 2 started: '$CHILDREN'"
 kill -TERM "$REP"
 if wait "$REP"; then fail "an interrupted reproduce exited 0"; fi
+ALIVE=""
 for c in $CHILDREN; do
-  if kill -0 "$c" 2> /dev/null; then kill -9 "$c"; fail "training child $c outlived its parent"; fi
+  if kill -0 "$c" 2> /dev/null; then kill -9 "$c"; ALIVE="$ALIVE $c"; fi
 done
+[ -z "$ALIVE" ] || fail "training children outlived their parent:$ALIVE"
+
 grep -q "reproduce interrupted by signal 15: stopped 2 training child processes" "$WORK/sig.txt" \
   || fail "interrupt message: $(tail -3 "$WORK/sig.txt")"
 echo "eval CLI tests passed"

@@ -1,6 +1,8 @@
 // The Vla: the memory-action guard (bit-identical context under perturbed action inputs, zero
-// gradient), the per-sample mask against a naive construction, m = 0, LoRA merge.
+// gradient), the per-sample mask against a naive construction, m = 0, LoRA merge, conv stem.
 #include "model/vla.h"
+
+#include "core/error.h"
 
 #include <limits>
 
@@ -53,6 +55,32 @@ TEST(Vla, OutputShapes) {
   EXPECT_EQ(out.hidden.size(1), vla->sequence_length(6));
 }
 
+TEST(Vla, ConvStemTokensAndGradient) {
+  torch::manual_seed(0);
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.image_size = 16;
+  c.patch_size = 8;
+  c.vit_stem = "conv";
+  EXPECT_EQ(c.conv_stem_channels(), (std::vector<int>{16, 16, 16}));
+  Vla vla(c);
+  EXPECT_EQ(vla->named_parameters().find("vit_patch_embed.weight"), nullptr);
+  VlaInput in = RandomInput(vla, 2, {4, 6});
+  VlaOutput out = vla->forward(in);
+  EXPECT_EQ(out.actions.sizes(), (std::vector<int64_t>{2, 2, 3}));
+  EXPECT_EQ(out.hidden.size(1), vla->sequence_length(6));
+  out.actions.sum().backward();
+  const torch::Tensor* first = vla->named_parameters().find("vit_stem.0.weight");
+  ASSERT_NE(first, nullptr);
+  ASSERT_TRUE(first->grad().defined());
+  EXPECT_GT(first->grad().abs().max().item<float>(), 0.0f);
+  // a patch size that is not a power of 2, an unknown stem: refused
+  c.patch_size = 6;
+  EXPECT_THROW(c.Validate(), core::Error);
+  c.patch_size = 8;
+  c.vit_stem = "resnet";
+  EXPECT_THROW(c.Validate(), core::Error);
+}
+
 TEST(Vla, MaskMatchesNaiveConstruction) {
   Vla vla(Tiny(MaskMode::kCustom));
   const ModelConfig& c = vla->config();
@@ -68,7 +96,9 @@ TEST(Vla, MaskMatchesNaiveConstruction) {
         if (r < ctx && col >= ctx) allowed = false;      // context rows never see action/STOP
         const float v = mask[b][0][r][col].item<float>();
         ASSERT_EQ(allowed, v == 0.0f) << "sample " << b << " row " << r << " col " << col;
-        if (!allowed) ASSERT_TRUE(std::isinf(v));
+        if (!allowed) {
+          ASSERT_TRUE(std::isinf(v));
+        }
       }
   }
 }
