@@ -1,5 +1,6 @@
 // probe_memory CHECKPOINT EPISODE_DIR: does the memory carry the cue, and does the backbone
-// carry the lateral action? Two linear probes on a trained DelayedCue checkpoint, evaluated on
+// carry the lateral action? Two linear probes on a trained DelayedCue or RememberColor
+// checkpoint (first free step = the reveal), evaluated on
 // a held-out third of the samples (docs/RESULTS.md, "Still open"):
 //   1. ridge regression from the memory read at the first free step (written during the empty
 //      phase, so the colour can only have been carried) to the one-hot cue colour: accuracy;
@@ -79,13 +80,15 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       dx.push_back(tb.target[b][0][0]);
       head_dx.push_back(out.actions[b][0][0]);
       const auto& info = pool->episodes()[size_t(sb.episode[size_t(b)])].info;
-      MUVLA_CHECK(info.count("cue_steps") && info.count("empty_steps") && info.count("target_colour"),
-                  "{}: episodes lack the DelayedCue info (cue_steps, empty_steps, target_colour)",
-                  episodes);
+      // DelayedCue: target_colour; RememberColor: target (the object index, one per colour)
+      const char* cue_key = info.count("target_colour") ? "target_colour" : "target";
+      MUVLA_CHECK(info.count("cue_steps") && info.count("empty_steps") && info.count(cue_key),
+                  "{}: episodes lack the cue info (cue_steps, empty_steps, target_colour or "
+                  "target)", episodes);
       const int rel = sb.step[size_t(b)] - int(info.at("cue_steps") + info.at("empty_steps"));
       if (rel == 0 && ck.model_config.memory_tokens > 0) {
         mem_x.push_back(in.memory[b].reshape({-1}));
-        colour.push_back(int64_t(info.at("target_colour")));
+        colour.push_back(int64_t(info.at(cue_key)));
       }
       for (int64_t k = 0; k < H && rel >= kFirstRel && rel < kFirstRel + kRels; ++k) {
         if (mask[b][k] == 0.0f) continue;
