@@ -77,7 +77,7 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
         [&](int, const core::Observation& obs, const core::Action& /*executed*/,
             const sim::StepResult& r) {
           if (first_success >= 0) return;          // cut at the first success
-          core::Action clipped = expert.clean(0);  // the label, not the executed a
+          core::Action clipped = expert.clean(0);  // the label, not the executed action
           for (float& v : clipped) v = std::min(1.0f, std::max(-1.0f, v));
           ep.Append(obs, clipped, r.reward);
           if (r.success) first_success = ep.length();

@@ -25,7 +25,9 @@ NoisyExpertPolicy::NoisyExpertPolicy(double sigma) : sigma_(sigma) {
 
 void NoisyExpertPolicy::Reset(int num_envs) {
   MUVLA_CHECK(num_envs >= 1, "NoisyExpertPolicy::Reset: num_envs {} < 1", num_envs);
-  rngs_.assign(num_envs, core::Rng(0));
+  // RunEpisodes calls Reset at its start, after the collector's SeedEpisode: the slots' noise
+  // streams are kept (a new slot starts at Rng(0) until seeded), only the labels are cleared
+  rngs_.resize(size_t(num_envs), core::Rng(0));
   clean_.assign(num_envs, core::Action{});
 }
 

@@ -31,7 +31,7 @@ class ExpertPolicy : public Policy {
 // fixed sigma keeps the arm jittering and no episode succeeds); clean(env) is the expert's own
 // action in the state it was last asked about, the label a DART demonstration records.
 // SeedEpisode(env, s) restarts slot env's noise stream at DeriveSeed(s, kNoiseStream), so an
-// episode's noise depends on its seed only.
+// episode's noise depends on its seed only; Reset keeps the streams (it resizes only).
 class NoisyExpertPolicy : public Policy {
  public:
   static constexpr uint64_t kNoiseStream = 0x4441525431ULL;  // "DART1"

@@ -207,7 +207,9 @@ TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
   NoisyExpertPolicy noisy(0.3);
   noisy.SeedEpisode(0, 7);
   float worst_label_gap = 0, noise_seen = 0;
+  std::vector<core::Proprio> by_hand;
   while (!task->done()) {
+    by_hand.push_back(obs.proprio);
     const core::Action expert = task->ExpertAction();
     const core::Action executed = noisy.Act({{0, &obs, task.get()}}).at(0);
     for (int d = 0; d < 7; ++d) {
@@ -229,6 +231,14 @@ TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
   }
   EXPECT_EQ(worst_label_gap, 0.0f);
   EXPECT_GT(noise_seen, 0.1f);
+  // through RunEpisodes (which calls Reset first), as the collector runs it: the seeded stream
+  std::vector<core::Proprio> rolled;
+  noisy.SeedEpisode(0, 7);
+  RunEpisodes({kTask, {}, 1}, &noisy, {7},
+              [&](int, const core::Observation& o, const core::Action&, const sim::StepResult&) {
+                rolled.push_back(o.proprio);
+              });
+  EXPECT_EQ(rolled, by_hand) << "the rollout did not use the episode's noise stream";
 
   // the collector: deterministic per seed, the rollout leaves the expert's path, labels in range
   auto collect = [](const std::string& name, double sigma) {
