@@ -9,7 +9,10 @@
 //   3. the head's dx error at the first free step (the decisive one) against predicting 0;
 //   4. the head's dx error per step relative to the first free step (r = -4 … +5) and chunk
 //      entry, against predicting 0: where the colour-dependent targets are learned at all
-//      (r < 0 with the cue visible, r < 0 in the empty phase from memory, r = 0 decisive).
+//      (r < 0 with the cue visible, r < 0 in the empty phase from memory, r = 0 decisive);
+//   5. with a goal head (model.goal_head): its L1 error (dm) against the privileged goal per
+//      step r = 0 … +5, against predicting the goals' mean: does the model know where the
+//      target is when the candidates appear?
 // The episodes stream through the recurrent loop as in training (TBPTT(1) write rule, no
 // augmentation), so the memory is what the policy would carry.
 #include <algorithm>
@@ -65,6 +68,8 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   const int64_t H = ck.model_config.chunk;
   std::vector<double> grid_err(size_t(kRels * H)), grid_zero(size_t(kRels * H)),
       grid_n(size_t(kRels * H));
+  constexpr int kGoalRels = 6;
+  std::vector<std::vector<torch::Tensor>> goal_pred(kGoalRels), goal_true(kGoalRels);
   for (int i = 0; i < batches; ++i) {
     data::StepBatch sb = loader->Next();
     train::TrainBatch tb = train::MakeTrainBatch(sb, ck.tokenizer, ck.model_config, torch::kCPU);
@@ -86,6 +91,10 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
                   "{}: episodes lack the cue info (cue_steps, empty_steps, target_colour or "
                   "target)", episodes);
       const int rel = sb.step[size_t(b)] - int(info.at("cue_steps") + info.at("empty_steps"));
+      if (out.goal.defined() && tb.goal_mask[b].item<float>() > 0 && rel >= 0 && rel < kGoalRels) {
+        goal_pred[size_t(rel)].push_back(out.goal[b]);
+        goal_true[size_t(rel)].push_back(tb.goal[b] * 10.0);  // decimetres, as GoalLoss
+      }
       if (rel == 0 && ck.model_config.memory_tokens > 0) {
         mem_x.push_back(in.memory[b].reshape({-1}));
         colour.push_back(int64_t(info.at(cue_key)));
@@ -138,6 +147,18 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       std::printf(" %.2f/%.2f", grid_err[cell] / n, grid_zero[cell] / n);
     }
     std::printf("\n");
+  }
+  if (!goal_pred[0].empty()) {
+    std::vector<torch::Tensor> all;
+    for (const auto& g : goal_true) all.insert(all.end(), g.begin(), g.end());
+    const torch::Tensor mean = torch::stack(all).mean(0);
+    std::printf("goal head |error| (dm) by step r from the first free step, against predicting "
+                "the goals' mean:\n");
+    for (int r = 0; r < kGoalRels && !goal_pred[size_t(r)].empty(); ++r) {
+      const torch::Tensor p = torch::stack(goal_pred[size_t(r)]), t = torch::stack(goal_true[size_t(r)]);
+      std::printf("r = %+d  %.3f / %.3f  (%lld samples)\n", r, (p - t).abs().mean().item<double>(),
+                  (t - mean).abs().mean().item<double>(), (long long)p.size(0));
+    }
   }
   return 0;
 }

@@ -23,6 +23,14 @@ struct StepBatch {
   std::vector<std::string> phases;        // B phase names (for per-phase loss logging)
   std::vector<int64_t> episode;     // B, index into the pool
   std::vector<int32_t> step;        // B, t within the episode
+  // The episode's privileged goal (info.goal_x/y/z, m) and 1 where it is known and visible at
+  // this step (t >= info.goal_from; with LoaderOptions::goal_until_onset also t <= the first
+  // move); 0 and mask 0 for episodes without one.
+  std::vector<float> goal;          // B × 3
+  std::vector<float> goal_mask;     // B
+  // Per-sample loss weight: LoaderOptions::onset_weight on the decision steps (the step of the
+  // expert's first move and the one before it), 1 elsewhere.
+  std::vector<float> weight;        // B
 };
 
 }  // namespace muvla::data

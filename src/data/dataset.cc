@@ -11,6 +11,7 @@
 #include "data/dataset.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <sstream>
 
@@ -70,6 +71,16 @@ class SlotFiller {
     float zero[core::kActionDim] = {}, tmp[core::kActionDim];
     stats_.NormalizeAction(zero, tmp);
     stats_.NormalizeProprio(zero, tmp);
+    MUVLA_CHECK(std::isfinite(options_.onset_weight) && options_.onset_weight >= 0,
+                "loader: onset_weight {} must be finite and >= 0", options_.onset_weight);
+    for (const Episode& ep : pool_->episodes()) {
+      int onset = -1;
+      for (int t = 0; t < ep.length() && onset < 0; ++t) {
+        const core::Action& a = ep.actions[size_t(t)];
+        if (std::abs(a[0]) > 1e-6f || std::abs(a[1]) > 1e-6f || std::abs(a[2]) > 1e-6f) onset = t;
+      }
+      onset_.push_back(onset);
+    }
   }
 
   const Episode& episode(int64_t e) const { return pool_->episodes()[size_t(e)]; }
@@ -96,6 +107,9 @@ class SlotFiller {
     batch->phases.resize(B);
     batch->episode.resize(B);
     batch->step.resize(B);
+    batch->goal.resize(size_t(B) * 3);
+    batch->goal_mask.resize(B);
+    batch->weight.resize(B);
   }
 
   // Fills slot b with step t of episode e; `rng` drives augmentation (nullptr: eval path).
@@ -125,6 +139,18 @@ class SlotFiller {
     batch->phases[b] = ep.phases[t];
     batch->episode[b] = e;
     batch->step[b] = t;
+    const auto gx = ep.info.find("goal_x"), gy = ep.info.find("goal_y"),
+               gz = ep.info.find("goal_z"), from = ep.info.find("goal_from");
+    const bool has_goal = gx != ep.info.end() && gy != ep.info.end() && gz != ep.info.end();
+    const int onset = onset_[size_t(e)];
+    const bool visible = has_goal && (from == ep.info.end() || t >= from->second) &&
+                         (!options_.goal_until_onset || (onset >= 0 && t <= onset));
+    float* goal = &batch->goal[size_t(b) * 3];
+    goal[0] = has_goal ? float(gx->second) : 0.0f;
+    goal[1] = has_goal ? float(gy->second) : 0.0f;
+    goal[2] = has_goal ? float(gz->second) : 0.0f;
+    batch->goal_mask[b] = visible ? 1.0f : 0.0f;
+    batch->weight[b] = onset >= 0 && (t == onset || t == onset - 1) ? options_.onset_weight : 1.0f;
   }
 
   // Base camera, frame 0 of episode e, through the same pipeline with Rng(seed) when augmenting.
@@ -146,6 +172,7 @@ class SlotFiller {
   NormStats stats_;
   LoaderOptions options_;
   int num_cameras_ = 0;
+  std::vector<int> onset_;  // per episode: the first step whose action translates, or -1
 };
 
 // Reads the "<magic> <version>" and fingerprint lines of a saved state.

@@ -50,6 +50,12 @@ struct LoaderOptions {
   bool augment = true;     // random crop + jitter (false: eval path)
   bool first_frame = false;
   bool drop_tail = true;   // ShuffledSteps only
+  // StepBatch::weight of the samples at the episode's first move (the first step whose
+  // expert action translates, |a_0..2| > 1e-6) and the step before it. 1 = uniform.
+  float onset_weight = 1.0f;
+  // StepBatch::goal_mask only up to that first move (t <= onset): the steps where the goal can
+  // only come from perception, not from where the arm is already heading.
+  bool goal_until_onset = false;
 };
 
 class Loader {

@@ -14,7 +14,7 @@ namespace muvla::model {
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
   X(vit_heads) X(vit_mlp) X(vit_stem) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
-  X(action_queries)                                                                          \
+  X(action_queries) X(goal_head)                                                             \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -183,6 +183,7 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   flops += c.layers * (L * (4 * D * D + 3 * D * c.mlp_hidden) + 2 * L * L * D);
   // head: per chunk step A·D -> D, blocks D -> D, D -> A
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
+  if (c.goal_head) flops += D * D + 3 * D;
   return 2.0 * flops;
 }
 

@@ -47,6 +47,10 @@ struct ModelConfig {
   // from-scratch choice). Zero placeholders attend uniformly in layer 1 and start identical: a
   // from-scratch backbone then learns to ignore vision (docs/RESULTS.md, "the blind policy").
   bool action_queries = true;
+  // Auxiliary goal head (training aid, not in the paper): LayerNorm → Linear(D, D) → GELU →
+  // Linear(D, 3) on the mean of the action-placeholder hidden states, predicting the episode's
+  // privileged goal position (TrainConfig::goal_loss_weight). The action head never reads it.
+  bool goal_head = false;
   // memory
   int memory_tokens = 8;        // m; 0 = memoryless baseline through the same code
   float memory_init_std = 0.02f;

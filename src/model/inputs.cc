@@ -35,4 +35,11 @@ torch::Tensor TensorFromBuffer(const std::vector<float>& buffer, std::vector<int
   return t;
 }
 
+std::string Shape(const torch::Tensor& t) {
+  if (!t.defined()) return "undefined";
+  std::string s = "(";
+  for (int64_t i = 0; i < t.dim(); ++i) s += (i ? ", " : "") + std::to_string(t.size(i));
+  return s + ")";
+}
+
 }  // namespace muvla::model

@@ -22,4 +22,7 @@ TextTensors EncodeTexts(const Tokenizer& tokenizer, const std::vector<std::strin
 // Copies a float buffer into a new tensor of the given shape (CPU, float32).
 torch::Tensor TensorFromBuffer(const std::vector<float>& buffer, std::vector<int64_t> shape);
 
+// "(2, 3)" for error messages; "undefined" for an undefined tensor.
+std::string Shape(const torch::Tensor& t);
+
 }  // namespace muvla::model

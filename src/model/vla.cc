@@ -3,6 +3,7 @@
 #include <limits>
 
 #include "core/error.h"
+#include "model/inputs.h"
 #include "model/tokenizer.h"
 
 namespace muvla::model {
@@ -23,12 +24,6 @@ BlockOptions MakeBlockOptions(int64_t width, int64_t heads, int64_t mlp, int64_t
   bo.norm_eps = eps;
   bo.rope_theta = theta;
   return bo;
-}
-std::string Shape(const torch::Tensor& t) {
-  if (!t.defined()) return "undefined";
-  std::string s = "(";
-  for (int64_t i = 0; i < t.dim(); ++i) s += (i ? ", " : "") + std::to_string(t.size(i));
-  return s + ")";
 }
 }  // namespace
 
@@ -91,6 +86,12 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   }
   head_out_norm_ = register_module("head_out_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
   head_out_ = register_module("head_out", LoraLinear(Lin(D, c.action_dim, 0, a)));
+  if (c.goal_head) {
+    head_goal_norm_ =
+        register_module("head_goal_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+    head_goal1_ = register_module("head_goal1", LoraLinear(Lin(D, D, 0, a)));
+    head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
+  }
   ConfigureTrainable();
 }
 
@@ -219,6 +220,11 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   torch::Tensor read_idx = (action_pos + before_text - 1).unsqueeze(-1).expand({B, HA, D});
   torch::Tensor feats = hidden.gather(1, read_idx).reshape({B, c.chunk, c.action_dim * D});
   out.actions = Head(feats).to(torch::kFloat32);
+  if (head_goal1_) {
+    torch::Tensor act_idx = (action_pos + before_text).unsqueeze(-1).expand({B, HA, D});
+    torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
+    out.goal = head_goal2_(torch::gelu(head_goal1_(head_goal_norm_(pooled)))).to(torch::kFloat32);
+  }
   out.hidden = hidden;
   out.inputs = inputs;
   out.context_length = n.view({B}) + before_text;

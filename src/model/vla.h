@@ -37,6 +37,7 @@ struct VlaOutput {
   torch::Tensor hidden;   // (B, L, D) final-norm hidden states
   torch::Tensor inputs;   // (B, L, D) the input sequence (embeddings) entering the backbone
   torch::Tensor context_length;  // (B) int64 num_context_i (BOS … TEXT)
+  torch::Tensor goal;     // (B, 3) the goal head's prediction (config.goal_head), else undefined
 };
 
 class VlaImpl : public torch::nn::Module {
@@ -88,6 +89,9 @@ class VlaImpl : public torch::nn::Module {
   torch::nn::ModuleList head_norms_, head_fcs_;
   torch::nn::LayerNorm head_out_norm_{nullptr};
   LoraLinear head_out_{nullptr};
+  // goal head (config.goal_head)
+  torch::nn::LayerNorm head_goal_norm_{nullptr};
+  LoraLinear head_goal1_{nullptr}, head_goal2_{nullptr};
 };
 TORCH_MODULE(Vla);
 

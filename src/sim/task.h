@@ -62,6 +62,9 @@ class Task {
   virtual std::string phase() const = 0;
   virtual std::string instruction() const = 0;  // this episode's instruction
   // Per-episode latent values worth recording (e.g. "cue_steps", "empty_steps", "target").
+  // A task whose expert drives to a fixed place may add the privileged goal: "goal_x",
+  // "goal_y", "goal_z" (world frame, m) and "goal_from" (the first step at which the goal can
+  // be seen); training's auxiliary goal loss reads them (TrainConfig::goal_loss_weight).
   virtual std::map<std::string, double> episode_info() const = 0;
 };
 

@@ -26,6 +26,15 @@ struct TrainConfig {
   // is zero at most steps and ±1 at the few decisive ones (DelayedCue's lateral move) stays at
   // 0 for thousands of steps, where squared error learns it (docs/RESULTS.md).
   std::string loss = "l1";
+  // Auxiliary losses (not in the paper; our substitute for a pretrained vision backbone):
+  // goal_loss_weight · GoalLoss (the goal head, model.goal_head, predicts the privileged goal
+  // position at the steps where it is visible); onset_weight multiplies the action loss of the
+  // samples at the expert's first move and the step before it.
+  float goal_loss_weight = 0.0f;
+  // visible: every step from the reveal on; until_onset: only up to the expert's first move,
+  // where the goal cannot be read off the arm's own motion (docs/RESULTS.md, session 6).
+  std::string goal_steps = "visible";
+  float onset_weight = 1.0f;
   // write rule
   std::string write_rule = "tbptt";  // tbptt | ema
   int tbptt_k = 2;                   // K

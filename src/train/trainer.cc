@@ -81,7 +81,22 @@ TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& toke
   t.target = model::TensorFromBuffer(b.actions, {B, H, c.action_dim}).to(device);
   t.mask = model::TensorFromBuffer(b.action_mask, {B, H}).to(device);
   t.phases = b.phases;
+  if (b.goal.size() == size_t(B) * 3 && b.goal_mask.size() == size_t(B) && b.weight.size() == size_t(B)) {
+    t.goal = model::TensorFromBuffer(b.goal, {B, 3}).to(device);
+    t.goal_mask = model::TensorFromBuffer(b.goal_mask, {B}).to(device);
+    t.weight = model::TensorFromBuffer(b.weight, {B}).to(device);
+  }
   return t;
+}
+
+torch::Tensor GoalLoss(const torch::Tensor& pred, const torch::Tensor& goal,
+                       const torch::Tensor& goal_mask) {
+  MUVLA_CHECK(pred.dim() == 2 && pred.size(1) == 3 && goal.sizes() == pred.sizes() &&
+                  goal_mask.dim() == 1 && goal_mask.size(0) == pred.size(0),
+              "GoalLoss: pred and goal must be (B, 3) and goal_mask (B), got {}, {}, {}",
+              model::Shape(pred), model::Shape(goal), model::Shape(goal_mask));
+  torch::Tensor err = (pred - 10.0 * goal).abs().sum(-1) * goal_mask;  // decimetres
+  return err.sum() / (goal_mask.sum().clamp_min(1) * 3.0);
 }
 
 RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
@@ -92,8 +107,17 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
   model::VlaInput in = batch.input;
   in.memory = s.memory_in;
   model::VlaOutput out = model.forward(in);
-  s.loss = MaskedActionLoss(out.actions, batch.target, batch.mask, batch.squared_loss, &s.per_sample,
+  torch::Tensor mask = batch.mask;
+  if (batch.weight.defined()) mask = mask * batch.weight.view({-1, 1});
+  s.loss = MaskedActionLoss(out.actions, batch.target, mask, batch.squared_loss, &s.per_sample,
                             batch.action_dims);
+  if (batch.goal_loss_weight > 0) {
+    MUVLA_CHECK(out.goal.defined(), "train.goal_loss_weight > 0 needs model.goal_head = true");
+    MUVLA_CHECK(batch.goal.defined(), "train.goal_loss_weight > 0: the batch carries no goal");
+    torch::Tensor g = GoalLoss(out.goal, batch.goal, batch.goal_mask);
+    s.loss = s.loss + batch.goal_loss_weight * g;
+    s.goal_loss = g.detach();
+  }
   s.actions = out.actions;
   memory = rule.Next(out.memory, s.memory_in);
   return s;
@@ -148,6 +172,17 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   lo.image.out_size = model_config_.image_size;
   lo.augment = config_.augment;
   lo.first_frame = model_config_.first_frame;
+  lo.onset_weight = config_.onset_weight;
+  lo.goal_until_onset = config_.goal_steps == "until_onset";
+  if (config_.goal_loss_weight > 0) {
+    MUVLA_CHECK(model_config_.goal_head,
+                "train.goal_loss_weight = {} needs model.goal_head = true", config_.goal_loss_weight);
+    bool any = false;
+    for (const data::Episode& ep : pool_->episodes()) any = any || ep.info.count("goal_x") > 0;
+    MUVLA_CHECK(any, "train.goal_loss_weight = {}: no episode in train.data records a goal "
+                "(info.goal_x); recollect with a task that does (docs/TASKS.md)",
+                config_.goal_loss_weight);
+  }
   loader_ = config_.loader == "episodic" ? data::MakeEpisodicStreams(pool_, stats_, lo)
                                          : data::MakeShuffledSteps(pool_, stats_, lo);
   memory_ = model_->InitialMemory(config_.batch).detach().clone();
@@ -163,7 +198,7 @@ StepMetrics Trainer::TrainStep() {
   for (auto& group : optimizer_->param_groups())
     static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
 
-  double loss_sum = 0, step0_sum = 0;
+  double loss_sum = 0, step0_sum = 0, goal_sum = 0;
   std::map<std::string, std::pair<double, int>> by_phase;
   int batches = 0;
   optimizer_->zero_grad();
@@ -173,9 +208,11 @@ StepMetrics Trainer::TrainStep() {
       TrainBatch batch = MakeTrainBatch(loader_->Next(), tokenizer_, model_config_, device_);
       batch.action_dims = loss_dims_;
       batch.squared_loss = config_.loss == "mse";
+      batch.goal_loss_weight = config_.goal_loss_weight;
       RecurrentStep r = ForwardStep(*model_, *rule_, batch, memory_);
       acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
       loss_sum += r.loss.item<double>();
+      if (r.goal_loss.defined()) goal_sum += r.goal_loss.item<double>();
       step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
                             batch.mask.slice(1, 0, 1), nullptr, batch.action_dims)
                        .item<double>();
@@ -211,6 +248,7 @@ StepMetrics Trainer::TrainStep() {
   m.step = step_;
   m.loss = loss_sum / batches;
   m.loss_step0 = step0_sum / batches;
+  m.loss_goal = goal_sum / batches;
   for (const auto& [phase, e] : by_phase) m.loss_by_phase[phase] = e.first / e.second;
   m.lr = lr;
   m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -234,6 +272,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
     j["step"] = m.step;
     j["loss"] = m.loss;
     j["loss_step0"] = m.loss_step0;
+    if (config_.goal_loss_weight > 0) j["loss_goal"] = m.loss_goal;
     j["loss_by_phase"] = m.loss_by_phase;
     j["grad_norm"] = m.grad_norm;
     j["lr"] = m.lr;
@@ -243,6 +282,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
       metrics.flush();
       std::string phases;
       for (const auto& [p, v] : m.loss_by_phase) phases += fmt::format(" {} {:.4f}", p, v);
+      if (config_.goal_loss_weight > 0) phases += fmt::format(" goal {:.3f}", m.loss_goal);
       progress.Update(m.step, fmt::format("loss {:.4f} (avg {:.4f}) step0 {:.4f}{} gnorm {:.3f} lr {:.2e}",
                                           m.loss, loss_window / n_window, m.loss_step0, phases,
                                           m.grad_norm, m.lr));

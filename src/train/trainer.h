@@ -30,6 +30,7 @@ struct StepMetrics {
   int64_t step = 0;          // optimizer steps done
   double loss = 0;           // mean masked L1 over the step's batches
   double loss_step0 = 0;     // L1 of chunk step 0 only (the executed action)
+  double loss_goal = 0;      // mean goal-head L1 (dm) over the visible-goal samples (0 if off)
   std::map<std::string, double> loss_by_phase;  // mean per-sample L1 by observation phase
   double grad_norm = 0;
   double lr = 0;
@@ -64,17 +65,28 @@ struct TrainBatch {
   torch::Tensor action_dims;  // (A) 0/1: dimensions in the loss (undefined = all)
   bool squared_loss = false;  // TrainConfig::loss == "mse"
   std::vector<std::string> phases;
+  torch::Tensor goal;         // (B, 3) privileged goal, m
+  torch::Tensor goal_mask;    // (B) 1 where the goal is known and visible
+  torch::Tensor weight;       // (B) per-sample action-loss weight (LoaderOptions::onset_weight)
+  float goal_loss_weight = 0;  // TrainConfig::goal_loss_weight (needs model.goal_head)
 };
 TrainBatch MakeTrainBatch(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
                           const model::ModelConfig& config, torch::Device device);
 // The loss dimensions of TrainBatch::action_dims: 1 where NormStats::VaryingActionDims.
 torch::Tensor LossActionDims(const data::NormStats& stats, torch::Device device);
 
+// The auxiliary goal loss: mean L1 in decimetres between the goal head's prediction and the
+// privileged goal, over the samples with goal_mask 1 (0 when there are none).
+torch::Tensor GoalLoss(const torch::Tensor& pred, const torch::Tensor& goal,
+                       const torch::Tensor& goal_mask);
+
 // One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
 // memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
+// loss = MaskedActionLoss (each sample's mask × its weight) + goal_loss_weight · GoalLoss.
 struct RecurrentStep {
   torch::Tensor memory_in;   // (B, m, D) what the model read
-  torch::Tensor loss;        // scalar masked L1
+  torch::Tensor loss;        // scalar: weighted masked L1 (+ the weighted goal loss)
+  torch::Tensor goal_loss;   // scalar, detached; undefined when goal_loss_weight = 0
   torch::Tensor per_sample;  // (B) detached
   torch::Tensor actions;     // (B, H, A)
 };

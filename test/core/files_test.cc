@@ -9,18 +9,14 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "../common/temp_dir.h"
 
 namespace muvla::core {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string MakeTempDir(const std::string& name) {
-  std::string dir = ::testing::TempDir() + "muvla_files_" + name + "_" + std::to_string(getpid());
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir;
-}
+std::string MakeTempDir(const std::string& name) { return muvla::testing::ScratchDir("files_" + name); }
 
 std::string Pattern(size_t n) {
   std::string s(n, '\0');

@@ -9,12 +9,14 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "../common/temp_dir.h"
 
 namespace muvla::core {
 namespace {
 
 std::string TempPath(const std::string& name) {
-  return ::testing::TempDir() + "muvla_image_" + std::to_string(getpid()) + "_" + name;
+  static const std::string dir = muvla::testing::ScratchDir("image");
+  return dir + "/" + name;
 }
 
 TEST(PngTest, RgbRoundTripIsExact) {

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "../common/temp_dir.h"
 #include "core/files.h"
 
 namespace muvla::core {
@@ -127,7 +128,7 @@ TEST(SafetensorsTest, WriterLayout) {
 }
 
 TEST(SafetensorsTest, FileRoundTripIsAtomic) {
-  std::string path = ::testing::TempDir() + "muvla_st_" + std::to_string(getpid()) + ".safetensors";
+  const std::string path = muvla::testing::ScratchDir("st") + "/file.safetensors";
   SafetensorsFile f = SampleFile();
   WriteSafetensors(path, f);
   EXPECT_FALSE(FileExists(path + ".tmp." + std::to_string(getpid())));
@@ -259,8 +260,7 @@ std::string FindPythonWithNumpy() {
 TEST(SafetensorsTest, CrossCheckWithNumpy) {
   std::string py = FindPythonWithNumpy();
   if (py.empty()) GTEST_SKIP() << "python3 with numpy not found";
-  std::string dir = ::testing::TempDir() + "muvla_stx_" + std::to_string(getpid());
-  MakeDirs(dir);
+  const std::string dir = muvla::testing::ScratchDir("stx");
   std::string script = std::string(MUVLA_SOURCE_DIR) + "/test/core/safetensors_crosscheck.py";
 
   // C++ writes, numpy reads: values follow a formula the script recomputes

@@ -131,6 +131,63 @@ TEST(EpisodicStreamsTest, ContentChunkPaddingAndNormalisation) {
   EXPECT_GT(padded, 0);
 }
 
+TEST(EpisodicStreamsTest, GoalMaskAndOnsetWeight) {
+  // episode 0: still for t < 4, first translation at t = 4, goal visible from t = 3;
+  // episode 1: moves from t = 0 and records no goal
+  std::vector<Episode> eps = {MakeEpisode(0, 9), MakeEpisode(1, 6)};
+  for (int t = 0; t < 4; ++t) eps[0].actions[size_t(t)] = {0, 0, 0, 0.3f, 0, 0, 1};
+  eps[0].info["goal_x"] = 0.25;
+  eps[0].info["goal_y"] = -0.5;
+  eps[0].info["goal_z"] = 0.02;
+  eps[0].info["goal_from"] = 3;
+  auto pool = EpisodePool::FromEpisodes(std::move(eps));
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options(2, 4);
+  opt.onset_weight = 5.0f;
+  auto loader = MakeEpisodicStreams(pool, stats, opt);
+  int weighted = 0, visible = 0;
+  for (int n = 0; n < 60; ++n) {
+    StepBatch b = loader->Next();
+    ASSERT_EQ(b.goal.size(), 6u);
+    for (int s = 0; s < 2; ++s) {
+      const int t = b.step[s];
+      const std::string where = "batch " + std::to_string(n) + " slot " + std::to_string(s) +
+                                " episode " + std::to_string(b.episode[s]) + " t " + std::to_string(t);
+      if (b.episode[s] == 0) {
+        EXPECT_EQ(b.goal[s * 3 + 0], 0.25f) << where;
+        EXPECT_EQ(b.goal[s * 3 + 1], -0.5f) << where;
+        EXPECT_EQ(b.goal[s * 3 + 2], 0.02f) << where;
+        EXPECT_EQ(b.goal_mask[s], t >= 3 ? 1.0f : 0.0f) << where;
+        EXPECT_EQ(b.weight[s], t == 3 || t == 4 ? 5.0f : 1.0f) << where;
+      } else {
+        EXPECT_EQ(b.goal_mask[s], 0.0f) << where;
+        EXPECT_EQ(b.goal[s * 3], 0.0f) << where;
+        EXPECT_EQ(b.weight[s], t == 0 ? 5.0f : 1.0f) << where;  // onset 0: no step before it
+      }
+      weighted += b.weight[s] > 1;
+      visible += b.goal_mask[s] > 0;
+    }
+  }
+  EXPECT_GT(weighted, 5);
+  EXPECT_GT(visible, 5);
+  // goal_until_onset: the goal counts only from the reveal (3) up to the first move (4)
+  opt.goal_until_onset = true;
+  auto until = MakeEpisodicStreams(pool, stats, opt);
+  int until_visible = 0;
+  for (int n = 0; n < 60; ++n) {
+    StepBatch b = until->Next();
+    for (int s = 0; s < 2; ++s) {
+      const int t = b.step[s];
+      const bool expect = b.episode[s] == 0 && (t == 3 || t == 4);
+      EXPECT_EQ(b.goal_mask[s], expect ? 1.0f : 0.0f) << "episode " << b.episode[s] << " t " << t;
+      until_visible += expect;
+    }
+  }
+  EXPECT_GT(until_visible, 2);
+  opt.onset_weight = -1;
+  EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
+}
+
 TEST(EpisodicStreamsTest, AugmentedFirstFrameIsFixedPerEpisode) {
   auto pool = MakePool();
   LoaderOptions opt = Options(2, 2);

@@ -10,8 +10,11 @@
 #include <gtest/gtest.h>
 
 #include "data/episode.h"
+#include "../common/temp_dir.h"
 
 namespace muvla::data::testing {
+
+using muvla::testing::ScratchDir;
 
 // action[d] = 0.01 * (id + 1) * (d + 1) * (t + 1) - 0.5 (clipped to [-1, 1] by Append);
 // proprio[d] = id + 0.1 * t + 0.01 * d; pixel = (id * 31 + t * 7 + cam * 50 + y * 3 + x * 5 + ch).
@@ -45,11 +48,6 @@ inline Episode MakeEpisode(int id, int length, int height = 6, int width = 8, in
   return ep;
 }
 
-inline std::string MakeTempDir(const std::string& name) {
-  std::string dir = ::testing::TempDir() + "muvla_data_" + name + "_" + std::to_string(getpid());
-  std::filesystem::remove_all(dir);
-  std::filesystem::create_directories(dir);
-  return dir;
-}
+inline std::string MakeTempDir(const std::string& name) { return ScratchDir("data_" + name); }
 
 }  // namespace muvla::data::testing

@@ -239,6 +239,52 @@ TEST(Vla, ActionQueriesFillThePlaceholdersOnly) {
   }
 }
 
+// The auxiliary goal head: off, nothing is built; on, the actions are bit-identical (the action
+// head never reads it), the goal is the MLP of the mean action-placeholder state (explicit
+// reference), and its gradient reaches the vision stem but not the action head.
+TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  torch::manual_seed(9);
+  Vla plain(c);
+  c.goal_head = true;
+  torch::manual_seed(9);
+  Vla with_goal(c);
+  torch::manual_seed(10);
+  VlaInput in = RandomInput(plain, 2, {3, 5});
+  VlaOutput a = plain->forward(in);
+  VlaOutput b = with_goal->forward(in);
+  EXPECT_FALSE(a.goal.defined());
+  ASSERT_TRUE(b.goal.defined());
+  EXPECT_EQ(b.goal.sizes(), (std::vector<int64_t>{2, 3}));
+  EXPECT_TRUE(torch::equal(a.actions, b.actions)) << "the goal head changed the actions";
+  EXPECT_TRUE(torch::equal(a.memory, b.memory));
+  auto param = [&](const std::string& name) {
+    const torch::Tensor* t = with_goal->named_parameters().find(name);
+    EXPECT_NE(t, nullptr) << name;
+    return t ? t->detach() : torch::Tensor();
+  };
+  const int64_t HA = c.action_tokens();
+  double worst = 0;
+  for (int64_t s = 0; s < 2; ++s) {
+    const int64_t start = b.context_length[s].item<int64_t>();
+    torch::Tensor pooled = b.hidden[s].slice(0, start, start + HA).mean(0).detach();
+    torch::Tensor z = torch::layer_norm(pooled, {c.width}, param("head_goal_norm.weight"),
+                                        param("head_goal_norm.bias"));
+    z = torch::gelu(torch::matmul(param("head_goal1.weight"), z) + param("head_goal1.bias"));
+    z = torch::matmul(param("head_goal2.weight"), z) + param("head_goal2.bias");
+    worst = std::max(worst, (z - b.goal[s].detach()).abs().max().item<double>());
+  }
+  EXPECT_LT(worst, 1e-5) << "goal head against the explicit reference, worst error " << worst;
+  b.goal.sum().backward();
+  const torch::Tensor* stem = with_goal->named_parameters().find("vit_patch_embed.weight");
+  const torch::Tensor* head = with_goal->named_parameters().find("head_out.weight");
+  ASSERT_NE(stem, nullptr);
+  ASSERT_NE(head, nullptr);
+  ASSERT_TRUE(stem->grad().defined());
+  EXPECT_GT(stem->grad().abs().max().item<float>(), 0.0f);
+  EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
+}
+
 TEST(ApplyReset, InitReceivesGradientOnlyFromResetSlots) {
   torch::Tensor init = torch::randn({2, 4}).requires_grad_(true);
   torch::Tensor mem = torch::randn({3, 2, 4}).requires_grad_(true);

@@ -145,6 +145,28 @@ TEST_P(RememberPhases, PhaseTimingAndActionFreezing) {
   ExpectNoDataWarnings(*task);
 }
 
+// The privileged goal in episode_info is where the expert ends: the target's place, visible
+// from the reveal (goal_from = C + E).
+TEST_P(RememberPhases, GoalIsWhereTheExpertSucceeds) {
+  auto task = MakeTask(GetParam(), {{"render", 0}});
+  for (uint64_t seed : {4u, 5u}) {
+    core::Observation obs = task->Reset(seed);
+    const auto info = task->episode_info();
+    ASSERT_TRUE(info.count("goal_x") && info.count("goal_y") && info.count("goal_z"));
+    EXPECT_EQ(info.at("goal_from"), info.at("cue_steps") + info.at("empty_steps"));
+    bool success = false;
+    while (!task->done() && !success) {
+      const StepResult r = task->Step(task->ExpertAction());
+      success = r.success;
+      obs = r.observation;
+    }
+    ASSERT_TRUE(success) << "seed " << seed;
+    EXPECT_NEAR(obs.proprio[0], info.at("goal_x"), 0.03) << "seed " << seed;
+    EXPECT_NEAR(obs.proprio[1], info.at("goal_y"), 0.03) << "seed " << seed;
+    EXPECT_EQ(task->episode_info(), info) << "the goal is fixed per episode";
+  }
+}
+
 
 INSTANTIATE_TEST_SUITE_P(Remember, RememberPhases, ::testing::ValuesIn(RememberTaskNames()),
                          [](const auto& info) { return TestName(info.param); });

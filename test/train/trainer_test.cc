@@ -119,6 +119,90 @@ TEST(MaskedL1, LossDimsAreTheVaryingOnes) {
   for (int a = 0; a < 7; ++a) EXPECT_EQ(dims[a].item<float>(), want[a]) << "dim " << a;
 }
 
+// GoalLoss against an explicit loop (decimetres, masked mean); no visible goal gives 0.
+TEST(GoalLoss, MatchesExplicitLoop) {
+  torch::manual_seed(4);
+  torch::Tensor pred = torch::randn({4, 3}) * 3, goal = torch::randn({4, 3}) * 0.3;
+  torch::Tensor mask = torch::tensor({1.f, 0.f, 1.f, 1.f});
+  double sum = 0;
+  for (int64_t b = 0; b < 4; ++b) {
+    if (b == 1) continue;
+    for (int64_t d = 0; d < 3; ++d)
+      sum += std::fabs(pred[b][d].item<double>() - 10 * goal[b][d].item<double>());
+  }
+  EXPECT_NEAR(GoalLoss(pred, goal, mask).item<double>(), sum / 9, 1e-5);
+  EXPECT_EQ(GoalLoss(pred, goal, torch::zeros({4})).item<double>(), 0.0);
+  EXPECT_THROW(GoalLoss(pred, goal.slice(1, 0, 2), mask), core::Error);
+}
+
+// ForwardStep: loss = Σ_b w_b·(masked L1 sum of b) / Σ_b w_b·(real steps of b)·A, plus
+// goal_loss_weight · GoalLoss; the Trainer refuses a goal loss without a head or without goals.
+TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
+  std::vector<data::Episode> eps = DelayedCueEpisodes(6, 100);
+  for (size_t i = 0; i < eps.size(); ++i) {
+    data::Episode& ep = eps[i];
+    ep.info["goal_x"] = 0.1 * double(i);
+    ep.info["goal_y"] = -0.2;
+    ep.info["goal_z"] = 0.02;
+    ep.info["goal_from"] = 1;
+  }
+  auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  std::vector<std::string> texts;
+  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
+  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  model::ModelConfig mc = TinyModel();
+  mc.goal_head = true;
+  torch::manual_seed(1);
+  model::Vla vla(mc);
+  data::LoaderOptions lo;
+  lo.batch = 4;
+  lo.chunk = mc.chunk;
+  lo.image.out_size = mc.image_size;
+  lo.augment = false;
+  auto loader = data::MakeEpisodicStreams(pool, stats, lo);
+  loader->Next();  // step 1 of every stream: the goal is visible
+  TrainBatch batch = MakeTrainBatch(loader->Next(), tok, mc, torch::kCPU);
+  ASSERT_EQ(batch.goal_mask.sum().item<float>(), 4.0f);
+  TbpttRule rule(2);
+  auto step = [&](float goal_weight, torch::Tensor weight) {
+    TrainBatch b = batch;
+    b.goal_loss_weight = goal_weight;
+    b.weight = weight;
+    torch::Tensor memory = vla->InitialMemory(4).detach();
+    return ForwardStep(*vla, rule, b, memory);
+  };
+  RecurrentStep plain = step(0, torch::ones({4}));
+  EXPECT_FALSE(plain.goal_loss.defined());
+  RecurrentStep with_goal = step(0.7f, torch::ones({4}));
+  ASSERT_TRUE(with_goal.goal_loss.defined());
+  EXPECT_GT(with_goal.goal_loss.item<double>(), 0.0);
+  EXPECT_NEAR(with_goal.loss.item<double>() - plain.loss.item<double>(),
+              0.7 * with_goal.goal_loss.item<double>(), 1e-5);
+  const torch::Tensor w = torch::tensor({3.f, 1.f, 1.f, 0.5f});
+  RecurrentStep weighted = step(0, w);
+  const torch::Tensor real = batch.mask.sum(-1);  // real chunk steps per sample
+  const double expect = (w * plain.per_sample * real).sum().item<double>() / (w * real).sum().item<double>();
+  EXPECT_NEAR(weighted.loss.item<double>(), expect, 1e-5);
+
+  const std::string out = TempDir("goal");
+  TrainConfig tc = TinyTrain(out);
+  tc.steps = 2;
+  tc.goal_loss_weight = 1;
+  tc.onset_weight = 4;
+  std::vector<double> goal_losses;
+  Trainer t(mc, tc, pool, stats, tok);
+  t.Run(0, [&](const StepMetrics& m) { goal_losses.push_back(m.loss_goal); });
+  ASSERT_EQ(goal_losses.size(), 2u);
+  EXPECT_GT(goal_losses[0], 0.0);
+  fs::remove_all(out);
+  EXPECT_THROW(Trainer(TinyModel(), tc, pool, stats, tok), core::Error);  // no goal head
+  auto no_goals = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(2, 100));
+  EXPECT_THROW(Trainer(mc, tc, no_goals, stats, tok), core::Error);  // no goal recorded
+  tc.goal_loss_weight = -1;
+  EXPECT_THROW(tc.Validate(), core::Error);
+}
+
 TEST(Trainer, ResumeContinuesExactly) {
   Fixture f = MakeFixture();
   const std::string a = TempDir("resume_a"), b = TempDir("resume_b");
@@ -295,6 +379,12 @@ TEST(TrainConfig, BadValuesAreRefused) {
   c = TrainConfig();
   c.loader = "shuffled";
   c.tbptt_k = 2;
+  EXPECT_THROW(c.Validate(), core::Error);
+  c = TrainConfig();
+  c.goal_steps = "always";
+  EXPECT_THROW(c.Validate(), core::Error);
+  c = TrainConfig();
+  c.onset_weight = -2;
   EXPECT_THROW(c.Validate(), core::Error);
 }
 

@@ -174,11 +174,17 @@ std::string CueRecallTask::phase() const {
 
 std::map<std::string, double> CueRecallTask::episode_info() const {
   const CueRecallObject& o = variant_.objects[target_];
+  const std::array<double, 3>& goal = candidates_[target_];
   return {{"cue_steps", cue_steps_},
           {"empty_steps", empty_steps_},
           {"target", target_},
           {"target_shape", int(o.shape)},
-          {"num_candidates", double(variant_.objects.size())}};
+          {"num_candidates", double(variant_.objects.size())},
+          // privileged goal (world frame, m) and the first step it can be seen (the reveal)
+          {"goal_x", goal[0]},
+          {"goal_y", goal[1]},
+          {"goal_z", goal[2]},
+          {"goal_from", cue_steps_ + empty_steps_}};
 }
 
 int CueRecallTask::mujoco_warnings() const {
