@@ -11,7 +11,7 @@ namespace muvla::train {
 
 #define MUVLA_TRAIN_FIELDS(X)                                                                  \
   X(data) X(loader) X(batch) X(seed) X(augment) X(gripper_normalized) X(write_rule) X(tbptt_k)  \
-  X(loss_dims) X(loss) X(goal_loss_weight) X(goal_steps) X(onset_weight)                                   \
+  X(loss_dims) X(loss) X(goal_loss_weight) X(goal_steps) X(onset_weight)                     \
   X(ema_alpha) X(steps) X(grad_accum) X(lr) X(schedule) X(warmup_steps) X(warmup_start)         \
   X(lr_min_ratio) X(decay_step) X(weight_decay) X(beta1) X(beta2) X(adam_eps) X(grad_clip)      \
   X(log_every) X(checkpoint_every) X(threads) X(out) X(init)

@@ -140,6 +140,11 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     model::LoadOptions lo;
     lo.allow_missing_lora = model_config_.lora_rank > 0;
     lo.fresh_if_mismatched = {"memory_init"};  // a base with another memory count (m = 0)
+    if (model_config_.goal_head) {  // a base trained without the auxiliary goal head
+      for (const char* n : {"head_goal_norm.weight", "head_goal_norm.bias", "head_goal1.weight",
+                            "head_goal1.bias", "head_goal2.weight", "head_goal2.bias"})
+        lo.fresh_if_mismatched.push_back(n);
+    }
     const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
     LOG_INF("initialised weights from {}", dir);
     for (const std::string& f : fresh) LOG_INF("  kept at its fresh initialisation: {}", f);

@@ -331,7 +331,8 @@ TEST(Checkpoint, InitFromAMemorylessBase) {
   }
   EXPECT_GT(copied, 10);
 
-  // the trainer does the same for --init, and trains
+  // the trainer does the same for --init, and trains; a goal head the base lacks stays fresh
+  k2.goal_head = true;
   TrainConfig kc = TinyTrain(out);
   kc.steps = 2;
   kc.init = base_out;
@@ -340,6 +341,7 @@ TEST(Checkpoint, InitFromAMemorylessBase) {
   EXPECT_EQ(t.step(), 2);
 
   // without the allowance the same file is refused naming the tensor
+  k2.goal_head = false;
   model::Vla strict(k2);
   model::LoadOptions strict_lo;
   strict_lo.allow_missing_lora = true;
