@@ -11,6 +11,7 @@
 #include "data/dataset.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
 #include <sstream>
@@ -74,12 +75,17 @@ class SlotFiller {
     MUVLA_CHECK(std::isfinite(options_.onset_weight) && options_.onset_weight >= 0,
                 "loader: onset_weight {} must be finite and >= 0", options_.onset_weight);
     for (const Episode& ep : pool_->episodes()) {
-      int onset = -1;
-      for (int t = 0; t < ep.length() && onset < 0; ++t) {
+      EpisodeGoal g;
+      for (int t = 0; t < ep.length() && g.onset < 0; ++t) {
         const core::Action& a = ep.actions[size_t(t)];
-        if (std::abs(a[0]) > 1e-6f || std::abs(a[1]) > 1e-6f || std::abs(a[2]) > 1e-6f) onset = t;
+        if (std::abs(a[0]) > 1e-6f || std::abs(a[1]) > 1e-6f || std::abs(a[2]) > 1e-6f) g.onset = t;
       }
-      onset_.push_back(onset);
+      const auto gx = ep.info.find("goal_x"), gy = ep.info.find("goal_y"),
+                 gz = ep.info.find("goal_z"), from = ep.info.find("goal_from");
+      g.has_goal = gx != ep.info.end() && gy != ep.info.end() && gz != ep.info.end();
+      if (g.has_goal) g.goal = {float(gx->second), float(gy->second), float(gz->second)};
+      if (from != ep.info.end()) g.from = from->second;
+      goals_.push_back(g);
     }
   }
 
@@ -139,18 +145,13 @@ class SlotFiller {
     batch->phases[b] = ep.phases[t];
     batch->episode[b] = e;
     batch->step[b] = t;
-    const auto gx = ep.info.find("goal_x"), gy = ep.info.find("goal_y"),
-               gz = ep.info.find("goal_z"), from = ep.info.find("goal_from");
-    const bool has_goal = gx != ep.info.end() && gy != ep.info.end() && gz != ep.info.end();
-    const int onset = onset_[size_t(e)];
-    const bool visible = has_goal && (from == ep.info.end() || t >= from->second) &&
-                         (!options_.goal_until_onset || (onset >= 0 && t <= onset));
-    float* goal = &batch->goal[size_t(b) * 3];
-    goal[0] = has_goal ? float(gx->second) : 0.0f;
-    goal[1] = has_goal ? float(gy->second) : 0.0f;
-    goal[2] = has_goal ? float(gz->second) : 0.0f;
+    const EpisodeGoal& g = goals_[size_t(e)];
+    const bool visible = g.has_goal && t >= g.from &&
+                         (!options_.goal_until_onset || (g.onset >= 0 && t <= g.onset));
+    std::copy(g.goal.begin(), g.goal.end(), batch->goal.begin() + ptrdiff_t(b) * 3);
     batch->goal_mask[b] = visible ? 1.0f : 0.0f;
-    batch->weight[b] = onset >= 0 && (t == onset || t == onset - 1) ? options_.onset_weight : 1.0f;
+    batch->weight[b] =
+        g.onset >= 0 && (t == g.onset || t == g.onset - 1) ? options_.onset_weight : 1.0f;
   }
 
   // Base camera, frame 0 of episode e, through the same pipeline with Rng(seed) when augmenting.
@@ -172,7 +173,15 @@ class SlotFiller {
   NormStats stats_;
   LoaderOptions options_;
   int num_cameras_ = 0;
-  std::vector<int> onset_;  // per episode: the first step whose action translates, or -1
+  // Per episode, derived once: the onset (first step whose action translates, or -1) and the
+  // privileged goal of info.goal_* (zeros without one; visible from info.goal_from, else t = 0).
+  struct EpisodeGoal {
+    int onset = -1;
+    bool has_goal = false;
+    std::array<float, 3> goal{};
+    double from = 0;
+  };
+  std::vector<EpisodeGoal> goals_;
 };
 
 // Reads the "<magic> <version>" and fingerprint lines of a saved state.

@@ -81,7 +81,11 @@ TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& toke
   t.target = model::TensorFromBuffer(b.actions, {B, H, c.action_dim}).to(device);
   t.mask = model::TensorFromBuffer(b.action_mask, {B, H}).to(device);
   t.phases = b.phases;
-  if (b.goal.size() == size_t(B) * 3 && b.goal_mask.size() == size_t(B) && b.weight.size() == size_t(B)) {
+  if (!b.goal.empty() || !b.goal_mask.empty() || !b.weight.empty()) {  // loaders fill all three
+    MUVLA_CHECK(b.goal.size() == size_t(B) * 3 && b.goal_mask.size() == size_t(B) &&
+                    b.weight.size() == size_t(B),
+                "batch of {}: goal has {} values (want {}), goal_mask {} and weight {} (want {})", B,
+                b.goal.size(), B * 3, b.goal_mask.size(), b.weight.size(), B);
     t.goal = model::TensorFromBuffer(b.goal, {B, 3}).to(device);
     t.goal_mask = model::TensorFromBuffer(b.goal_mask, {B}).to(device);
     t.weight = model::TensorFromBuffer(b.weight, {B}).to(device);
@@ -140,11 +144,8 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     model::LoadOptions lo;
     lo.allow_missing_lora = model_config_.lora_rank > 0;
     lo.fresh_if_mismatched = {"memory_init"};  // a base with another memory count (m = 0)
-    if (model_config_.goal_head) {  // a base trained without the auxiliary goal head
-      for (const char* n : {"head_goal_norm.weight", "head_goal_norm.bias", "head_goal1.weight",
-                            "head_goal1.bias", "head_goal2.weight", "head_goal2.bias"})
-        lo.fresh_if_mismatched.push_back(n);
-    }
+    for (const auto& p : model_->named_parameters())  // a base without the auxiliary goal head
+      if (p.key().rfind("head_goal", 0) == 0) lo.fresh_if_mismatched.push_back(p.key());
     const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
     LOG_INF("initialised weights from {}", dir);
     for (const std::string& f : fresh) LOG_INF("  kept at its fresh initialisation: {}", f);
