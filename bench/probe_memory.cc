@@ -13,6 +13,8 @@
 //   5. with a goal head (model.goal_head): its L1 error (dm) against the privileged goal per
 //      step r = 0 … +5, against predicting the goals' mean: does the model know where the
 //      target is when the candidates appear?
+//   6. with an object head (model.object_slots): its L1 error (dm) per step r = 0 … +5 against
+//      predicting each object's mean place: does the context say where each object is?
 // The episodes stream through the recurrent loop as in training (TBPTT(1) write rule, no
 // augmentation), so the memory is what the policy would carry.
 #include <algorithm>
@@ -57,6 +59,7 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   lo.chunk = ck.model_config.chunk;
   lo.image.out_size = ck.model_config.image_size;
   lo.augment = false;
+  lo.object_slots = ck.model_config.object_slots;
   auto loader = data::MakeEpisodicStreams(pool, ck.stats, lo);
   train::TbpttRule rule(1);
   torch::NoGradGuard no_grad;
@@ -70,6 +73,9 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       grid_n(size_t(kRels * H));
   constexpr int kGoalRels = 6;
   std::vector<std::vector<torch::Tensor>> goal_pred(kGoalRels), goal_true(kGoalRels);
+  // object head: per r, the (K, 3) predictions, places (dm) and masks of each sample
+  std::vector<std::vector<torch::Tensor>> obj_pred(kGoalRels), obj_true(kGoalRels),
+      obj_mask(kGoalRels);
   for (int i = 0; i < batches; ++i) {
     data::StepBatch sb = loader->Next();
     train::TrainBatch tb = train::MakeTrainBatch(sb, ck.tokenizer, ck.model_config, torch::kCPU);
@@ -94,6 +100,11 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       if (out.goal.defined() && tb.goal_mask[b].item<float>() > 0 && rel >= 0 && rel < kGoalRels) {
         goal_pred[size_t(rel)].push_back(out.goal[b]);
         goal_true[size_t(rel)].push_back(tb.goal[b] * 10.0);  // decimetres, as GoalLoss
+      }
+      if (out.objects.defined() && tb.objects.defined() && rel >= 0 && rel < kGoalRels) {
+        obj_pred[size_t(rel)].push_back(out.objects[b]);
+        obj_true[size_t(rel)].push_back(tb.objects[b] * 10.0);
+        obj_mask[size_t(rel)].push_back(tb.objects_mask[b]);
       }
       if (rel == 0 && ck.model_config.memory_tokens > 0) {
         mem_x.push_back(in.memory[b].reshape({-1}));
@@ -158,6 +169,26 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       const torch::Tensor p = torch::stack(goal_pred[size_t(r)]), t = torch::stack(goal_true[size_t(r)]);
       std::printf("r = %+d  %.3f / %.3f  (%lld samples)\n", r, (p - t).abs().mean().item<double>(),
                   (t - mean).abs().mean().item<double>(), (long long)p.size(0));
+    }
+  }
+  if (!obj_pred[0].empty()) {
+    std::vector<torch::Tensor> all_t, all_m;
+    for (int r = 0; r < kGoalRels; ++r) {
+      all_t.insert(all_t.end(), obj_true[size_t(r)].begin(), obj_true[size_t(r)].end());
+      all_m.insert(all_m.end(), obj_mask[size_t(r)].begin(), obj_mask[size_t(r)].end());
+    }
+    const torch::Tensor mt = torch::stack(all_m).unsqueeze(-1);  // (n, K, 1)
+    const torch::Tensor mean = (torch::stack(all_t) * mt).sum(0) / mt.sum(0).clamp_min(1);  // (K, 3)
+    std::printf("object head |error| (dm) by step r from the first free step, against predicting "
+                "each object's mean place:\n");
+    for (int r = 0; r < kGoalRels && !obj_pred[size_t(r)].empty(); ++r) {
+      const torch::Tensor p = torch::stack(obj_pred[size_t(r)]), t = torch::stack(obj_true[size_t(r)]);
+      const torch::Tensor m = torch::stack(obj_mask[size_t(r)]).unsqueeze(-1);
+      const double count = m.sum().item<double>() * 3;
+      std::printf("r = %+d  %.3f / %.3f  (%lld samples)\n", r,
+                  ((p - t).abs() * m).sum().item<double>() / std::max(count, 1.0),
+                  ((t - mean).abs() * m).sum().item<double>() / std::max(count, 1.0),
+                  (long long)p.size(0));
     }
   }
   return 0;

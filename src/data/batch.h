@@ -31,6 +31,10 @@ struct StepBatch {
   // Per-sample loss weight: LoaderOptions::onset_weight on the decision steps (the step of the
   // expert's first move and the one before it), 1 elsewhere.
   std::vector<float> weight;        // B
+  // Every object's place by identity (info.object<k>_x/y/z, m) for k < LoaderOptions::
+  // object_slots = K, with mask 1 where object k exists and is visible (t >= info.goal_from).
+  std::vector<float> objects;       // B × K × 3 (empty when K = 0)
+  std::vector<float> objects_mask;  // B × K
 };
 
 }  // namespace muvla::data

@@ -72,6 +72,8 @@ class SlotFiller {
     float zero[core::kActionDim] = {}, tmp[core::kActionDim];
     stats_.NormalizeAction(zero, tmp);
     stats_.NormalizeProprio(zero, tmp);
+    MUVLA_CHECK(options_.object_slots >= 0, "loader: object_slots {} must be >= 0",
+                options_.object_slots);
     MUVLA_CHECK(std::isfinite(options_.onset_weight) && options_.onset_weight >= 0,
                 "loader: onset_weight {} must be finite and >= 0", options_.onset_weight);
     for (const Episode& ep : pool_->episodes()) {
@@ -85,6 +87,15 @@ class SlotFiller {
       g.has_goal = gx != ep.info.end() && gy != ep.info.end() && gz != ep.info.end();
       if (g.has_goal) g.goal = {float(gx->second), float(gy->second), float(gz->second)};
       if (from != ep.info.end()) g.from = from->second;
+      for (int k = 0; k < options_.object_slots; ++k) {
+        const std::string p = "object" + std::to_string(k) + "_";
+        const auto x = ep.info.find(p + "x"), y = ep.info.find(p + "y"), z = ep.info.find(p + "z");
+        const bool known = x != ep.info.end() && y != ep.info.end() && z != ep.info.end();
+        g.objects.push_back(known ? std::array<float, 3>{float(x->second), float(y->second),
+                                                         float(z->second)}
+                                  : std::array<float, 3>{});
+        g.object_known.push_back(known);
+      }
       goals_.push_back(g);
     }
   }
@@ -116,6 +127,8 @@ class SlotFiller {
     batch->goal.resize(size_t(B) * 3);
     batch->goal_mask.resize(B);
     batch->weight.resize(B);
+    batch->objects.resize(size_t(B) * options_.object_slots * 3);
+    batch->objects_mask.resize(size_t(B) * options_.object_slots);
   }
 
   // Fills slot b with step t of episode e; `rng` drives augmentation (nullptr: eval path).
@@ -152,6 +165,12 @@ class SlotFiller {
     batch->goal_mask[b] = visible ? 1.0f : 0.0f;
     batch->weight[b] =
         g.onset >= 0 && (t == g.onset || t == g.onset - 1) ? options_.onset_weight : 1.0f;
+    const int K = options_.object_slots;
+    for (int k = 0; k < K; ++k) {
+      const size_t i = size_t(b) * K + k;
+      std::copy(g.objects[k].begin(), g.objects[k].end(), batch->objects.begin() + ptrdiff_t(i) * 3);
+      batch->objects_mask[i] = g.object_known[k] && t >= g.from ? 1.0f : 0.0f;
+    }
   }
 
   // Base camera, frame 0 of episode e, through the same pipeline with Rng(seed) when augmenting.
@@ -173,13 +192,16 @@ class SlotFiller {
   NormStats stats_;
   LoaderOptions options_;
   int num_cameras_ = 0;
-  // Per episode, derived once: the onset (first step whose action translates, or -1) and the
-  // privileged goal of info.goal_* (zeros without one; visible from info.goal_from, else t = 0).
+  // Per episode, derived once: the onset (first step whose action translates, or -1), the
+  // privileged goal of info.goal_* (zeros without one; visible from info.goal_from, else t = 0)
+  // and the object places of info.object<k>_* (visible from the same step).
   struct EpisodeGoal {
     int onset = -1;
     bool has_goal = false;
     std::array<float, 3> goal{};
     double from = 0;
+    std::vector<std::array<float, 3>> objects;  // LoaderOptions::object_slots entries
+    std::vector<bool> object_known;
   };
   std::vector<EpisodeGoal> goals_;
 };

@@ -56,6 +56,8 @@ struct LoaderOptions {
   // StepBatch::goal_mask only up to that first move (t <= onset): the steps where the goal can
   // only come from perception, not from where the arm is already heading.
   bool goal_until_onset = false;
+  // K: StepBatch::objects carries info.object<k>_* for k < K (0 = none).
+  int object_slots = 0;
 };
 
 class Loader {

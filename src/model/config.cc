@@ -14,7 +14,7 @@ namespace muvla::model {
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
   X(vit_heads) X(vit_mlp) X(vit_stem) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
-  X(action_queries) X(goal_head)                                                             \
+  X(action_queries) X(goal_head) X(object_slots)                                                       \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -53,8 +53,10 @@ void ModelConfig::Validate() const {
               width / heads);
   MUVLA_CHECK(vit_width % vit_heads == 0,
               "model config: vit_width {} is not divisible by vit_heads {}", vit_width, vit_heads);
-  MUVLA_CHECK(vit_layers >= 0 && head_blocks >= 0 && memory_tokens >= 0 && lora_rank >= 0,
-              "model config: vit_layers, head_blocks, memory_tokens and lora_rank must be >= 0");
+  MUVLA_CHECK(vit_layers >= 0 && head_blocks >= 0 && memory_tokens >= 0 && lora_rank >= 0 &&
+                  object_slots >= 0,
+              "model config: vit_layers, head_blocks, memory_tokens, lora_rank and object_slots "
+              "must be >= 0");
   MUVLA_CHECK(vit_stem == "patch" || vit_stem == "conv",
               "model config: vit_stem must be patch or conv, got '{}'", vit_stem);
   MUVLA_CHECK(vit_stem != "conv" || (patch_size >= 2 && (patch_size & (patch_size - 1)) == 0),
@@ -184,6 +186,10 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   // head: per chunk step A·D -> D, blocks D -> D, D -> A
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
   if (c.goal_head) flops += D * D + 3 * D;
+  if (c.object_slots > 0) {  // keys, scores and pooling over the vision tokens, then the MLP
+    const double nv = c.num_images() * np, K = c.object_slots;
+    flops += nv * D * D + 2 * K * nv * D + K * (2 * D * D + 3 * D);
+  }
   return 2.0 * flops;
 }
 

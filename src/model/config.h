@@ -51,6 +51,13 @@ struct ModelConfig {
   // Linear(D, 3) on the mean of the action-placeholder hidden states, predicting the episode's
   // privileged goal position (TrainConfig::goal_loss_weight). The action head never reads it.
   bool goal_head = false;
+  // Auxiliary object head (training aid, not in the paper): K = object_slots learned queries,
+  // one per object identity (object k of a task, e.g. its k-th colour), each attends over the
+  // final-norm hidden states of the vision tokens (softmax(q_k · W_key h / sqrt D) · LN(h)); the
+  // pooled vector and the proprio token's state go through Linear(2D, D) → GELU → Linear(D, 3)
+  // to object k's world position (TrainConfig::object_loss_weight). It needs no memory: it
+  // teaches the context to say where each object is. Nothing else reads it. 0 = off.
+  int object_slots = 0;
   // memory
   int memory_tokens = 8;        // m; 0 = memoryless baseline through the same code
   float memory_init_std = 0.02f;

@@ -1,5 +1,6 @@
 #include "model/vla.h"
 
+#include <cmath>
 #include <limits>
 
 #include "core/error.h"
@@ -91,6 +92,14 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
         register_module("head_goal_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
     head_goal1_ = register_module("head_goal1", LoraLinear(Lin(D, D, 0, a)));
     head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
+  }
+  if (c.object_slots > 0) {
+    head_obj_query_ = register_parameter("head_obj_query", torch::randn({c.object_slots, D}) * 0.02);
+    head_obj_norm_ =
+        register_module("head_obj_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+    head_obj_key_ = register_module("head_obj_key", LoraLinear(Lin(D, D, 0, a, /*bias=*/false)));
+    head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * D, D, 0, a)));
+    head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
   }
   ConfigureTrainable();
 }
@@ -224,6 +233,18 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     torch::Tensor act_idx = (action_pos + before_text).unsqueeze(-1).expand({B, HA, D});
     torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
     out.goal = head_goal2_(torch::gelu(head_goal1_(head_goal_norm_(pooled)))).to(torch::kFloat32);
+  }
+  if (head_obj1_) {
+    // vision tokens sit at [1, prefix − 1), the proprio token at prefix − 1
+    const int64_t K = c.object_slots, P = c.prefix_tokens();
+    torch::Tensor vis = hidden.slice(1, 1, P - 1);                              // (B, nv, D)
+    torch::Tensor scores = torch::matmul(head_obj_key_(vis), head_obj_query_.t())  // (B, nv, K)
+                           / std::sqrt(double(D));
+    torch::Tensor pooled = torch::matmul(torch::softmax(scores, 1).transpose(1, 2),
+                                         head_obj_norm_(vis));                 // (B, K, D)
+    torch::Tensor self = hidden.select(1, P - 1).unsqueeze(1).expand({B, K, D});
+    out.objects = head_obj2_(torch::gelu(head_obj1_(torch::cat({pooled, self}, -1))))
+                      .to(torch::kFloat32);
   }
   out.hidden = hidden;
   out.inputs = inputs;

@@ -38,6 +38,7 @@ struct VlaOutput {
   torch::Tensor inputs;   // (B, L, D) the input sequence (embeddings) entering the backbone
   torch::Tensor context_length;  // (B) int64 num_context_i (BOS … TEXT)
   torch::Tensor goal;     // (B, 3) the goal head's prediction (config.goal_head), else undefined
+  torch::Tensor objects;  // (B, K, 3) the object head's positions (config.object_slots = K > 0)
 };
 
 class VlaImpl : public torch::nn::Module {
@@ -92,6 +93,10 @@ class VlaImpl : public torch::nn::Module {
   // goal head (config.goal_head)
   torch::nn::LayerNorm head_goal_norm_{nullptr};
   LoraLinear head_goal1_{nullptr}, head_goal2_{nullptr};
+  // object head (config.object_slots)
+  torch::Tensor head_obj_query_;  // (K, D)
+  torch::nn::LayerNorm head_obj_norm_{nullptr};
+  LoraLinear head_obj_key_{nullptr}, head_obj1_{nullptr}, head_obj2_{nullptr};
 };
 TORCH_MODULE(Vla);
 

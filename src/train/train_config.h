@@ -35,6 +35,9 @@ struct TrainConfig {
   // where the goal cannot be read off the arm's own motion (docs/RESULTS.md, session 6).
   std::string goal_steps = "visible";
   float onset_weight = 1.0f;
+  // object_loss_weight · ObjectLoss: the object head (model.object_slots) predicts every
+  // object's place (info.object<k>_*) from the vision tokens at the steps where it is visible.
+  float object_loss_weight = 0.0f;
   // write rule
   std::string write_rule = "tbptt";  // tbptt | ema
   int tbptt_k = 2;                   // K

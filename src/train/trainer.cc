@@ -90,6 +90,15 @@ TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& toke
     t.goal_mask = model::TensorFromBuffer(b.goal_mask, {B}).to(device);
     t.weight = model::TensorFromBuffer(b.weight, {B}).to(device);
   }
+  if (!b.objects.empty() || !b.objects_mask.empty()) {
+    const int64_t K = int64_t(b.objects_mask.size()) / std::max<int64_t>(B, 1);
+    MUVLA_CHECK(K > 0 && b.objects_mask.size() == size_t(B * K) &&
+                    b.objects.size() == size_t(B * K * 3),
+                "batch of {}: objects has {} values and objects_mask {} (want B × K × 3 and B × K)",
+                B, b.objects.size(), b.objects_mask.size());
+    t.objects = model::TensorFromBuffer(b.objects, {B, K, 3}).to(device);
+    t.objects_mask = model::TensorFromBuffer(b.objects_mask, {B, K}).to(device);
+  }
   return t;
 }
 
@@ -101,6 +110,16 @@ torch::Tensor GoalLoss(const torch::Tensor& pred, const torch::Tensor& goal,
               model::Shape(pred), model::Shape(goal), model::Shape(goal_mask));
   torch::Tensor err = (pred - 10.0 * goal).abs().sum(-1) * goal_mask;  // decimetres
   return err.sum() / (goal_mask.sum().clamp_min(1) * 3.0);
+}
+
+torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects,
+                         const torch::Tensor& mask) {
+  MUVLA_CHECK(pred.dim() == 3 && pred.size(2) == 3 && objects.sizes() == pred.sizes() &&
+                  mask.dim() == 2 && mask.size(0) == pred.size(0) && mask.size(1) == pred.size(1),
+              "ObjectLoss: pred and objects must be (B, K, 3) and mask (B, K), got {}, {}, {}",
+              model::Shape(pred), model::Shape(objects), model::Shape(mask));
+  torch::Tensor err = (pred - 10.0 * objects).abs().sum(-1) * mask;  // decimetres
+  return err.sum() / (mask.sum().clamp_min(1) * 3.0);
 }
 
 RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
@@ -121,6 +140,15 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
     torch::Tensor g = GoalLoss(out.goal, batch.goal, batch.goal_mask);
     s.loss = s.loss + batch.goal_loss_weight * g;
     s.goal_loss = g.detach();
+  }
+  if (batch.object_loss_weight > 0) {
+    MUVLA_CHECK(out.objects.defined(), "train.object_loss_weight > 0 needs model.object_slots > 0");
+    MUVLA_CHECK(batch.objects.defined() && batch.objects.size(1) == out.objects.size(1),
+                "train.object_loss_weight > 0: the batch carries {} object slots, the model {}",
+                batch.objects.defined() ? batch.objects.size(1) : 0, out.objects.size(1));
+    torch::Tensor o = ObjectLoss(out.objects, batch.objects, batch.objects_mask);
+    s.loss = s.loss + batch.object_loss_weight * o;
+    s.object_loss = o.detach();
   }
   s.actions = out.actions;
   memory = rule.Next(out.memory, s.memory_in);
@@ -144,8 +172,9 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     model::LoadOptions lo;
     lo.allow_missing_lora = model_config_.lora_rank > 0;
     lo.fresh_if_mismatched = {"memory_init"};  // a base with another memory count (m = 0)
-    for (const auto& p : model_->named_parameters())  // a base without the auxiliary goal head
-      if (p.key().rfind("head_goal", 0) == 0) lo.fresh_if_mismatched.push_back(p.key());
+    for (const auto& p : model_->named_parameters())  // a base without the auxiliary heads
+      if (p.key().rfind("head_goal", 0) == 0 || p.key().rfind("head_obj", 0) == 0)
+        lo.fresh_if_mismatched.push_back(p.key());
     const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
     LOG_INF("initialised weights from {}", dir);
     for (const std::string& f : fresh) LOG_INF("  kept at its fresh initialisation: {}", f);
@@ -180,6 +209,17 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   lo.first_frame = model_config_.first_frame;
   lo.onset_weight = config_.onset_weight;
   lo.goal_until_onset = config_.goal_steps == "until_onset";
+  if (config_.object_loss_weight > 0) {
+    MUVLA_CHECK(model_config_.object_slots > 0,
+                "train.object_loss_weight = {} needs model.object_slots > 0",
+                config_.object_loss_weight);
+    bool any = false;
+    for (const data::Episode& ep : pool_->episodes()) any = any || ep.info.count("object0_x") > 0;
+    MUVLA_CHECK(any, "train.object_loss_weight = {}: no episode in train.data records object "
+                "places (info.object0_x); recollect with a task that does (docs/TASKS.md)",
+                config_.object_loss_weight);
+    lo.object_slots = model_config_.object_slots;
+  }
   if (config_.goal_loss_weight > 0) {
     MUVLA_CHECK(model_config_.goal_head,
                 "train.goal_loss_weight = {} needs model.goal_head = true", config_.goal_loss_weight);
@@ -204,7 +244,7 @@ StepMetrics Trainer::TrainStep() {
   for (auto& group : optimizer_->param_groups())
     static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
 
-  double loss_sum = 0, step0_sum = 0, goal_sum = 0;
+  double loss_sum = 0, step0_sum = 0, goal_sum = 0, object_sum = 0;
   std::map<std::string, std::pair<double, int>> by_phase;
   int batches = 0;
   optimizer_->zero_grad();
@@ -215,10 +255,12 @@ StepMetrics Trainer::TrainStep() {
       batch.action_dims = loss_dims_;
       batch.squared_loss = config_.loss == "mse";
       batch.goal_loss_weight = config_.goal_loss_weight;
+      batch.object_loss_weight = config_.object_loss_weight;
       RecurrentStep r = ForwardStep(*model_, *rule_, batch, memory_);
       acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
       loss_sum += r.loss.item<double>();
       if (r.goal_loss.defined()) goal_sum += r.goal_loss.item<double>();
+      if (r.object_loss.defined()) object_sum += r.object_loss.item<double>();
       step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
                             batch.mask.slice(1, 0, 1), nullptr, batch.action_dims)
                        .item<double>();
@@ -255,6 +297,7 @@ StepMetrics Trainer::TrainStep() {
   m.loss = loss_sum / batches;
   m.loss_step0 = step0_sum / batches;
   m.loss_goal = goal_sum / batches;
+  m.loss_objects = object_sum / batches;
   for (const auto& [phase, e] : by_phase) m.loss_by_phase[phase] = e.first / e.second;
   m.lr = lr;
   m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -279,6 +322,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
     j["loss"] = m.loss;
     j["loss_step0"] = m.loss_step0;
     if (config_.goal_loss_weight > 0) j["loss_goal"] = m.loss_goal;
+    if (config_.object_loss_weight > 0) j["loss_objects"] = m.loss_objects;
     j["loss_by_phase"] = m.loss_by_phase;
     j["grad_norm"] = m.grad_norm;
     j["lr"] = m.lr;
@@ -289,6 +333,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
       std::string phases;
       for (const auto& [p, v] : m.loss_by_phase) phases += fmt::format(" {} {:.4f}", p, v);
       if (config_.goal_loss_weight > 0) phases += fmt::format(" goal {:.3f}", m.loss_goal);
+      if (config_.object_loss_weight > 0) phases += fmt::format(" obj {:.3f}", m.loss_objects);
       progress.Update(m.step, fmt::format("loss {:.4f} (avg {:.4f}) step0 {:.4f}{} gnorm {:.3f} lr {:.2e}",
                                           m.loss, loss_window / n_window, m.loss_step0, phases,
                                           m.grad_norm, m.lr));

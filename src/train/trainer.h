@@ -31,6 +31,7 @@ struct StepMetrics {
   double loss = 0;           // mean masked L1 over the step's batches
   double loss_step0 = 0;     // L1 of chunk step 0 only (the executed action)
   double loss_goal = 0;      // mean goal-head L1 (dm) over the visible-goal samples (0 if off)
+  double loss_objects = 0;   // mean object-head L1 (dm) over the visible objects (0 if off)
   std::map<std::string, double> loss_by_phase;  // mean per-sample L1 by observation phase
   double grad_norm = 0;
   double lr = 0;
@@ -69,6 +70,9 @@ struct TrainBatch {
   torch::Tensor goal_mask;    // (B) 1 where the goal is known and visible
   torch::Tensor weight;       // (B) per-sample action-loss weight (LoaderOptions::onset_weight)
   float goal_loss_weight = 0;  // TrainConfig::goal_loss_weight (needs model.goal_head)
+  torch::Tensor objects;       // (B, K, 3) every object's place, m (K = LoaderOptions::object_slots)
+  torch::Tensor objects_mask;  // (B, K) 1 where object k exists and is visible
+  float object_loss_weight = 0;  // TrainConfig::object_loss_weight (needs model.object_slots)
 };
 TrainBatch MakeTrainBatch(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
                           const model::ModelConfig& config, torch::Device device);
@@ -79,14 +83,19 @@ torch::Tensor LossActionDims(const data::NormStats& stats, torch::Device device)
 // privileged goal, over the samples with goal_mask 1 (0 when there are none).
 torch::Tensor GoalLoss(const torch::Tensor& pred, const torch::Tensor& goal,
                        const torch::Tensor& goal_mask);
+// The auxiliary object loss: the same for the object head, pred and objects (B, K, 3), mask (B, K).
+torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects,
+                         const torch::Tensor& mask);
 
 // One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
 // memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
-// loss = MaskedActionLoss (each sample's mask × its weight) + goal_loss_weight · GoalLoss.
+// loss = MaskedActionLoss (each sample's mask × its weight) + goal_loss_weight · GoalLoss
+//        + object_loss_weight · ObjectLoss.
 struct RecurrentStep {
   torch::Tensor memory_in;   // (B, m, D) what the model read
-  torch::Tensor loss;        // scalar: weighted masked L1 (+ the weighted goal loss)
+  torch::Tensor loss;        // scalar: weighted masked L1 (+ the weighted auxiliary losses)
   torch::Tensor goal_loss;   // scalar, detached; undefined when goal_loss_weight = 0
+  torch::Tensor object_loss;  // scalar, detached; undefined when object_loss_weight = 0
   torch::Tensor per_sample;  // (B) detached
   torch::Tensor actions;     // (B, H, A)
 };

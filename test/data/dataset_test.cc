@@ -188,6 +188,48 @@ TEST(EpisodicStreamsTest, GoalMaskAndOnsetWeight) {
   EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
 }
 
+TEST(EpisodicStreamsTest, ObjectPlacesByIdentity) {
+  // episode 0 records objects 0 and 1 (visible from t = 2); episode 1 records none
+  std::vector<Episode> eps = {MakeEpisode(0, 7), MakeEpisode(1, 5)};
+  eps[0].info["goal_from"] = 2;
+  for (int k = 0; k < 2; ++k) {
+    const std::string p = "object" + std::to_string(k) + "_";
+    eps[0].info[p + "x"] = 0.1 * (k + 1);
+    eps[0].info[p + "y"] = -0.2 * (k + 1);
+    eps[0].info[p + "z"] = 0.02;
+  }
+  auto pool = EpisodePool::FromEpisodes(std::move(eps));
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options(2, 4);
+  StepBatch none = MakeEpisodicStreams(pool, stats, opt)->Next();
+  EXPECT_TRUE(none.objects.empty() && none.objects_mask.empty()) << "K = 0 fills no objects";
+  opt.object_slots = 3;  // one more slot than the episode has
+  auto loader = MakeEpisodicStreams(pool, stats, opt);
+  int visible = 0;
+  for (int n = 0; n < 40; ++n) {
+    StepBatch b = loader->Next();
+    ASSERT_EQ(b.objects.size(), 18u);
+    ASSERT_EQ(b.objects_mask.size(), 6u);
+    for (int s = 0; s < 2; ++s) {
+      const int t = b.step[s];
+      for (int k = 0; k < 3; ++k) {
+        const size_t i = size_t(s) * 3 + k;
+        const std::string where = "batch " + std::to_string(n) + " slot " + std::to_string(s) +
+                                  " episode " + std::to_string(b.episode[s]) + " t " +
+                                  std::to_string(t) + " object " + std::to_string(k);
+        const bool known = b.episode[s] == 0 && k < 2;
+        EXPECT_EQ(b.objects_mask[i], known && t >= 2 ? 1.0f : 0.0f) << where;
+        EXPECT_EQ(b.objects[i * 3 + 0], known ? float(0.1 * (k + 1)) : 0.0f) << where;
+        EXPECT_EQ(b.objects[i * 3 + 1], known ? float(-0.2 * (k + 1)) : 0.0f) << where;
+        visible += b.objects_mask[i] > 0;
+      }
+    }
+  }
+  EXPECT_GT(visible, 10);
+  opt.object_slots = -1;
+  EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
+}
+
 TEST(EpisodicStreamsTest, AugmentedFirstFrameIsFixedPerEpisode) {
   auto pool = MakePool();
   LoaderOptions opt = Options(2, 2);

@@ -285,6 +285,73 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
   EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
 }
 
+// The auxiliary object head: on, the actions and the memory are bit-identical; each slot is
+// the explicit attention pooling of the vision-token states plus the proprio state through the
+// MLP; perturbing the action placeholders leaves it bit-identical (it reads context rows only,
+// which the guard shields); its gradient reaches the vision stem but not the action head.
+TEST(Vla, ObjectHeadPoolsTheVisionTokensAndLeavesActionsAlone) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  torch::manual_seed(9);
+  Vla plain(c);
+  c.object_slots = 3;
+  torch::manual_seed(9);
+  Vla with_obj(c);
+  torch::manual_seed(10);
+  VlaInput in = RandomInput(plain, 2, {3, 5});
+  VlaOutput a = plain->forward(in);
+  VlaOutput b = with_obj->forward(in);
+  EXPECT_FALSE(a.objects.defined());
+  ASSERT_TRUE(b.objects.defined());
+  EXPECT_EQ(b.objects.sizes(), (std::vector<int64_t>{2, 3, 3}));
+  EXPECT_TRUE(torch::equal(a.actions, b.actions)) << "the object head changed the actions";
+  EXPECT_TRUE(torch::equal(a.memory, b.memory));
+  auto param = [&](const std::string& name) {
+    const torch::Tensor* t = with_obj->named_parameters().find(name);
+    EXPECT_NE(t, nullptr) << name;
+    return t ? t->detach() : torch::Tensor();
+  };
+  const int64_t P = c.prefix_tokens(), nv = P - 2;
+  double worst = 0;
+  for (int64_t s = 0; s < 2; ++s)
+    for (int64_t k = 0; k < 3; ++k) {
+      torch::Tensor q = param("head_obj_query")[k];
+      std::vector<double> score(static_cast<size_t>(nv));
+      double top = -1e30, total = 0;
+      for (int64_t v = 0; v < nv; ++v) {  // explicit loop over the vision tokens
+        torch::Tensor h = b.hidden[s][1 + v].detach();
+        score[size_t(v)] =
+            torch::dot(torch::matmul(param("head_obj_key.weight"), h), q).item<double>() /
+            std::sqrt(double(c.width));
+        top = std::max(top, score[size_t(v)]);
+      }
+      torch::Tensor pooled = torch::zeros({c.width});
+      for (int64_t v = 0; v < nv; ++v) total += std::exp(score[size_t(v)] - top);
+      for (int64_t v = 0; v < nv; ++v)
+        pooled += std::exp(score[size_t(v)] - top) / total *
+                  torch::layer_norm(b.hidden[s][1 + v].detach(), {c.width},
+                                    param("head_obj_norm.weight"), param("head_obj_norm.bias"));
+      torch::Tensor z = torch::cat({pooled, b.hidden[s][P - 1].detach()});
+      z = torch::gelu(torch::matmul(param("head_obj1.weight"), z) + param("head_obj1.bias"));
+      z = torch::matmul(param("head_obj2.weight"), z) + param("head_obj2.bias");
+      worst = std::max(worst, (z - b.objects[s][k].detach()).abs().max().item<double>());
+    }
+  EXPECT_LT(worst, 1e-5) << "object head against the explicit reference, worst error " << worst;
+
+  VlaInput poked = in;
+  poked.action_inputs = torch::randn({2, c.action_tokens(), c.width});
+  EXPECT_TRUE(torch::equal(with_obj->forward(poked).objects, b.objects))
+      << "the object head sees the action placeholders";
+
+  b.objects.sum().backward();
+  const torch::Tensor* stem = with_obj->named_parameters().find("vit_patch_embed.weight");
+  const torch::Tensor* head = with_obj->named_parameters().find("head_out.weight");
+  ASSERT_NE(stem, nullptr);
+  ASSERT_NE(head, nullptr);
+  ASSERT_TRUE(stem->grad().defined());
+  EXPECT_GT(stem->grad().abs().max().item<float>(), 0.0f);
+  EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
+}
+
 TEST(ApplyReset, InitReceivesGradientOnlyFromResetSlots) {
   torch::Tensor init = torch::randn({2, 4}).requires_grad_(true);
   torch::Tensor mem = torch::randn({3, 2, 4}).requires_grad_(true);

@@ -154,6 +154,21 @@ TEST_P(RememberPhases, GoalIsWhereTheExpertSucceeds) {
     const auto info = task->episode_info();
     ASSERT_TRUE(info.count("goal_x") && info.count("goal_y") && info.count("goal_z"));
     EXPECT_EQ(info.at("goal_from"), info.at("cue_steps") + info.at("empty_steps"));
+    // every candidate's place is recorded by identity; the target's is the goal
+    const int n = int(info.at("num_candidates")), target = int(info.at("target"));
+    EXPECT_EQ(info.count("object" + std::to_string(n) + "_x"), 0u);
+    for (int k = 0; k < n; ++k) {
+      const std::string p = "object" + std::to_string(k) + "_";
+      ASSERT_TRUE(info.count(p + "x") && info.count(p + "y") && info.count(p + "z")) << p;
+      for (int j = 0; j < k; ++j) {
+        const std::string q = "object" + std::to_string(j) + "_";
+        EXPECT_GT(std::hypot(info.at(p + "x") - info.at(q + "x"), info.at(p + "y") - info.at(q + "y")),
+                  0.03) << "objects " << j << " and " << k << " share a place, seed " << seed;
+      }
+    }
+    const std::string tp = "object" + std::to_string(target) + "_";
+    EXPECT_EQ(info.at(tp + "x"), info.at("goal_x"));
+    EXPECT_EQ(info.at(tp + "y"), info.at("goal_y"));
     bool success = false;
     while (!task->done() && !success) {
       const StepResult r = task->Step(task->ExpertAction());

@@ -203,6 +203,88 @@ TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
   EXPECT_THROW(tc.Validate(), core::Error);
 }
 
+// ObjectLoss against an explicit loop over (sample, object) pairs with mask 1.
+TEST(ObjectLoss, MatchesExplicitLoop) {
+  torch::manual_seed(5);
+  torch::Tensor pred = torch::randn({3, 2, 3}) * 3, objects = torch::randn({3, 2, 3}) * 0.3;
+  torch::Tensor mask = torch::tensor({1.f, 0.f, 1.f, 1.f, 0.f, 1.f}).view({3, 2});
+  double sum = 0;
+  int visible = 0;
+  for (int64_t b = 0; b < 3; ++b)
+    for (int64_t k = 0; k < 2; ++k) {
+      if (mask[b][k].item<float>() == 0) continue;
+      ++visible;
+      for (int64_t d = 0; d < 3; ++d)
+        sum += std::fabs(pred[b][k][d].item<double>() - 10 * objects[b][k][d].item<double>());
+    }
+  EXPECT_NEAR(ObjectLoss(pred, objects, mask).item<double>(), sum / (3 * visible), 1e-5);
+  EXPECT_EQ(ObjectLoss(pred, objects, torch::zeros({3, 2})).item<double>(), 0.0);
+  EXPECT_THROW(ObjectLoss(pred, objects.slice(1, 0, 1), mask), core::Error);
+}
+
+// The object loss in the step (loss = action loss + λ·ObjectLoss), in the Trainer's metrics, and
+// refused without the head or without recorded object places.
+TEST(Trainer, ObjectLossInTheStep) {
+  std::vector<data::Episode> eps = DelayedCueEpisodes(6, 100);
+  for (size_t i = 0; i < eps.size(); ++i) {
+    eps[i].info["goal_from"] = 1;
+    for (int k = 0; k < 2; ++k) {
+      const std::string p = "object" + std::to_string(k) + "_";
+      eps[i].info[p + "x"] = 0.1 * double(i) + k;
+      eps[i].info[p + "y"] = -0.2;
+      eps[i].info[p + "z"] = 0.02;
+    }
+  }
+  auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  std::vector<std::string> texts;
+  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
+  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  model::ModelConfig mc = TinyModel();
+  mc.object_slots = 2;
+  torch::manual_seed(1);
+  model::Vla vla(mc);
+  data::LoaderOptions lo;
+  lo.batch = 4;
+  lo.chunk = mc.chunk;
+  lo.image.out_size = mc.image_size;
+  lo.augment = false;
+  lo.object_slots = 2;
+  auto loader = data::MakeEpisodicStreams(pool, stats, lo);
+  loader->Next();  // step 1 of every stream: the objects are visible
+  TrainBatch batch = MakeTrainBatch(loader->Next(), tok, mc, torch::kCPU);
+  ASSERT_EQ(batch.objects_mask.sum().item<float>(), 8.0f);
+  TbpttRule rule(2);
+  auto step = [&](float weight) {
+    TrainBatch b = batch;
+    b.object_loss_weight = weight;
+    torch::Tensor memory = vla->InitialMemory(4).detach();
+    return ForwardStep(*vla, rule, b, memory);
+  };
+  RecurrentStep plain = step(0), with_obj = step(0.5f);
+  EXPECT_FALSE(plain.object_loss.defined());
+  ASSERT_TRUE(with_obj.object_loss.defined());
+  EXPECT_GT(with_obj.object_loss.item<double>(), 0.0);
+  EXPECT_NEAR(with_obj.loss.item<double>() - plain.loss.item<double>(),
+              0.5 * with_obj.object_loss.item<double>(), 1e-5);
+
+  const std::string out = TempDir("objects");
+  TrainConfig tc = TinyTrain(out);
+  tc.steps = 2;
+  tc.object_loss_weight = 1;
+  std::vector<double> losses;
+  Trainer t(mc, tc, pool, stats, tok);
+  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_objects); });
+  ASSERT_EQ(losses.size(), 2u);
+  EXPECT_GT(losses[0], 0.0);
+  fs::remove_all(out);
+  EXPECT_THROW(Trainer(TinyModel(), tc, pool, stats, tok), core::Error);  // no object head
+  auto none = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(2, 100));
+  EXPECT_THROW(Trainer(mc, tc, none, stats, tok), core::Error);  // no object places recorded
+  tc.object_loss_weight = -1;
+  EXPECT_THROW(tc.Validate(), core::Error);
+}
+
 TEST(Trainer, ResumeContinuesExactly) {
   Fixture f = MakeFixture();
   const std::string a = TempDir("resume_a"), b = TempDir("resume_b");

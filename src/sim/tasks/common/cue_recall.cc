@@ -175,7 +175,7 @@ std::string CueRecallTask::phase() const {
 std::map<std::string, double> CueRecallTask::episode_info() const {
   const CueRecallObject& o = variant_.objects[target_];
   const std::array<double, 3>& goal = candidates_[target_];
-  return {{"cue_steps", cue_steps_},
+  std::map<std::string, double> info = {{"cue_steps", cue_steps_},
           {"empty_steps", empty_steps_},
           {"target", target_},
           {"target_shape", int(o.shape)},
@@ -185,6 +185,15 @@ std::map<std::string, double> CueRecallTask::episode_info() const {
           {"goal_y", goal[1]},
           {"goal_z", goal[2]},
           {"goal_from", cue_steps_ + empty_steps_}};
+  // every candidate's place by identity (object k is always the same shape and colour), for the
+  // object head (model.object_slots); visible from goal_from as well
+  for (size_t k = 0; k < candidates_.size(); ++k) {
+    const std::string p = "object" + std::to_string(k) + "_";
+    info[p + "x"] = candidates_[k][0];
+    info[p + "y"] = candidates_[k][1];
+    info[p + "z"] = candidates_[k][2];
+  }
+  return info;
 }
 
 int CueRecallTask::mujoco_warnings() const {
