@@ -1,6 +1,7 @@
 // Eval layer: reference policies, the batched rollout loop, the benchmark protocol (seeds,
 // success_once, incremental + resumable results JSON), demonstration collection (filter, cut,
 // min length, resume) and contact sheets.
+#include <map>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -8,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "../common/temp_dir.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "data/episode.h"
@@ -23,12 +25,8 @@ namespace {
 
 const char* kTask = "RememberColor3-VLA-v0";
 
-std::string TempDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/muvla_eval_test_" + name;
-  std::filesystem::remove_all(dir);
-  core::MakeDirs(dir);
-  return dir;
-}
+// A fresh directory, removed when the test binary exits.
+std::string TempDir(const std::string& name) { return muvla::testing::ScratchDir("eval_test_" + name); }
 
 TEST(BenchmarkTest, SeedsFollowTheProtocol) {
   const auto seeds = BenchmarkSeeds(100);
@@ -241,12 +239,13 @@ TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
   EXPECT_EQ(rolled, by_hand) << "the rollout did not use the episode's noise stream";
 
   // the collector: deterministic per seed, the rollout leaves the expert's path, labels in range
-  auto collect = [](const std::string& name, double sigma) {
+  std::map<std::string, std::string> dirs;
+  auto collect = [&dirs](const std::string& name, double sigma) {
     CollectConfig config;
     config.task = kTask;
     config.episodes = 1;
     config.seed = 100;
-    config.out_dir = TempDir(name);
+    config.out_dir = dirs[name] = TempDir(name);
     config.progress = false;
     config.noise = sigma;
     CollectDemonstrations(config);
@@ -266,7 +265,7 @@ TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
   CollectConfig mixed;
   mixed.task = kTask;
   mixed.episodes = 2;
-  mixed.out_dir = ::testing::TempDir() + "/muvla_eval_test_clean";
+  mixed.out_dir = dirs.at("clean");
   mixed.progress = false;
   mixed.noise = 0.3;
   try {

@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include "../common/temp_dir.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "data/dataset.h"
@@ -177,8 +178,7 @@ std::shared_ptr<train::LoadedCheckpoint> TinyCheckpoint(const std::string& out) 
 
 TEST(ParallelRolloutTest, TinyVlaMatchesSequential) {
   torch::manual_seed(0);
-  const std::string out = ::testing::TempDir() + "/muvla_parallel_vla_" + std::to_string(getpid());
-  std::filesystem::remove_all(out);
+  const std::string out = muvla::testing::ScratchDir("parallel_vla");
   auto ck = TinyCheckpoint(out);
   const auto seeds = Seeds(8);
   const sim::TaskParams params = {{"image_size", 16}};

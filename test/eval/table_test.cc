@@ -10,18 +10,15 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "../common/temp_dir.h"
 #include "core/error.h"
 #include "core/files.h"
 
 namespace muvla::eval {
 namespace {
 
-std::string TempDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/muvla_table_test_" + name;
-  std::filesystem::remove_all(dir);
-  core::MakeDirs(dir);
-  return dir;
-}
+// A fresh directory, removed when the test binary exits.
+std::string TempDir(const std::string& name) { return muvla::testing::ScratchDir("table_test_" + name); }
 
 // A results file with the given success rates (episodes_done = 10 each) and training cost.
 std::string WriteResults(const std::string& path, const std::string& condition,
