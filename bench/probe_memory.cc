@@ -185,10 +185,16 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       const torch::Tensor p = torch::stack(obj_pred[size_t(r)]), t = torch::stack(obj_true[size_t(r)]);
       const torch::Tensor m = torch::stack(obj_mask[size_t(r)]).unsqueeze(-1);
       const double count = m.sum().item<double>() * 3;
-      std::printf("r = %+d  %.3f / %.3f  (%lld samples)\n", r,
+      // spread of the predictions across samples against that of the places: a head whose
+      // output ignores the image has spread 0
+      std::printf("r = %+d  %.3f / %.3f  (%lld samples; across-sample std of x, y: predicted "
+                  "%.3f %.3f, true %.3f %.3f dm)\n", r,
                   ((p - t).abs() * m).sum().item<double>() / std::max(count, 1.0),
                   ((t - mean).abs() * m).sum().item<double>() / std::max(count, 1.0),
-                  (long long)p.size(0));
+                  (long long)p.size(0), p.select(2, 0).std(0).mean().item<double>(),
+                  p.select(2, 1).std(0).mean().item<double>(),
+                  t.select(2, 0).std(0).mean().item<double>(),
+                  t.select(2, 1).std(0).mean().item<double>());
     }
   }
   return 0;

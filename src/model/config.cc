@@ -12,7 +12,7 @@ namespace muvla::model {
 // One table of fields, used by JSON and TOML readers and the writer, so they cannot drift.
 #define MUVLA_MODEL_FIELDS(X)                                                               \
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
-  X(vit_heads) X(vit_mlp) X(vit_stem) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
+  X(vit_heads) X(vit_mlp) X(vit_stem) X(vision_norm) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
   X(action_queries) X(goal_head) X(object_slots)                                                       \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
@@ -186,9 +186,9 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   // head: per chunk step A·D -> D, blocks D -> D, D -> A
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
   if (c.goal_head) flops += D * D + 3 * D;
-  if (c.object_slots > 0) {  // keys, scores and pooling over the vision tokens, then the MLP
-    const double nv = c.num_images() * np, K = c.object_slots;
-    flops += nv * D * D + 2 * K * nv * D + K * (2 * D * D + 3 * D);
+  if (c.object_slots > 0) {  // token scores, expected coordinates, then the MLP per object
+    const double nv = c.num_images() * np, K = c.object_slots, N = c.num_images();
+    flops += nv * D * K + 2 * nv * K + K * ((2 * N + D) * D + 3 * D);
   }
   return 2.0 * flops;
 }

@@ -28,6 +28,13 @@ struct ModelConfig {
   // convolutions help transformers see better"): filters shared across positions, so an object
   // of a few pixels is detected wherever it falls in a patch (patch_size a power of 2).
   std::string vit_stem = "patch";
+  // RMSNorm (learned gain, initially 1) on the projected vision tokens before the backbone.
+  // From scratch, the projector's output is ~0.07 RMS while every backbone block adds ~0.3 of
+  // nearly token-independent attention output, so after two layers the vision tokens no longer
+  // say which patch holds what; at unit scale they do (docs/RESULTS.md, session 7; test
+  // Trainer.ObjectHeadLearnsWhereASquareIs). A pretrained projector (OFT) is matched to its
+  // LLM's embeddings instead.
+  bool vision_norm = false;
   // backbone (Llama-style: RMSNorm, RoPE, SwiGLU, bidirectional multi-head attention)
   int width = 128;              // D
   int layers = 4;
@@ -51,12 +58,15 @@ struct ModelConfig {
   // Linear(D, 3) on the mean of the action-placeholder hidden states, predicting the episode's
   // privileged goal position (TrainConfig::goal_loss_weight). The action head never reads it.
   bool goal_head = false;
-  // Auxiliary object head (training aid, not in the paper): K = object_slots learned queries,
-  // one per object identity (object k of a task, e.g. its k-th colour), each attends over the
-  // final-norm hidden states of the vision tokens (softmax(q_k · W_key h / sqrt D) · LN(h)); the
-  // pooled vector and the proprio token's state go through Linear(2D, D) → GELU → Linear(D, 3)
-  // to object k's world position (TrainConfig::object_loss_weight). It needs no memory: it
-  // teaches the context to say where each object is. Nothing else reads it. 0 = off.
+  // Auxiliary object head (training aid, not in the paper): a spatial soft-argmax keypoint head
+  // for K = object_slots object identities (object k of a task, e.g. its k-th colour). Each
+  // vision token's final-norm state scores every object (LayerNorm → Linear(D, K)); a softmax
+  // over each image's tokens gives object k's expected patch-grid coordinates (u, v) ∈ [-1, 1]²
+  // in that image; the coordinates of all images and the proprio token's state go through
+  // Linear(2·N_img + D, D) → GELU → Linear(D, 3) to object k's world position
+  // (TrainConfig::object_loss_weight). The grid position is given, so the tokens only have to
+  // learn "object k is here": a local signal (docs/RESULTS.md, session 7: attention pooling of
+  // the token states learned nothing). It needs no memory. Nothing else reads it. 0 = off.
   int object_slots = 0;
   // memory
   int memory_tokens = 8;        // m; 0 = memoryless baseline through the same code

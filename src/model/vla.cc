@@ -75,6 +75,7 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     block_list_.push_back(b);
   }
   final_norm_ = register_module("final_norm", RmsNorm(D, c.norm_eps));
+  if (c.vision_norm) vision_norm_ = register_module("vision_norm", RmsNorm(D, c.norm_eps));
   // L1 head: MLPResNet (trained fully)
   const int64_t in = int64_t(c.action_dim) * D;
   head_in_norm_ = register_module("head_in_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({in})));
@@ -94,12 +95,15 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
   }
   if (c.object_slots > 0) {
-    head_obj_query_ = register_parameter("head_obj_query", torch::randn({c.object_slots, D}) * 0.02);
     head_obj_norm_ =
         register_module("head_obj_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
-    head_obj_key_ = register_module("head_obj_key", LoraLinear(Lin(D, D, 0, a, /*bias=*/false)));
-    head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * D, D, 0, a)));
+    head_obj_score_ = register_module("head_obj_score", LoraLinear(Lin(D, c.object_slots, 0, a)));
+    head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
     head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
+    const int64_t g = c.image_size / c.patch_size;  // patches are row-major: index = row·g + col
+    torch::Tensor centre = (torch::arange(g, torch::kFloat32) + 0.5) / double(g) * 2.0 - 1.0;
+    torch::Tensor u = centre.view({1, g}).expand({g, g}), v = centre.view({g, 1}).expand({g, g});
+    grid_uv_ = torch::stack({u.reshape({-1}), v.reshape({-1})}, 1);  // a constant, not state
   }
   ConfigureTrainable();
 }
@@ -190,6 +194,7 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   // prefix: BOS | vision | proprio
   torch::Tensor bos = embed_->weight[Tokenizer::kBos].view({1, 1, D}).expand({B, 1, D});
   torch::Tensor vision = EncodeImages(in.images.to(fopts));
+  if (vision_norm_) vision = vision_norm_(vision);
   torch::Tensor proprio = proprio2_(torch::gelu(proprio1_(in.proprio.to(fopts)))).unsqueeze(1);
 
   // suffix (length T + H·A + 1): text at [0, n_i), action zeros at [n_i, n_i + HA), STOP at
@@ -235,16 +240,16 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     out.goal = head_goal2_(torch::gelu(head_goal1_(head_goal_norm_(pooled)))).to(torch::kFloat32);
   }
   if (head_obj1_) {
-    // vision tokens sit at [1, prefix − 1), the proprio token at prefix − 1
-    const int64_t K = c.object_slots, P = c.prefix_tokens();
-    torch::Tensor vis = hidden.slice(1, 1, P - 1);                              // (B, nv, D)
-    torch::Tensor scores = torch::matmul(head_obj_key_(vis), head_obj_query_.t())  // (B, nv, K)
-                           / std::sqrt(double(D));
-    torch::Tensor pooled = torch::matmul(torch::softmax(scores, 1).transpose(1, 2),
-                                         head_obj_norm_(vis));                 // (B, K, D)
+    // vision tokens sit at [1, prefix − 1) image after image, the proprio token at prefix − 1
+    const int64_t K = c.object_slots, P = c.prefix_tokens(), N = c.num_images(),
+                  np = c.patches_per_image();
+    torch::Tensor vis = hidden.slice(1, 1, P - 1).reshape({B, N, np, D});
+    torch::Tensor weights = torch::softmax(head_obj_score_(head_obj_norm_(vis)), 2);  // (B,N,np,K)
+    torch::Tensor uv = torch::matmul(weights.transpose(2, 3), grid_uv_.to(weights.options()));
+    out.object_keypoints = uv.permute({0, 2, 1, 3}).to(torch::kFloat32);  // (B, K, N, 2)
     torch::Tensor self = hidden.select(1, P - 1).unsqueeze(1).expand({B, K, D});
-    out.objects = head_obj2_(torch::gelu(head_obj1_(torch::cat({pooled, self}, -1))))
-                      .to(torch::kFloat32);
+    torch::Tensor feats = torch::cat({uv.permute({0, 2, 1, 3}).reshape({B, K, 2 * N}), self}, -1);
+    out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
   out.hidden = hidden;
   out.inputs = inputs;

@@ -39,6 +39,7 @@ struct VlaOutput {
   torch::Tensor context_length;  // (B) int64 num_context_i (BOS … TEXT)
   torch::Tensor goal;     // (B, 3) the goal head's prediction (config.goal_head), else undefined
   torch::Tensor objects;  // (B, K, 3) the object head's positions (config.object_slots = K > 0)
+  torch::Tensor object_keypoints;  // (B, K, N_img, 2) its expected grid (u, v) per image
 };
 
 class VlaImpl : public torch::nn::Module {
@@ -84,6 +85,7 @@ class VlaImpl : public torch::nn::Module {
   torch::nn::ModuleList blocks_;
   std::vector<Block> block_list_;
   RmsNorm final_norm_{nullptr};
+  RmsNorm vision_norm_{nullptr};  // config.vision_norm: on the projected vision tokens
   // head
   torch::nn::LayerNorm head_in_norm_{nullptr};
   LoraLinear head_in_{nullptr};
@@ -94,9 +96,9 @@ class VlaImpl : public torch::nn::Module {
   torch::nn::LayerNorm head_goal_norm_{nullptr};
   LoraLinear head_goal1_{nullptr}, head_goal2_{nullptr};
   // object head (config.object_slots)
-  torch::Tensor head_obj_query_;  // (K, D)
   torch::nn::LayerNorm head_obj_norm_{nullptr};
-  LoraLinear head_obj_key_{nullptr}, head_obj1_{nullptr}, head_obj2_{nullptr};
+  LoraLinear head_obj_score_{nullptr}, head_obj1_{nullptr}, head_obj2_{nullptr};
+  torch::Tensor grid_uv_;  // (np, 2) each patch's (u, v) centre in [-1, 1] (not saved)
 };
 TORCH_MODULE(Vla);
 

@@ -38,6 +38,9 @@ struct TrainConfig {
   // object_loss_weight · ObjectLoss: the object head (model.object_slots) predicts every
   // object's place (info.object<k>_*) from the vision tokens at the steps where it is visible.
   float object_loss_weight = 0.0f;
+  // Weight of the action loss itself: 0 trains only the auxiliary heads (a perception stage
+  // whose checkpoint a policy run then starts from with --init).
+  float action_loss_weight = 1.0f;
   // write rule
   std::string write_rule = "tbptt";  // tbptt | ema
   int tbptt_k = 2;                   // K

@@ -134,6 +134,7 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
   if (batch.weight.defined()) mask = mask * batch.weight.view({-1, 1});
   s.loss = MaskedActionLoss(out.actions, batch.target, mask, batch.squared_loss, &s.per_sample,
                             batch.action_dims);
+  if (batch.action_loss_weight != 1) s.loss = batch.action_loss_weight * s.loss;
   if (batch.goal_loss_weight > 0) {
     MUVLA_CHECK(out.goal.defined(), "train.goal_loss_weight > 0 needs model.goal_head = true");
     MUVLA_CHECK(batch.goal.defined(), "train.goal_loss_weight > 0: the batch carries no goal");
@@ -172,8 +173,10 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     model::LoadOptions lo;
     lo.allow_missing_lora = model_config_.lora_rank > 0;
     lo.fresh_if_mismatched = {"memory_init"};  // a base with another memory count (m = 0)
-    for (const auto& p : model_->named_parameters())  // a base without the auxiliary heads
-      if (p.key().rfind("head_goal", 0) == 0 || p.key().rfind("head_obj", 0) == 0)
+    for (const auto& p : model_->named_parameters())  // a base without the auxiliary heads or
+                                                      // the vision norm
+      if (p.key().rfind("head_goal", 0) == 0 || p.key().rfind("head_obj", 0) == 0 ||
+          p.key().rfind("vision_norm", 0) == 0)
         lo.fresh_if_mismatched.push_back(p.key());
     const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
     LOG_INF("initialised weights from {}", dir);
@@ -256,6 +259,7 @@ StepMetrics Trainer::TrainStep() {
       batch.squared_loss = config_.loss == "mse";
       batch.goal_loss_weight = config_.goal_loss_weight;
       batch.object_loss_weight = config_.object_loss_weight;
+      batch.action_loss_weight = config_.action_loss_weight;
       RecurrentStep r = ForwardStep(*model_, *rule_, batch, memory_);
       acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
       loss_sum += r.loss.item<double>();

@@ -73,6 +73,7 @@ struct TrainBatch {
   torch::Tensor objects;       // (B, K, 3) every object's place, m (K = LoaderOptions::object_slots)
   torch::Tensor objects_mask;  // (B, K) 1 where object k exists and is visible
   float object_loss_weight = 0;  // TrainConfig::object_loss_weight (needs model.object_slots)
+  float action_loss_weight = 1;  // TrainConfig::action_loss_weight
 };
 TrainBatch MakeTrainBatch(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
                           const model::ModelConfig& config, torch::Device device);
@@ -89,8 +90,8 @@ torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects
 
 // One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
 // memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
-// loss = MaskedActionLoss (each sample's mask × its weight) + goal_loss_weight · GoalLoss
-//        + object_loss_weight · ObjectLoss.
+// loss = action_loss_weight · MaskedActionLoss (each sample's mask × its weight)
+//        + goal_loss_weight · GoalLoss + object_loss_weight · ObjectLoss.
 struct RecurrentStep {
   torch::Tensor memory_in;   // (B, m, D) what the model read
   torch::Tensor loss;        // scalar: weighted masked L1 (+ the weighted auxiliary losses)

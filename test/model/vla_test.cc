@@ -285,11 +285,12 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
   EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
 }
 
-// The auxiliary object head: on, the actions and the memory are bit-identical; each slot is
-// the explicit attention pooling of the vision-token states plus the proprio state through the
-// MLP; perturbing the action placeholders leaves it bit-identical (it reads context rows only,
-// which the guard shields); its gradient reaches the vision stem but not the action head.
-TEST(Vla, ObjectHeadPoolsTheVisionTokensAndLeavesActionsAlone) {
+// The auxiliary object head: on, the actions and the memory are bit-identical; each object's
+// keypoint in each image is the explicit softmax-weighted mean of the patch centres, and its
+// place the MLP of the keypoints and the proprio state; perturbing the action placeholders
+// leaves it bit-identical (it reads context rows only, which the guard shields); its gradient
+// reaches the vision stem but not the action head.
+TEST(Vla, ObjectHeadIsASoftArgmaxOverEachImageAndLeavesActionsAlone) {
   ModelConfig c = Tiny(MaskMode::kCustom);
   torch::manual_seed(9);
   Vla plain(c);
@@ -303,6 +304,7 @@ TEST(Vla, ObjectHeadPoolsTheVisionTokensAndLeavesActionsAlone) {
   EXPECT_FALSE(a.objects.defined());
   ASSERT_TRUE(b.objects.defined());
   EXPECT_EQ(b.objects.sizes(), (std::vector<int64_t>{2, 3, 3}));
+  EXPECT_EQ(b.object_keypoints.sizes(), (std::vector<int64_t>{2, 3, c.num_images(), 2}));
   EXPECT_TRUE(torch::equal(a.actions, b.actions)) << "the object head changed the actions";
   EXPECT_TRUE(torch::equal(a.memory, b.memory));
   auto param = [&](const std::string& name) {
@@ -310,27 +312,34 @@ TEST(Vla, ObjectHeadPoolsTheVisionTokensAndLeavesActionsAlone) {
     EXPECT_NE(t, nullptr) << name;
     return t ? t->detach() : torch::Tensor();
   };
-  const int64_t P = c.prefix_tokens(), nv = P - 2;
+  const int64_t g = c.image_size / c.patch_size, np = g * g, P = c.prefix_tokens();
   double worst = 0;
   for (int64_t s = 0; s < 2; ++s)
     for (int64_t k = 0; k < 3; ++k) {
-      torch::Tensor q = param("head_obj_query")[k];
-      std::vector<double> score(static_cast<size_t>(nv));
-      double top = -1e30, total = 0;
-      for (int64_t v = 0; v < nv; ++v) {  // explicit loop over the vision tokens
-        torch::Tensor h = b.hidden[s][1 + v].detach();
-        score[size_t(v)] =
-            torch::dot(torch::matmul(param("head_obj_key.weight"), h), q).item<double>() /
-            std::sqrt(double(c.width));
-        top = std::max(top, score[size_t(v)]);
+      std::vector<double> coords;
+      for (int64_t img = 0; img < c.num_images(); ++img) {
+        std::vector<double> score(static_cast<size_t>(np));
+        double top = -1e30, total = 0, u = 0, v = 0;
+        for (int64_t j = 0; j < np; ++j) {  // explicit loop over this image's patches
+          torch::Tensor h = torch::layer_norm(b.hidden[s][1 + img * np + j].detach(), {c.width},
+                                              param("head_obj_norm.weight"),
+                                              param("head_obj_norm.bias"));
+          score[size_t(j)] = (torch::dot(param("head_obj_score.weight")[k], h) +
+                              param("head_obj_score.bias")[k]).item<double>();
+          top = std::max(top, score[size_t(j)]);
+        }
+        for (int64_t j = 0; j < np; ++j) total += std::exp(score[size_t(j)] - top);
+        for (int64_t j = 0; j < np; ++j) {
+          const double w = std::exp(score[size_t(j)] - top) / total;
+          u += w * ((double(j % g) + 0.5) / double(g) * 2 - 1);  // column
+          v += w * ((double(j / g) + 0.5) / double(g) * 2 - 1);  // row
+        }
+        worst = std::max(worst, std::abs(u - b.object_keypoints[s][k][img][0].item<double>()));
+        worst = std::max(worst, std::abs(v - b.object_keypoints[s][k][img][1].item<double>()));
+        coords.push_back(u);
+        coords.push_back(v);
       }
-      torch::Tensor pooled = torch::zeros({c.width});
-      for (int64_t v = 0; v < nv; ++v) total += std::exp(score[size_t(v)] - top);
-      for (int64_t v = 0; v < nv; ++v)
-        pooled += std::exp(score[size_t(v)] - top) / total *
-                  torch::layer_norm(b.hidden[s][1 + v].detach(), {c.width},
-                                    param("head_obj_norm.weight"), param("head_obj_norm.bias"));
-      torch::Tensor z = torch::cat({pooled, b.hidden[s][P - 1].detach()});
+      torch::Tensor z = torch::cat({torch::tensor(coords, torch::kFloat32), b.hidden[s][P - 1].detach()});
       z = torch::gelu(torch::matmul(param("head_obj1.weight"), z) + param("head_obj1.bias"));
       z = torch::matmul(param("head_obj2.weight"), z) + param("head_obj2.bias");
       worst = std::max(worst, (z - b.objects[s][k].detach()).abs().max().item<double>());
@@ -350,6 +359,30 @@ TEST(Vla, ObjectHeadPoolsTheVisionTokensAndLeavesActionsAlone) {
   ASSERT_TRUE(stem->grad().defined());
   EXPECT_GT(stem->grad().abs().max().item<float>(), 0.0f);
   EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
+}
+
+// vision_norm: the backbone's input at the vision positions is the plain model's projected
+// tokens at unit RMS (gain 1 at initialisation), every other input position unchanged.
+TEST(Vla, VisionNormPutsTheVisionTokensAtUnitScale) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  torch::manual_seed(9);
+  Vla plain(c);
+  c.vision_norm = true;
+  torch::manual_seed(9);
+  Vla normed(c);
+  ASSERT_NE(normed->named_parameters().find("vision_norm.weight"), nullptr);
+  torch::manual_seed(10);
+  VlaInput in = RandomInput(plain, 2, {3, 5});
+  torch::Tensor a = plain->forward(in).inputs.detach(), b = normed->forward(in).inputs.detach();
+  const int64_t P = c.prefix_tokens();
+  torch::Tensor va = a.slice(1, 1, P - 1), vb = b.slice(1, 1, P - 1);
+  torch::Tensor ref = va / torch::sqrt(va.pow(2).mean(-1, true) + c.norm_eps);
+  const double worst = (vb - ref).abs().max().item<double>();
+  EXPECT_LT(worst, 1e-5) << "normed vision tokens against x / rms(x), worst error " << worst;
+  EXPECT_NEAR(vb.pow(2).mean(-1).mean().item<double>(), 1.0, 1e-3);
+  EXPECT_LT(va.pow(2).mean().sqrt().item<double>(), 0.5) << "the plain projector is small";
+  EXPECT_TRUE(torch::equal(a.slice(1, P - 1), b.slice(1, P - 1))) << "other positions changed";
+  EXPECT_TRUE(torch::equal(a.slice(1, 0, 1), b.slice(1, 0, 1)));
 }
 
 TEST(ApplyReset, InitReceivesGradientOnlyFromResetSlots) {

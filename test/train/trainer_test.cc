@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/rng.h"
 #include "model/weights.h"
 #include "synthetic_episodes.h"
 #include "train/checkpoint.h"
@@ -267,6 +268,14 @@ TEST(Trainer, ObjectLossInTheStep) {
   EXPECT_GT(with_obj.object_loss.item<double>(), 0.0);
   EXPECT_NEAR(with_obj.loss.item<double>() - plain.loss.item<double>(),
               0.5 * with_obj.object_loss.item<double>(), 1e-5);
+  {  // action_loss_weight 0: only the object loss remains
+    TrainBatch b = batch;
+    b.object_loss_weight = 0.5f;
+    b.action_loss_weight = 0;
+    torch::Tensor memory = vla->InitialMemory(4).detach();
+    RecurrentStep only = ForwardStep(*vla, rule, b, memory);
+    EXPECT_NEAR(only.loss.item<double>(), 0.5 * only.object_loss.item<double>(), 1e-6);
+  }
 
   const std::string out = TempDir("objects");
   TrainConfig tc = TinyTrain(out);
@@ -283,6 +292,82 @@ TEST(Trainer, ObjectLossInTheStep) {
   EXPECT_THROW(Trainer(mc, tc, none, stats, tok), core::Error);  // no object places recorded
   tc.object_loss_weight = -1;
   EXPECT_THROW(tc.Validate(), core::Error);
+  tc.object_loss_weight = 0;
+  tc.action_loss_weight = 0;  // nothing left to train
+  EXPECT_THROW(tc.Validate(), core::Error);
+}
+
+// The object head learns where a visible object is: 32 px frames of a tan table with one
+// 4 × 4 px red square at a random place per episode, its place in info.object0_*; trained on the
+// object loss alone, the head must fall far below predicting the mean place. Needs
+// model.vision_norm: without it the loss stays at 0.48 of the mean's 0.51 (session 7).
+TEST(Trainer, ObjectHeadLearnsWhereASquareIs) {
+  constexpr int kSize = 32, kSquare = 4;
+  core::Rng rng(3);
+  std::vector<data::Episode> eps;
+  for (int i = 0; i < 32; ++i) {
+    data::Episode ep;
+    ep.task = "square";
+    ep.seed = uint64_t(i);
+    const int row = int(rng.UniformInt(0, kSize - kSquare)), col = int(rng.UniformInt(0, kSize - kSquare));
+    for (int t = 0; t < 4; ++t) {
+      core::Observation obs;
+      for (const char* cam : {"base", "wrist"}) {
+        core::Image img(kSize, kSize, 3);
+        for (int y = 0; y < kSize; ++y)
+          for (int x = 0; x < kSize; ++x) {
+            const bool in = y >= row && y < row + kSquare && x >= col && x < col + kSquare;
+            img.at(y, x)[0] = in ? 255 : 200;
+            img.at(y, x)[1] = in ? 0 : 150;
+            img.at(y, x)[2] = in ? 0 : 100;
+          }
+        obs.cameras.emplace_back(cam, img);
+      }
+      obs.instruction = "find the square";
+      obs.phase = "act";
+      ep.Append(obs, core::Action{}, 0.0f);
+    }
+    ep.info["goal_from"] = 0;
+    ep.info["object0_x"] = 0.01 * (row + kSquare / 2.0);  // 1 px = 1 cm = 0.1 dm
+    ep.info["object0_y"] = 0.01 * (col + kSquare / 2.0);
+    ep.info["object0_z"] = 0.02;
+    eps.push_back(std::move(ep));
+  }
+  double baseline = 0;  // L1 (dm, mean over x, y, z) of predicting the mean place
+  {
+    double mx = 0, my = 0;
+    for (const auto& e : eps) mx += e.info.at("object0_x") / 32, my += e.info.at("object0_y") / 32;
+    for (const auto& e : eps)
+      baseline += 10 * (std::fabs(e.info.at("object0_x") - mx) + std::fabs(e.info.at("object0_y") - my)) / (3 * 32);
+  }
+  auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  const model::Tokenizer tok = model::Tokenizer::Build({"find the square"}, 64);
+  model::ModelConfig mc = TinyModel();
+  mc.image_size = kSize;
+  mc.object_slots = 1;
+  mc.vision_norm = true;
+  const std::string out = TempDir("square");
+  TrainConfig tc = TinyTrain(out);
+  tc.steps = 300;
+  tc.tbptt_k = 1;
+  tc.lr = 1e-3f;
+  tc.warmup_steps = 10;
+  tc.augment = false;
+  tc.batch = 8;
+  tc.action_loss_weight = 0;
+  tc.object_loss_weight = 1;
+  std::vector<double> losses;
+  torch::manual_seed(2);
+  Trainer t(mc, tc, pool, stats, tok);
+  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_objects); });
+  fs::remove_all(out);
+  double last = 0;
+  for (size_t i = losses.size() - 30; i < losses.size(); ++i) last += losses[i] / 30;
+  std::printf("object loss of the last 30 steps %.3f dm, predicting the mean place %.3f dm\n", last,
+              baseline);
+  EXPECT_LT(last, 0.5 * baseline) << "object loss of the last 30 steps " << last
+                                  << " dm against predicting the mean place " << baseline;
 }
 
 TEST(Trainer, ResumeContinuesExactly) {
