@@ -82,19 +82,12 @@ class SlotFiller {
         const core::Action& a = ep.actions[size_t(t)];
         if (std::abs(a[0]) > 1e-6f || std::abs(a[1]) > 1e-6f || std::abs(a[2]) > 1e-6f) g.onset = t;
       }
-      const auto gx = ep.info.find("goal_x"), gy = ep.info.find("goal_y"),
-                 gz = ep.info.find("goal_z"), from = ep.info.find("goal_from");
-      g.has_goal = gx != ep.info.end() && gy != ep.info.end() && gz != ep.info.end();
-      if (g.has_goal) g.goal = {float(gx->second), float(gy->second), float(gz->second)};
+      g.has_goal = InfoPoint(ep.info, "goal_", &g.goal);
+      const auto from = ep.info.find("goal_from");
       if (from != ep.info.end()) g.from = from->second;
       for (int k = 0; k < options_.object_slots; ++k) {
-        const std::string p = "object" + std::to_string(k) + "_";
-        const auto x = ep.info.find(p + "x"), y = ep.info.find(p + "y"), z = ep.info.find(p + "z");
-        const bool known = x != ep.info.end() && y != ep.info.end() && z != ep.info.end();
-        g.objects.push_back(known ? std::array<float, 3>{float(x->second), float(y->second),
-                                                         float(z->second)}
-                                  : std::array<float, 3>{});
-        g.object_known.push_back(known);
+        g.objects.emplace_back();
+        g.object_known.push_back(InfoPoint(ep.info, "object" + std::to_string(k) + "_", &g.objects.back()));
       }
       goals_.push_back(g);
     }
@@ -192,6 +185,16 @@ class SlotFiller {
   NormStats stats_;
   LoaderOptions options_;
   int num_cameras_ = 0;
+  // info.<prefix>x/y/z into *out (zeros unless all three are recorded); true when they are.
+  static bool InfoPoint(const std::map<std::string, double>& info, const std::string& prefix,
+                        std::array<float, 3>* out) {
+    const auto x = info.find(prefix + "x"), y = info.find(prefix + "y"), z = info.find(prefix + "z");
+    const bool known = x != info.end() && y != info.end() && z != info.end();
+    *out = known ? std::array<float, 3>{float(x->second), float(y->second), float(z->second)}
+                 : std::array<float, 3>{};
+    return known;
+  }
+
   // Per episode, derived once: the onset (first step whose action translates, or -1), the
   // privileged goal of info.goal_* (zeros without one; visible from info.goal_from, else t = 0)
   // and the object places of info.object<k>_* (visible from the same step).

@@ -1,5 +1,6 @@
 #include "train/trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -102,14 +103,22 @@ TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& toke
   return t;
 }
 
+namespace {
+// Mean L1 in decimetres over the masked points: pred and place (…, 3) in dm and m, mask (…).
+torch::Tensor MaskedPointL1(const torch::Tensor& pred, const torch::Tensor& place,
+                            const torch::Tensor& mask) {
+  torch::Tensor err = (pred - 10.0 * place).abs().sum(-1) * mask;
+  return err.sum() / (mask.sum().clamp_min(1) * 3.0);
+}
+}  // namespace
+
 torch::Tensor GoalLoss(const torch::Tensor& pred, const torch::Tensor& goal,
                        const torch::Tensor& goal_mask) {
   MUVLA_CHECK(pred.dim() == 2 && pred.size(1) == 3 && goal.sizes() == pred.sizes() &&
                   goal_mask.dim() == 1 && goal_mask.size(0) == pred.size(0),
               "GoalLoss: pred and goal must be (B, 3) and goal_mask (B), got {}, {}, {}",
               model::Shape(pred), model::Shape(goal), model::Shape(goal_mask));
-  torch::Tensor err = (pred - 10.0 * goal).abs().sum(-1) * goal_mask;  // decimetres
-  return err.sum() / (goal_mask.sum().clamp_min(1) * 3.0);
+  return MaskedPointL1(pred, goal, goal_mask);
 }
 
 torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects,
@@ -118,8 +127,7 @@ torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects
                   mask.dim() == 2 && mask.size(0) == pred.size(0) && mask.size(1) == pred.size(1),
               "ObjectLoss: pred and objects must be (B, K, 3) and mask (B, K), got {}, {}, {}",
               model::Shape(pred), model::Shape(objects), model::Shape(mask));
-  torch::Tensor err = (pred - 10.0 * objects).abs().sum(-1) * mask;  // decimetres
-  return err.sum() / (mask.sum().clamp_min(1) * 3.0);
+  return MaskedPointL1(pred, objects, mask);
 }
 
 RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
@@ -212,13 +220,15 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   lo.first_frame = model_config_.first_frame;
   lo.onset_weight = config_.onset_weight;
   lo.goal_until_onset = config_.goal_steps == "until_onset";
+  auto records = [&](const char* key) {  // some episode of train.data has info.<key>
+    return std::any_of(pool_->episodes().begin(), pool_->episodes().end(),
+                       [&](const data::Episode& ep) { return ep.info.count(key) > 0; });
+  };
   if (config_.object_loss_weight > 0) {
     MUVLA_CHECK(model_config_.object_slots > 0,
                 "train.object_loss_weight = {} needs model.object_slots > 0",
                 config_.object_loss_weight);
-    bool any = false;
-    for (const data::Episode& ep : pool_->episodes()) any = any || ep.info.count("object0_x") > 0;
-    MUVLA_CHECK(any, "train.object_loss_weight = {}: no episode in train.data records object "
+    MUVLA_CHECK(records("object0_x"), "train.object_loss_weight = {}: no episode in train.data records object "
                 "places (info.object0_x); recollect with a task that does (docs/TASKS.md)",
                 config_.object_loss_weight);
     lo.object_slots = model_config_.object_slots;
@@ -226,9 +236,7 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   if (config_.goal_loss_weight > 0) {
     MUVLA_CHECK(model_config_.goal_head,
                 "train.goal_loss_weight = {} needs model.goal_head = true", config_.goal_loss_weight);
-    bool any = false;
-    for (const data::Episode& ep : pool_->episodes()) any = any || ep.info.count("goal_x") > 0;
-    MUVLA_CHECK(any, "train.goal_loss_weight = {}: no episode in train.data records a goal "
+    MUVLA_CHECK(records("goal_x"), "train.goal_loss_weight = {}: no episode in train.data records a goal "
                 "(info.goal_x); recollect with a task that does (docs/TASKS.md)",
                 config_.goal_loss_weight);
   }
