@@ -17,3 +17,9 @@ add_executable(memory_toy memory_toy.cc)
 target_link_libraries(memory_toy PRIVATE muvla_cli muvla::core muvla::model muvla::train
                       muvla_warnings ${CMAKE_DL_LIBS})
 target_compile_definitions(memory_toy PRIVATE MUVLA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Locating one small square through the real Vla's object head (docs/RESULTS.md, session 8).
+add_executable(square_toy square_toy.cc)
+target_link_libraries(square_toy PRIVATE muvla_cli muvla::core muvla::model muvla::train
+                      muvla_warnings ${CMAKE_DL_LIBS})
+target_compile_definitions(square_toy PRIVATE MUVLA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

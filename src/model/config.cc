@@ -12,9 +12,10 @@ namespace muvla::model {
 // One table of fields, used by JSON and TOML readers and the writer, so they cannot drift.
 #define MUVLA_MODEL_FIELDS(X)                                                               \
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
-  X(vit_heads) X(vit_mlp) X(vit_stem) X(vision_norm) X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps) \
+  X(vit_heads) X(vit_mlp) X(vit_stem) X(vision_norm) X(keypoints) X(keypoint_channels)        \
+  X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
-  X(action_queries) X(goal_head) X(object_slots)                                                       \
+  X(action_queries) X(goal_head) X(object_slots)                                             \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -54,9 +55,12 @@ void ModelConfig::Validate() const {
   MUVLA_CHECK(vit_width % vit_heads == 0,
               "model config: vit_width {} is not divisible by vit_heads {}", vit_width, vit_heads);
   MUVLA_CHECK(vit_layers >= 0 && head_blocks >= 0 && memory_tokens >= 0 && lora_rank >= 0 &&
-                  object_slots >= 0,
-              "model config: vit_layers, head_blocks, memory_tokens, lora_rank and object_slots "
-              "must be >= 0");
+                  object_slots >= 0 && keypoints >= 0,
+              "model config: vit_layers, head_blocks, memory_tokens, lora_rank, object_slots and "
+              "keypoints must be >= 0");
+  MUVLA_CHECK(keypoints == 0 || (keypoint_channels > 0 && image_size % 2 == 0),
+              "model config: keypoints need keypoint_channels > 0 (got {}) and an even image_size "
+              "(got {})", keypoint_channels, image_size);
   MUVLA_CHECK(vit_stem == "patch" || vit_stem == "conv",
               "model config: vit_stem must be patch or conv, got '{}'", vit_stem);
   MUVLA_CHECK(vit_stem != "conv" || (patch_size >= 2 && (patch_size & (patch_size - 1)) == 0),
@@ -178,15 +182,22 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   }
   vit += c.vit_layers * (np * (4 * W * W + 2 * W * c.vit_mlp) + 2 * np * np * W);
   vit += np * (W * 4 * W + 4 * W * D + D * D);
+  if (c.keypoints > 0) {  // conv net at half resolution, then the token MLP per keypoint
+    const double side = c.image_size / 2.0, ch = c.keypoint_channels;
+    vit += side * side * (3 * ch * 25 + ch * ch * 9 + ch * c.keypoints * 9);
+    vit += c.keypoints * (2 * D + D * D);
+  }
   double flops = c.num_images() * vit;
   flops += c.proprio_dim * D + D * D;  // proprio projector
-  const double L = 1 + c.num_images() * np + 1 + c.memory_tokens + text_tokens +
+  const double L = c.prefix_tokens() + c.memory_tokens + text_tokens +
                    c.action_tokens() + 1;
   flops += c.layers * (L * (4 * D * D + 3 * D * c.mlp_hidden) + 2 * L * L * D);
   // head: per chunk step A·D -> D, blocks D -> D, D -> A
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
   if (c.goal_head) flops += D * D + 3 * D;
-  if (c.object_slots > 0) {  // token scores, expected coordinates, then the MLP per object
+  if (c.object_slots > 0 && c.keypoints > 0) {  // one MLP over all keypoints
+    flops += (2.0 * c.keypoint_tokens() + D) * D + D * 3 * c.object_slots;
+  } else if (c.object_slots > 0) {  // token scores, expected coordinates, then the MLP per object
     const double nv = c.num_images() * np, K = c.object_slots, N = c.num_images();
     flops += nv * D * K + 2 * nv * K + K * ((2 * N + D) * D + 3 * D);
   }

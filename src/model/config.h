@@ -35,6 +35,17 @@ struct ModelConfig {
   // Trainer.ObjectHeadLearnsWhereASquareIs). A pretrained projector (OFT) is matched to its
   // LLM's embeddings instead.
   bool vision_norm = false;
+  // Keypoint tokens (not in the paper; the from-scratch remedy of Levine et al. 2016, "End-to-End
+  // Training of Deep Visuomotor Policies"): per image, a small convolutional net (5×5 stride 2,
+  // 3×3, 3×3; ReLU; keypoint_channels wide, shared by every image) maps the frame to C =
+  // keypoints feature maps at half resolution; a spatial softmax per map gives its expected
+  // image coordinates (x, y) ∈ [-1, 1]², and each becomes one token, Linear(2, D) → GELU →
+  // Linear(D, D) plus a learned identity embedding per (image, map), RMS-normalised, placed after
+  // the vision tokens. This ViT at our scale does not learn where a small object is, while these
+  // keypoints learn it in ~100 steps (docs/RESULTS.md, session 8, `square_toy`). With
+  // object_slots > 0 the object head reads these keypoints. 0 = off.
+  int keypoints = 0;
+  int keypoint_channels = 32;
   // backbone (Llama-style: RMSNorm, RoPE, SwiGLU, bidirectional multi-head attention)
   int width = 128;              // D
   int layers = 4;
@@ -84,8 +95,9 @@ struct ModelConfig {
   std::vector<int> conv_stem_channels() const;
   int patches_per_image() const { return (image_size / patch_size) * (image_size / patch_size); }
   int num_images() const { return num_cameras + (first_frame ? 1 : 0); }
-  // BOS + vision + proprio: the fixed prefix before memory
-  int prefix_tokens() const { return 1 + num_images() * patches_per_image() + 1; }
+  int keypoint_tokens() const { return num_images() * keypoints; }
+  // BOS + vision + keypoints + proprio: the fixed prefix before memory
+  int prefix_tokens() const { return 1 + num_images() * patches_per_image() + keypoint_tokens() + 1; }
   int action_tokens() const { return chunk * action_dim; }
 
   void Validate() const;                 // throws core::Error naming the field

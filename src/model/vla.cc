@@ -56,6 +56,16 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   proj1_ = register_module("proj1", LoraLinear(Lin(W, 4 * W, r, a)));
   proj2_ = register_module("proj2", LoraLinear(Lin(4 * W, D, r, a)));
   proj3_ = register_module("proj3", LoraLinear(Lin(D, D, r, a)));
+  if (c.keypoints > 0) {  // conv net (trained fully, no adapter), then the token MLP
+    const int64_t ch = c.keypoint_channels;
+    kp_conv1_ = register_module("kp_conv1", torch::nn::Conv2d(torch::nn::Conv2dOptions(3, ch, 5).stride(2).padding(2)));
+    kp_conv2_ = register_module("kp_conv2", torch::nn::Conv2d(torch::nn::Conv2dOptions(ch, ch, 3).padding(1)));
+    kp_conv3_ = register_module("kp_conv3", torch::nn::Conv2d(torch::nn::Conv2dOptions(ch, c.keypoints, 3).padding(1)));
+    kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(2, D, 0, a)));
+    kp_tok2_ = register_module("kp_tok2", LoraLinear(Lin(D, D, 0, a)));
+    kp_id_ = register_parameter("kp_id", torch::randn({c.keypoint_tokens(), D}) * 0.02);
+    kp_norm_ = register_module("kp_norm", RmsNorm(D, c.norm_eps));
+  }
   // proprio projector: P -> D -> D (trained fully, no adapter)
   proprio1_ = register_module("proprio1", LoraLinear(Lin(c.proprio_dim, D, 0, a)));
   proprio2_ = register_module("proprio2", LoraLinear(Lin(D, D, 0, a)));
@@ -95,11 +105,16 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
   }
   if (c.object_slots > 0) {
-    head_obj_norm_ =
-        register_module("head_obj_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
-    head_obj_score_ = register_module("head_obj_score", LoraLinear(Lin(D, c.object_slots, 0, a)));
-    head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
-    head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
+    if (c.keypoints > 0) {  // one MLP from all keypoints and the proprio state to every place
+      head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.keypoint_tokens() + D, D, 0, a)));
+      head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3 * c.object_slots, 0, a)));
+    } else {
+      head_obj_norm_ =
+          register_module("head_obj_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+      head_obj_score_ = register_module("head_obj_score", LoraLinear(Lin(D, c.object_slots, 0, a)));
+      head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
+      head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
+    }
     const int64_t g = c.image_size / c.patch_size;  // patches are row-major: index = row·g + col
     torch::Tensor centre = (torch::arange(g, torch::kFloat32) + 0.5) / double(g) * 2.0 - 1.0;
     torch::Tensor u = centre.view({1, g}).expand({g, g}), v = centre.view({g, 1}).expand({g, g});
@@ -138,6 +153,19 @@ torch::Tensor VlaImpl::EncodeImages(const torch::Tensor& images) {
   x = vit_norm_(x);
   x = proj3_(torch::gelu(proj2_(torch::gelu(proj1_(x)))));
   return x.reshape({B, N * g * g, config_.width});
+}
+
+torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
+  const int64_t B = images.size(0), N = images.size(1), S = config_.image_size, C = config_.keypoints;
+  torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
+  x = kp_conv3_(torch::relu(kp_conv2_(torch::relu(kp_conv1_(x)))));  // (B·N, C, S/2, S/2)
+  const int64_t h = x.size(2), w = x.size(3);
+  torch::Tensor p = torch::softmax(x.flatten(2), 2).view({B * N, C, h, w});
+  auto centres = [&](int64_t n) {  // pixel centres in [-1, 1]
+    return (torch::arange(n, p.options()) + 0.5) / double(n) * 2.0 - 1.0;
+  };
+  torch::Tensor kx = (p.sum(2) * centres(w)).sum(-1), ky = (p.sum(3) * centres(h)).sum(-1);
+  return torch::stack({kx, ky}, -1).view({B, N, C, 2});
 }
 
 torch::Tensor VlaImpl::Head(const torch::Tensor& x) {
@@ -196,6 +224,13 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   torch::Tensor vision = EncodeImages(in.images.to(fopts));
   if (vision_norm_) vision = vision_norm_(vision);
   torch::Tensor proprio = proprio2_(torch::gelu(proprio1_(in.proprio.to(fopts)))).unsqueeze(1);
+  torch::Tensor keypoints, kp_tokens;  // (B, N, C, 2), (B, N·C, D)
+  if (kp_conv1_) {
+    keypoints = Keypoints(in.images.to(fopts));
+    kp_tokens = kp_tok2_(torch::gelu(kp_tok1_(keypoints))).reshape({B, c.keypoint_tokens(), D});
+    kp_tokens = kp_norm_(kp_tokens + kp_id_);
+    vision = torch::cat({vision, kp_tokens}, 1);
+  }
 
   // suffix (length T + H·A + 1): text at [0, n_i), action zeros at [n_i, n_i + HA), STOP at
   // n_i + HA, padding after
@@ -239,11 +274,15 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
     out.goal = head_goal2_(torch::gelu(head_goal1_(head_goal_norm_(pooled)))).to(torch::kFloat32);
   }
-  if (head_obj1_) {
-    // vision tokens sit at [1, prefix − 1) image after image, the proprio token at prefix − 1
+  if (head_obj1_ && keypoints.defined()) {
+    const int64_t P = c.prefix_tokens();
+    torch::Tensor feats = torch::cat({keypoints.reshape({B, -1}), hidden.select(1, P - 1)}, -1);
+    out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).view({B, c.object_slots, 3}).to(torch::kFloat32);
+  } else if (head_obj1_) {
+    // vision tokens sit at [1, 1 + N·np) image after image, the proprio token at prefix − 1
     const int64_t K = c.object_slots, P = c.prefix_tokens(), N = c.num_images(),
                   np = c.patches_per_image();
-    torch::Tensor vis = hidden.slice(1, 1, P - 1).reshape({B, N, np, D});
+    torch::Tensor vis = hidden.slice(1, 1, 1 + N * np).reshape({B, N, np, D});
     torch::Tensor weights = torch::softmax(head_obj_score_(head_obj_norm_(vis)), 2);  // (B,N,np,K)
     torch::Tensor uv = torch::matmul(weights.transpose(2, 3), grid_uv_.to(weights.options()));
     out.object_keypoints = uv.permute({0, 2, 1, 3}).to(torch::kFloat32);  // (B, K, N, 2)
@@ -251,6 +290,7 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     torch::Tensor feats = torch::cat({uv.permute({0, 2, 1, 3}).reshape({B, K, 2 * N}), self}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
+  if (keypoints.defined()) out.keypoints = keypoints.to(torch::kFloat32);
   out.hidden = hidden;
   out.inputs = inputs;
   out.context_length = n.view({B}) + before_text;
@@ -266,6 +306,7 @@ void VlaImpl::ConfigureTrainable() {
     const std::string& name = item.key();
     const bool adapter = name.find("lora_") != std::string::npos;
     const bool full = name.rfind("head_", 0) == 0 || name.rfind("proprio", 0) == 0 ||
+                      name.rfind("kp_", 0) == 0 ||
                       name == "memory_init" || name == "action_query";
     item.value().set_requires_grad(adapter || full);
   }

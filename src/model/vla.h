@@ -1,7 +1,8 @@
 // Vla: the OpenVLA-OFT-style policy with μVLA memory tokens (vla-model.md §2, §4, §10).
 //
 // Per-step sequence (per sample i, n_i = its number of prompt tokens):
-//   BOS | vision: N_img × (S/p)² patch tokens | PROPRIO | MEM × m | TEXT × n_i |
+//   BOS | vision: N_img × (S/p)² patch tokens | N_img × C keypoint tokens (config.keypoints) |
+//   PROPRIO | MEM × m | TEXT × n_i |
 //   ACTION × H·A (zero vectors, or learned queries) | STOP | pad ...
 // positions 0..L−1 (RoPE). Attention mask (MaskMode::kCustom, the memory-action guard): every
 // context row (BOS … TEXT) is blocked from the ACTION and STOP columns; ACTION/STOP rows see
@@ -40,6 +41,7 @@ struct VlaOutput {
   torch::Tensor goal;     // (B, 3) the goal head's prediction (config.goal_head), else undefined
   torch::Tensor objects;  // (B, K, 3) the object head's positions (config.object_slots = K > 0)
   torch::Tensor object_keypoints;  // (B, K, N_img, 2) its expected grid (u, v) per image
+  torch::Tensor keypoints;  // (B, N_img, C, 2) the keypoint encoder's (x, y) (config.keypoints)
 };
 
 class VlaImpl : public torch::nn::Module {
@@ -55,8 +57,8 @@ class VlaImpl : public torch::nn::Module {
   int64_t sequence_length(int64_t text_tokens) const;
   int64_t memory_offset() const { return config_.prefix_tokens(); }
 
-  // LoRA: with lora_rank > 0 only adapters, the action head, the proprio projector and M_init
-  // train; everything else is frozen. MergeLora folds every adapter into its base weight.
+  // LoRA: with lora_rank > 0 only adapters, the heads, the proprio projector, the keypoint
+  // encoder and M_init train; everything else is frozen. MergeLora folds every adapter into its base weight.
   void ConfigureTrainable();
   void MergeLora();
   void KeepAttention(bool keep);
@@ -67,6 +69,8 @@ class VlaImpl : public torch::nn::Module {
  private:
   torch::Tensor EncodeImages(const torch::Tensor& images);  // (B, N, 3, S, S) -> (B, N·np, D)
   torch::Tensor Head(const torch::Tensor& x);                // (B, H, A·D) -> (B, H, A)
+  // (B, N, 3, S, S) -> keypoints (B, N, C, 2) in [-1, 1]² (x right, y down)
+  torch::Tensor Keypoints(const torch::Tensor& images);
 
   ModelConfig config_;
   // vision
@@ -76,6 +80,11 @@ class VlaImpl : public torch::nn::Module {
   torch::nn::ModuleList vit_blocks_;
   torch::nn::LayerNorm vit_norm_{nullptr};
   LoraLinear proj1_{nullptr}, proj2_{nullptr}, proj3_{nullptr};
+  // keypoint tokens (config.keypoints > 0)
+  torch::nn::Conv2d kp_conv1_{nullptr}, kp_conv2_{nullptr}, kp_conv3_{nullptr};
+  LoraLinear kp_tok1_{nullptr}, kp_tok2_{nullptr};
+  torch::Tensor kp_id_;  // (N·C, D)
+  RmsNorm kp_norm_{nullptr};
   // proprio, text, memory
   LoraLinear proprio1_{nullptr}, proprio2_{nullptr};
   torch::nn::Embedding embed_{nullptr};

@@ -181,10 +181,10 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     model::LoadOptions lo;
     lo.allow_missing_lora = model_config_.lora_rank > 0;
     lo.fresh_if_mismatched = {"memory_init"};  // a base with another memory count (m = 0)
-    for (const auto& p : model_->named_parameters())  // a base without the auxiliary heads or
-                                                      // the vision norm
+    for (const auto& p : model_->named_parameters())  // a base without the auxiliary heads,
+                                                      // the vision norm or the keypoints
       if (p.key().rfind("head_goal", 0) == 0 || p.key().rfind("head_obj", 0) == 0 ||
-          p.key().rfind("vision_norm", 0) == 0)
+          p.key().rfind("vision_norm", 0) == 0 || p.key().rfind("kp_", 0) == 0)
         lo.fresh_if_mismatched.push_back(p.key());
     const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
     LOG_INF("initialised weights from {}", dir);

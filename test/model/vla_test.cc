@@ -361,6 +361,93 @@ TEST(Vla, ObjectHeadIsASoftArgmaxOverEachImageAndLeavesActionsAlone) {
   EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
 }
 
+// Keypoint tokens: each keypoint is the spatial soft-argmax of its conv map (an explicit loop
+// over the pixels), each token is RMSNorm(MLP(x, y) + identity) at its place after the vision
+// tokens, the object head then reads the keypoints, and none of it sees the action
+// placeholders. Under LoRA the keypoint encoder trains fully.
+TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.keypoints = 3;
+  c.keypoint_channels = 4;
+  c.object_slots = 2;
+  torch::manual_seed(12);
+  Vla vla(c);
+  torch::manual_seed(13);
+  VlaInput in = RandomInput(vla, 2, {3, 5});
+  VlaOutput out = vla->forward(in);
+  const int64_t N = c.num_images(), C = c.keypoints, np = c.patches_per_image(), D = c.width;
+  ASSERT_TRUE(out.keypoints.defined());
+  EXPECT_EQ(out.keypoints.sizes(), (std::vector<int64_t>{2, N, C, 2}));
+  EXPECT_EQ(c.prefix_tokens(), 1 + N * np + N * C + 1);
+  EXPECT_EQ(out.hidden.size(1), vla->sequence_length(5));
+  auto param = [&](const std::string& name) {
+    const torch::Tensor* t = vla->named_parameters().find(name);
+    EXPECT_NE(t, nullptr) << name;
+    return t ? t->detach() : torch::Tensor();
+  };
+  auto conv = [&](const torch::Tensor& x, const std::string& name, int64_t stride, int64_t pad) {
+    return torch::conv2d(x, param(name + ".weight"), param(name + ".bias"), stride, pad);
+  };
+  double worst = 0;
+  for (int64_t s = 0; s < 2; ++s)
+    for (int64_t img = 0; img < N; ++img) {
+      torch::Tensor x = (in.images[s][img].unsqueeze(0) - 0.5) / 0.5;
+      x = conv(torch::relu(conv(torch::relu(conv(x, "kp_conv1", 2, 2)), "kp_conv2", 1, 1)),
+               "kp_conv3", 1, 1)[0];
+      const int64_t h = x.size(1), w = x.size(2);
+      ASSERT_EQ(h, c.image_size / 2);
+      for (int64_t k = 0; k < C; ++k) {
+        double top = -1e30, total = 0, kx = 0, ky = 0;
+        for (int64_t i = 0; i < h; ++i)
+          for (int64_t j = 0; j < w; ++j) top = std::max(top, x[k][i][j].item<double>());
+        for (int64_t i = 0; i < h; ++i)
+          for (int64_t j = 0; j < w; ++j) {
+            const double e = std::exp(x[k][i][j].item<double>() - top);
+            total += e;
+            kx += e * ((double(j) + 0.5) / double(w) * 2 - 1);
+            ky += e * ((double(i) + 0.5) / double(h) * 2 - 1);
+          }
+        worst = std::max(worst, std::abs(kx / total - out.keypoints[s][img][k][0].item<double>()));
+        worst = std::max(worst, std::abs(ky / total - out.keypoints[s][img][k][1].item<double>()));
+        // its token, at 1 + N·np + img·C + k in the backbone's input
+        torch::Tensor t = torch::matmul(param("kp_tok1.weight"), out.keypoints[s][img][k].detach()) +
+                          param("kp_tok1.bias");
+        t = torch::matmul(param("kp_tok2.weight"), torch::gelu(t)) + param("kp_tok2.bias");
+        t = t + param("kp_id")[img * C + k];
+        t = t / torch::sqrt(t.pow(2).mean() + c.norm_eps) * param("kp_norm.weight");
+        worst = std::max(worst, (t - out.inputs[s][1 + N * np + img * C + k].detach()).abs().max().item<double>());
+      }
+    }
+  for (int64_t s = 0; s < 2; ++s) {  // the object head: one MLP over all keypoints + proprio
+    torch::Tensor z = torch::cat({out.keypoints[s].reshape({-1}).detach(),
+                                  out.hidden[s][c.prefix_tokens() - 1].detach()});
+    z = torch::gelu(torch::matmul(param("head_obj1.weight"), z) + param("head_obj1.bias"));
+    z = torch::matmul(param("head_obj2.weight"), z) + param("head_obj2.bias");
+    worst = std::max(worst, (z.view({2, 3}) - out.objects[s].detach()).abs().max().item<double>());
+  }
+  EXPECT_LT(worst, 1e-5) << "keypoints, their tokens and the object head against the explicit "
+                            "reference, worst error " << worst;
+
+  VlaInput poked = in;
+  poked.action_inputs = torch::randn({2, c.action_tokens(), D});
+  VlaOutput p = vla->forward(poked);
+  EXPECT_TRUE(torch::equal(p.objects, out.objects)) << "the object head sees the placeholders";
+  EXPECT_TRUE(torch::equal(p.memory, out.memory)) << "the memory sees the placeholders";
+
+  out.keypoints.sum().backward();
+  const torch::Tensor* first = vla->named_parameters().find("kp_conv1.weight");
+  ASSERT_NE(first, nullptr);
+  ASSERT_TRUE(first->grad().defined());
+  EXPECT_GT(first->grad().abs().max().item<float>(), 0.0f);
+
+  c.lora_rank = 2;
+  Vla lora(c);
+  for (auto& q : lora->named_parameters())
+    if (q.key().rfind("kp_", 0) == 0) EXPECT_TRUE(q.value().requires_grad()) << q.key();
+  c.keypoints = -1;
+  EXPECT_THROW(c.Validate(), core::Error);
+}
+
 // vision_norm: the backbone's input at the vision positions is the plain model's projected
 // tokens at unit RMS (gain 1 at initialisation), every other input position unchanged.
 TEST(Vla, VisionNormPutsTheVisionTokensAtUnitScale) {

@@ -297,26 +297,24 @@ TEST(Trainer, ObjectLossInTheStep) {
   EXPECT_THROW(tc.Validate(), core::Error);
 }
 
-// The object head learns where a visible object is: 32 px frames of a tan table with one
-// 4 × 4 px red square at a random place per episode, its place in info.object0_*; trained on the
-// object loss alone, the head must fall far below predicting the mean place. Needs
-// model.vision_norm: without it the loss stays at 0.48 of the mean's 0.51 (session 7).
-TEST(Trainer, ObjectHeadLearnsWhereASquareIs) {
-  constexpr int kSize = 32, kSquare = 4;
+// Episodes of `size` px frames of a tan table with one `square` px red square at a random place
+// per episode (both cameras), its place in info.object0_* (the image spans ±1 dm in x and y),
+// visible from step 0. `baseline` gets the L1 (dm, mean over x, y, z) of predicting the mean place.
+std::vector<data::Episode> SquareEpisodes(int size, int square, int count, double* baseline) {
   core::Rng rng(3);
   std::vector<data::Episode> eps;
-  for (int i = 0; i < 32; ++i) {
+  for (int i = 0; i < count; ++i) {
     data::Episode ep;
     ep.task = "square";
     ep.seed = uint64_t(i);
-    const int row = int(rng.UniformInt(0, kSize - kSquare)), col = int(rng.UniformInt(0, kSize - kSquare));
+    const int row = int(rng.UniformInt(0, size - square)), col = int(rng.UniformInt(0, size - square));
     for (int t = 0; t < 4; ++t) {
       core::Observation obs;
       for (const char* cam : {"base", "wrist"}) {
-        core::Image img(kSize, kSize, 3);
-        for (int y = 0; y < kSize; ++y)
-          for (int x = 0; x < kSize; ++x) {
-            const bool in = y >= row && y < row + kSquare && x >= col && x < col + kSquare;
+        core::Image img(size, size, 3);
+        for (int y = 0; y < size; ++y)
+          for (int x = 0; x < size; ++x) {
+            const bool in = y >= row && y < row + square && x >= col && x < col + square;
             img.at(y, x)[0] = in ? 255 : 200;
             img.at(y, x)[1] = in ? 0 : 150;
             img.at(y, x)[2] = in ? 0 : 100;
@@ -328,30 +326,32 @@ TEST(Trainer, ObjectHeadLearnsWhereASquareIs) {
       ep.Append(obs, core::Action{}, 0.0f);
     }
     ep.info["goal_from"] = 0;
-    ep.info["object0_x"] = 0.01 * (row + kSquare / 2.0);  // 1 px = 1 cm = 0.1 dm
-    ep.info["object0_y"] = 0.01 * (col + kSquare / 2.0);
+    ep.info["object0_x"] = 0.1 * ((row + square / 2.0) / size * 2 - 1);
+    ep.info["object0_y"] = 0.1 * ((col + square / 2.0) / size * 2 - 1);
     ep.info["object0_z"] = 0.02;
     eps.push_back(std::move(ep));
   }
-  double baseline = 0;  // L1 (dm, mean over x, y, z) of predicting the mean place
-  {
-    double mx = 0, my = 0;
-    for (const auto& e : eps) mx += e.info.at("object0_x") / 32, my += e.info.at("object0_y") / 32;
-    for (const auto& e : eps)
-      baseline += 10 * (std::fabs(e.info.at("object0_x") - mx) + std::fabs(e.info.at("object0_y") - my)) / (3 * 32);
-  }
+  double mx = 0, my = 0, b = 0;
+  for (const auto& e : eps) mx += e.info.at("object0_x") / count, my += e.info.at("object0_y") / count;
+  for (const auto& e : eps)
+    b += 10 * (std::fabs(e.info.at("object0_x") - mx) + std::fabs(e.info.at("object0_y") - my)) / (3 * count);
+  *baseline = b;
+  return eps;
+}
+
+// Trains `mc` (object_slots = 1) on the object loss alone for `steps` and returns the mean
+// object L1 of the last 30 steps.
+double TrainObjectHead(model::ModelConfig mc, std::vector<data::Episode> eps, int steps, float lr,
+                       const std::string& name) {
   auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
   const data::NormStats stats = pool->ComputeStats(false, "test");
   const model::Tokenizer tok = model::Tokenizer::Build({"find the square"}, 64);
-  model::ModelConfig mc = TinyModel();
-  mc.image_size = kSize;
   mc.object_slots = 1;
-  mc.vision_norm = true;
-  const std::string out = TempDir("square");
+  const std::string out = TempDir(name);
   TrainConfig tc = TinyTrain(out);
-  tc.steps = 300;
+  tc.steps = steps;
   tc.tbptt_k = 1;
-  tc.lr = 1e-3f;
+  tc.lr = lr;
   tc.warmup_steps = 10;
   tc.augment = false;
   tc.batch = 8;
@@ -364,10 +364,39 @@ TEST(Trainer, ObjectHeadLearnsWhereASquareIs) {
   fs::remove_all(out);
   double last = 0;
   for (size_t i = losses.size() - 30; i < losses.size(); ++i) last += losses[i] / 30;
+  return last;
+}
+
+// The object head learns where a visible object is: 32 px frames, a 4 px square, 32 episodes;
+// trained on the object loss alone, the head must fall far below predicting the mean place.
+// Needs model.vision_norm: without it the loss stays at 0.48 of the mean's 0.51 (session 7).
+TEST(Trainer, ObjectHeadLearnsWhereASquareIs) {
+  double baseline = 0;
+  std::vector<data::Episode> eps = SquareEpisodes(32, 4, 32, &baseline);
+  model::ModelConfig mc = TinyModel();
+  mc.image_size = 32;
+  mc.vision_norm = true;
+  const double last = TrainObjectHead(mc, std::move(eps), 300, 1e-3f, "square");
   std::printf("object loss of the last 30 steps %.3f dm, predicting the mean place %.3f dm\n", last,
               baseline);
   EXPECT_LT(last, 0.5 * baseline) << "object loss of the last 30 steps " << last
                                   << " dm against predicting the mean place " << baseline;
+}
+
+// The keypoint tokens learn it where the token head cannot: 64 px frames with 8 px patches and
+// a 4 px square (the token head stays at the mean there, docs/RESULTS.md S9/S10), 64 episodes.
+TEST(Trainer, KeypointsLearnWhereASquareIs) {
+  double baseline = 0;
+  std::vector<data::Episode> eps = SquareEpisodes(64, 4, 64, &baseline);
+  model::ModelConfig mc = TinyModel();
+  mc.image_size = 64;
+  mc.keypoints = 4;
+  mc.keypoint_channels = 16;
+  const double last = TrainObjectHead(mc, std::move(eps), 200, 1e-3f, "keypoints");
+  std::printf("object loss of the last 30 steps %.3f dm, predicting the mean place %.3f dm\n", last,
+              baseline);
+  EXPECT_LT(last, 0.25 * baseline) << "object loss of the last 30 steps " << last
+                                   << " dm against predicting the mean place " << baseline;
 }
 
 TEST(Trainer, ResumeContinuesExactly) {

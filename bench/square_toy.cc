@@ -1,0 +1,139 @@
+// square_toy LR [ITERS=300] [KEY=VALUE ...]: can the vision encoder locate a small object at
+// all? The smallest localisation problem through the real Vla at the MIKASA preset's size
+// (configs/mikasa-base.toml's [model], overridden by KEY=VALUE, e.g. model.image_size=128
+// model.patch_size=16 model.vision_norm=true). Each iteration is a fresh batch of 16: both
+// cameras show one red SQUARE-px square (square=N, default image_size/16) on a tan table at a
+// uniformly random place; the object head (model.object_slots = 1) must predict that place
+// (±1 dm across the image, z fixed), trained on the object loss alone with AdamW. Prints every 50
+// iterations the object L1 against predicting the mean place (0.33 dm), and the spread of the
+// vision tokens across the batch (near 0: the features collapsed to a constant). Because the
+// batches are fresh, a falling loss is localisation, not memorisation. Deterministic (seed 0).
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "cli/run_config.h"
+#include "core/error.h"
+#include "model/vla.h"
+#include "train/trainer.h"
+
+namespace {
+
+using namespace muvla;
+
+// The vision encoder's stages, replayed from the model's own modules (the order of
+// VlaImpl::EncodeImages for the patch stem): for each, the spread of the tokens across the batch
+// (std over samples, mean over tokens and channels) against their RMS. A ratio that falls from
+// stage to stage is the square's signal drowning in token-independent components.
+void PrintStages(model::Vla& model, const model::ModelConfig& c, const torch::Tensor& images) {
+  if (c.vit_stem != "patch") return;
+  torch::NoGradGuard g;
+  auto mods = model->named_modules();
+  auto lin = [&](const std::string& n, const torch::Tensor& x) {
+    return mods[n]->as<model::LoraLinearImpl>()->forward(x);
+  };
+  const int64_t B = images.size(0), N = images.size(1), S = c.image_size, p = c.patch_size, gr = S / p;
+  torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
+  x = x.reshape({B * N, 3, gr, p, gr, p}).permute({0, 2, 4, 1, 3, 5}).reshape({B * N, gr * gr, 3 * p * p});
+  auto show = [&](const char* name, const torch::Tensor& t) {
+    torch::Tensor v = t.reshape({B, N * gr * gr, t.size(-1)});
+    const double spread = v.std(0).mean().item<double>(), rms = v.pow(2).mean().sqrt().item<double>();
+    std::printf("  %-14s spread %.4f  rms %.4f  ratio %.4f\n", name, spread, rms, spread / rms);
+  };
+  show("pixels", x);
+  x = lin("vit_patch_embed", x);
+  show("patch embed", x);
+  x = x + model->named_parameters()["vit_pos"];
+  for (int i = 0; i < c.vit_layers; ++i) {
+    x = mods["vit_blocks." + std::to_string(i)]->as<model::BlockImpl>()->forward(x, torch::Tensor());
+    show(("vit block " + std::to_string(i)).c_str(), x);
+  }
+  x = mods["vit_norm"]->as<torch::nn::LayerNormImpl>()->forward(x);
+  show("vit norm", x);
+  x = lin("proj3", torch::gelu(lin("proj2", torch::gelu(lin("proj1", x)))));
+  show("projector", x);
+  std::fflush(stdout);
+}
+
+int Run(double lr, int iters, std::vector<std::string> overrides) {
+  int square = 0;
+  for (auto it = overrides.begin(); it != overrides.end();)
+    if (it->rfind("square=", 0) == 0) {
+      square = std::atoi(it->c_str() + 7);
+      it = overrides.erase(it);
+    } else {
+      ++it;
+    }
+  overrides.push_back("model.object_slots=1");
+  const model::ModelConfig c =
+      cli::LoadRunConfig(std::string(MUVLA_SOURCE_DIR) + "/configs/mikasa-base.toml", overrides).model;
+  const int64_t S = c.image_size, B = 16, N = c.num_images();
+  if (square <= 0) square = int(S / 16);
+  MUVLA_CHECK(square < S, "square={} must be smaller than the image ({} px)", square, S);
+  std::printf("image %lld px, patches %d px, square %d px, D %d, layers %d, vit %d x %d, lr %g\n",
+              (long long)S, c.patch_size, square, c.width, c.layers, c.vit_width, c.vit_layers, lr);
+  torch::manual_seed(0);
+  model::Vla model(c);
+  torch::optim::AdamW opt(model->parameters(), torch::optim::AdamWOptions(lr).weight_decay(0.01));
+  const torch::Tensor mask = torch::ones({B, 1});
+  const torch::Tensor tan = torch::tensor({200.f, 150.f, 100.f}).div(255).view({3, 1, 1});
+  const torch::Tensor red = torch::tensor({1.f, 0.f, 0.f}).view({3, 1, 1});
+  const int vision = int(N * c.patches_per_image());
+  double window = 0;
+  for (int it = 0; it < iters; ++it) {
+    const torch::Tensor rows = torch::randint(0, S - square + 1, {B}, torch::kLong);
+    const torch::Tensor cols = torch::randint(0, S - square + 1, {B}, torch::kLong);
+    model::VlaInput in;
+    in.images = tan.view({1, 1, 3, 1, 1}).expand({B, N, 3, S, S}).clone();
+    torch::Tensor objects = torch::zeros({B, 1, 3});
+    for (int64_t b = 0; b < B; ++b) {
+      const int64_t r = rows[b].item<int64_t>(), q = cols[b].item<int64_t>();
+      for (int64_t n = 0; n < N; ++n)
+        in.images[b][n].slice(1, r, r + square).slice(2, q, q + square).copy_(
+            red.expand({3, square, square}));
+      const double half = (S - square) / 2.0;  // centre row/col -> [-0.1, 0.1] m = ±1 dm
+      objects[b][0][0] = float(0.1 * (double(r) - half) / half);
+      objects[b][0][1] = float(0.1 * (double(q) - half) / half);
+      objects[b][0][2] = 0.02f;
+    }
+    in.proprio = torch::zeros({B, c.proprio_dim});
+    in.text = torch::full({B, 5}, 7, torch::kLong);
+    in.text_len = torch::full({B}, 5, torch::kLong);
+    in.memory = model->InitialMemory(B);
+    if (it == 0 || it == iters - 1) PrintStages(model, c, in.images);
+    model::VlaOutput out = model->forward(in);
+    torch::Tensor loss = train::ObjectLoss(out.objects, objects, mask);
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+    window += loss.item<double>();
+    if ((it + 1) % 50 == 0 || it == iters - 1) {
+      const int n = (it + 1) % 50 == 0 ? 50 : (it + 1) % 50;
+      const double spread = out.inputs.slice(1, 1, 1 + vision).std(0).mean().item<double>();
+      std::printf("it %4d  object L1 (mean of the last %d) %.3f dm, predicting the mean 0.333, "
+                  "vision-token spread %.4f\n", it + 1, n, window / n, spread);
+      std::fflush(stdout);
+      window = 0;
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: square_toy LR [ITERS=300] [KEY=VALUE ...]\n");
+    return 2;
+  }
+  try {
+    const double lr = std::atof(argv[1]);
+    const int iters = argc > 2 ? std::atoi(argv[2]) : 300;
+    MUVLA_CHECK(lr > 0 && iters > 0, "LR and ITERS must be positive (got '{}', {})", argv[1], iters);
+    return Run(lr, iters, std::vector<std::string>(argv + 3, argv + argc));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "square_toy: %s\n", e.what());
+    return 1;
+  }
+}
