@@ -2,8 +2,9 @@
 // all? The smallest localisation problem through the real Vla at the MIKASA preset's size
 // (configs/mikasa-base.toml's [model], overridden by KEY=VALUE, e.g. model.image_size=128
 // model.patch_size=16 model.vision_norm=true). Each iteration is a fresh batch of 16: both
-// cameras show one red SQUARE-px square (square=N, default image_size/16) on a tan table at a
-// uniformly random place; the object head (model.object_slots = 1) must predict that place
+// cameras show OBJECTS (objects=K, default 1, at most 5) SQUARE-px squares (square=N, default
+// image_size/16) in RememberColor5's colours on a tan table, each at a uniformly random place;
+// the object head (model.object_slots = K) must predict every square's place
 // (±1 dm across the image, z fixed), trained on the object loss alone with AdamW. Prints every 50
 // iterations the object L1 against predicting the mean place (0.33 dm), and the spread of the
 // vision tokens across the batch (near 0: the features collapsed to a constant). Because the
@@ -57,15 +58,19 @@ void PrintStages(model::Vla& model, const model::ModelConfig& c, const torch::Te
 }
 
 int Run(double lr, int iters, std::vector<std::string> overrides) {
-  int square = 0;
+  int square = 0, K = 1;
   for (auto it = overrides.begin(); it != overrides.end();)
     if (it->rfind("square=", 0) == 0) {
       square = std::atoi(it->c_str() + 7);
       it = overrides.erase(it);
+    } else if (it->rfind("objects=", 0) == 0) {
+      K = std::atoi(it->c_str() + 8);
+      it = overrides.erase(it);
     } else {
       ++it;
     }
-  overrides.push_back("model.object_slots=1");
+  MUVLA_CHECK(K >= 1 && K <= 5, "objects={} must be in [1, 5]", K);
+  overrides.push_back("model.object_slots=" + std::to_string(K));
   const model::ModelConfig c =
       cli::LoadRunConfig(std::string(MUVLA_SOURCE_DIR) + "/configs/mikasa-base.toml", overrides).model;
   const int64_t S = c.image_size, B = 16, N = c.num_images();
@@ -76,27 +81,30 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
   torch::manual_seed(0);
   model::Vla model(c);
   torch::optim::AdamW opt(model->parameters(), torch::optim::AdamWOptions(lr).weight_decay(0.01));
-  const torch::Tensor mask = torch::ones({B, 1});
+  const torch::Tensor mask = torch::ones({B, K});
   const torch::Tensor tan = torch::tensor({200.f, 150.f, 100.f}).div(255).view({3, 1, 1});
-  const torch::Tensor red = torch::tensor({1.f, 0.f, 0.f}).view({3, 1, 1});
+  // object k's colour: RememberColor5's palette order (red, lime, blue, yellow, magenta)
+  const torch::Tensor palette = torch::tensor({1.f, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f,
+                                               1.f, 1.f, 0.f, 1.f, 0.f, 1.f}).view({5, 3, 1, 1});
   const int vision = int(N * c.patches_per_image());
   double window = 0;
   for (int it = 0; it < iters; ++it) {
-    const torch::Tensor rows = torch::randint(0, S - square + 1, {B}, torch::kLong);
-    const torch::Tensor cols = torch::randint(0, S - square + 1, {B}, torch::kLong);
+    const torch::Tensor rows = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
+    const torch::Tensor cols = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
     model::VlaInput in;
     in.images = tan.view({1, 1, 3, 1, 1}).expand({B, N, 3, S, S}).clone();
-    torch::Tensor objects = torch::zeros({B, 1, 3});
-    for (int64_t b = 0; b < B; ++b) {
-      const int64_t r = rows[b].item<int64_t>(), q = cols[b].item<int64_t>();
-      for (int64_t n = 0; n < N; ++n)
-        in.images[b][n].slice(1, r, r + square).slice(2, q, q + square).copy_(
-            red.expand({3, square, square}));
-      const double half = (S - square) / 2.0;  // centre row/col -> [-0.1, 0.1] m = ±1 dm
-      objects[b][0][0] = float(0.1 * (double(r) - half) / half);
-      objects[b][0][1] = float(0.1 * (double(q) - half) / half);
-      objects[b][0][2] = 0.02f;
-    }
+    torch::Tensor objects = torch::zeros({B, K, 3});
+    for (int64_t b = 0; b < B; ++b)
+      for (int64_t k = 0; k < K; ++k) {  // later squares may cover earlier ones
+        const int64_t r = rows[b][k].item<int64_t>(), q = cols[b][k].item<int64_t>();
+        for (int64_t n = 0; n < N; ++n)
+          in.images[b][n].slice(1, r, r + square).slice(2, q, q + square).copy_(
+              palette[k].expand({3, square, square}));
+        const double half = (S - square) / 2.0;  // centre row/col -> [-0.1, 0.1] m = ±1 dm
+        objects[b][k][0] = float(0.1 * (double(r) - half) / half);
+        objects[b][k][1] = float(0.1 * (double(q) - half) / half);
+        objects[b][k][2] = 0.02f;
+      }
     in.proprio = torch::zeros({B, c.proprio_dim});
     in.text = torch::full({B, 5}, 7, torch::kLong);
     in.text_len = torch::full({B}, 5, torch::kLong);

@@ -13,6 +13,7 @@ namespace muvla::model {
 #define MUVLA_MODEL_FIELDS(X)                                                               \
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
   X(vit_heads) X(vit_mlp) X(vit_stem) X(vision_norm) X(keypoints) X(keypoint_channels)        \
+  X(keypoint_temperature)                                                                     \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
   X(action_queries) X(goal_head) X(object_slots)                                             \
@@ -58,6 +59,8 @@ void ModelConfig::Validate() const {
                   object_slots >= 0 && keypoints >= 0,
               "model config: vit_layers, head_blocks, memory_tokens, lora_rank, object_slots and "
               "keypoints must be >= 0");
+  MUVLA_CHECK(keypoint_temperature > 0, "model config: keypoint_temperature must be > 0, got {}",
+              keypoint_temperature);
   MUVLA_CHECK(keypoints == 0 || (keypoint_channels > 0 && image_size % 2 == 0),
               "model config: keypoints need keypoint_channels > 0 (got {}) and an even image_size "
               "(got {})", keypoint_channels, image_size);

@@ -46,6 +46,10 @@ struct ModelConfig {
   // object_slots > 0 the object head reads these keypoints. 0 = off.
   int keypoints = 0;
   int keypoint_channels = 32;
+  // The spatial softmax multiplies each map by a learned per-map inverse temperature, initially
+  // this value (Levine et al.'s α). A large one makes the untrained keypoints sit on the most
+  // salient spots (high-contrast objects) instead of the image centre.
+  float keypoint_temperature = 1.0f;
   // backbone (Llama-style: RMSNorm, RoPE, SwiGLU, bidirectional multi-head attention)
   int width = 128;              // D
   int layers = 4;

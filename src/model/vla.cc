@@ -64,6 +64,7 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(2, D, 0, a)));
     kp_tok2_ = register_module("kp_tok2", LoraLinear(Lin(D, D, 0, a)));
     kp_id_ = register_parameter("kp_id", torch::randn({c.keypoint_tokens(), D}) * 0.02);
+    kp_log_temp_ = register_parameter("kp_log_temp", torch::full({c.keypoints}, std::log(double(c.keypoint_temperature))));
     kp_norm_ = register_module("kp_norm", RmsNorm(D, c.norm_eps));
   }
   // proprio projector: P -> D -> D (trained fully, no adapter)
@@ -160,6 +161,7 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
   torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
   x = kp_conv3_(torch::relu(kp_conv2_(torch::relu(kp_conv1_(x)))));  // (B·N, C, S/2, S/2)
   const int64_t h = x.size(2), w = x.size(3);
+  x = x * kp_log_temp_.exp().view({1, C, 1, 1});
   torch::Tensor p = torch::softmax(x.flatten(2), 2).view({B * N, C, h, w});
   auto centres = [&](int64_t n) {  // pixel centres in [-1, 1]
     return (torch::arange(n, p.options()) + 0.5) / double(n) * 2.0 - 1.0;

@@ -369,6 +369,7 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
   ModelConfig c = Tiny(MaskMode::kCustom);
   c.keypoints = 3;
   c.keypoint_channels = 4;
+  c.keypoint_temperature = 3;
   c.object_slots = 2;
   torch::manual_seed(12);
   Vla vla(c);
@@ -396,6 +397,7 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
                "kp_conv3", 1, 1)[0];
       const int64_t h = x.size(1), w = x.size(2);
       ASSERT_EQ(h, c.image_size / 2);
+      x = x * 3.0;  // the initial inverse temperature
       for (int64_t k = 0; k < C; ++k) {
         double top = -1e30, total = 0, kx = 0, ky = 0;
         for (int64_t i = 0; i < h; ++i)
