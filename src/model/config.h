@@ -50,6 +50,10 @@ struct ModelConfig {
   // this value (Levine et al.'s α). A large one makes the untrained keypoints sit on the most
   // salient spots (high-contrast objects) instead of the image centre.
   float keypoint_temperature = 1.0f;
+  // Also feed each keypoint token how peaked its map is, log(h·w·max p) / log(h·w) ∈ [0, 1]
+  // (0 = a flat map: nothing fires; 1 = one pixel), so a token can say "colour k is not in
+  // view" (e.g. during a cue) instead of only where its soft-argmax lands.
+  bool keypoint_presence = false;
   // backbone (Llama-style: RMSNorm, RoPE, SwiGLU, bidirectional multi-head attention)
   int width = 128;              // D
   int layers = 4;

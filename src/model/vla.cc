@@ -61,7 +61,7 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     kp_conv1_ = register_module("kp_conv1", torch::nn::Conv2d(torch::nn::Conv2dOptions(3, ch, 5).stride(2).padding(2)));
     kp_conv2_ = register_module("kp_conv2", torch::nn::Conv2d(torch::nn::Conv2dOptions(ch, ch, 3).padding(1)));
     kp_conv3_ = register_module("kp_conv3", torch::nn::Conv2d(torch::nn::Conv2dOptions(ch, c.keypoints, 3).padding(1)));
-    kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(2, D, 0, a)));
+    kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(c.keypoint_presence ? 3 : 2, D, 0, a)));
     kp_tok2_ = register_module("kp_tok2", LoraLinear(Lin(D, D, 0, a)));
     kp_id_ = register_parameter("kp_id", torch::randn({c.keypoint_tokens(), D}) * 0.02);
     kp_log_temp_ = register_parameter("kp_log_temp", torch::full({c.keypoints}, std::log(double(c.keypoint_temperature))));
@@ -167,7 +167,10 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
     return (torch::arange(n, p.options()) + 0.5) / double(n) * 2.0 - 1.0;
   };
   torch::Tensor kx = (p.sum(2) * centres(w)).sum(-1), ky = (p.sum(3) * centres(h)).sum(-1);
-  return torch::stack({kx, ky}, -1).view({B, N, C, 2});
+  if (!config_.keypoint_presence) return torch::stack({kx, ky}, -1).view({B, N, C, 2});
+  const double log_hw = std::log(double(h * w));
+  torch::Tensor presence = (torch::log(std::get<0>(p.flatten(2).max(2))) + log_hw) / log_hw;
+  return torch::stack({kx, ky, presence}, -1).view({B, N, C, 3});
 }
 
 torch::Tensor VlaImpl::Head(const torch::Tensor& x) {
@@ -226,11 +229,13 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   torch::Tensor vision = EncodeImages(in.images.to(fopts));
   if (vision_norm_) vision = vision_norm_(vision);
   torch::Tensor proprio = proprio2_(torch::gelu(proprio1_(in.proprio.to(fopts)))).unsqueeze(1);
-  torch::Tensor keypoints, kp_tokens;  // (B, N, C, 2), (B, N·C, D)
+  torch::Tensor keypoints, kp_tokens, out_presence;  // (B, N, C, 2), (B, N·C, D), (B, N, C)
   if (kp_conv1_) {
-    keypoints = Keypoints(in.images.to(fopts));
-    kp_tokens = kp_tok2_(torch::gelu(kp_tok1_(keypoints))).reshape({B, c.keypoint_tokens(), D});
+    torch::Tensor features = Keypoints(in.images.to(fopts));  // (x, y[, presence])
+    kp_tokens = kp_tok2_(torch::gelu(kp_tok1_(features))).reshape({B, c.keypoint_tokens(), D});
     kp_tokens = kp_norm_(kp_tokens + kp_id_);
+    keypoints = features.slice(3, 0, 2);
+    if (c.keypoint_presence) out_presence = features.select(3, 2);
     vision = torch::cat({vision, kp_tokens}, 1);
   }
 
@@ -293,6 +298,7 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
   if (keypoints.defined()) out.keypoints = keypoints.to(torch::kFloat32);
+  if (out_presence.defined()) out.keypoint_presence = out_presence.to(torch::kFloat32);
   out.hidden = hidden;
   out.inputs = inputs;
   out.context_length = n.view({B}) + before_text;

@@ -42,6 +42,7 @@ struct VlaOutput {
   torch::Tensor objects;  // (B, K, 3) the object head's positions (config.object_slots = K > 0)
   torch::Tensor object_keypoints;  // (B, K, N_img, 2) its expected grid (u, v) per image
   torch::Tensor keypoints;  // (B, N_img, C, 2) the keypoint encoder's (x, y) (config.keypoints)
+  torch::Tensor keypoint_presence;  // (B, N_img, C) how peaked each map is (keypoint_presence)
 };
 
 class VlaImpl : public torch::nn::Module {
@@ -69,7 +70,8 @@ class VlaImpl : public torch::nn::Module {
  private:
   torch::Tensor EncodeImages(const torch::Tensor& images);  // (B, N, 3, S, S) -> (B, N·np, D)
   torch::Tensor Head(const torch::Tensor& x);                // (B, H, A·D) -> (B, H, A)
-  // (B, N, 3, S, S) -> keypoints (B, N, C, 2) in [-1, 1]² (x right, y down)
+  // (B, N, 3, S, S) -> keypoints (B, N, C, 2) in [-1, 1]² (x right, y down); with
+  // keypoint_presence, (B, N, C, 3): the presence in [0, 1] third
   torch::Tensor Keypoints(const torch::Tensor& images);
 
   ModelConfig config_;

@@ -366,7 +366,10 @@ TEST(Vla, ObjectHeadIsASoftArgmaxOverEachImageAndLeavesActionsAlone) {
 // tokens, the object head then reads the keypoints, and none of it sees the action
 // placeholders. Under LoRA the keypoint encoder trains fully.
 TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
+  for (bool presence : {false, true}) {
+  SCOPED_TRACE(presence ? "with keypoint_presence" : "without keypoint_presence");
   ModelConfig c = Tiny(MaskMode::kCustom);
+  c.keypoint_presence = presence;
   c.keypoints = 3;
   c.keypoint_channels = 4;
   c.keypoint_temperature = 3;
@@ -399,21 +402,30 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
       ASSERT_EQ(h, c.image_size / 2);
       x = x * 3.0;  // the initial inverse temperature
       for (int64_t k = 0; k < C; ++k) {
-        double top = -1e30, total = 0, kx = 0, ky = 0;
+        double top = -1e30, total = 0, kx = 0, ky = 0, peak = 0;
         for (int64_t i = 0; i < h; ++i)
           for (int64_t j = 0; j < w; ++j) top = std::max(top, x[k][i][j].item<double>());
         for (int64_t i = 0; i < h; ++i)
           for (int64_t j = 0; j < w; ++j) {
             const double e = std::exp(x[k][i][j].item<double>() - top);
             total += e;
+            peak = std::max(peak, e);
             kx += e * ((double(j) + 0.5) / double(w) * 2 - 1);
             ky += e * ((double(i) + 0.5) / double(h) * 2 - 1);
           }
         worst = std::max(worst, std::abs(kx / total - out.keypoints[s][img][k][0].item<double>()));
         worst = std::max(worst, std::abs(ky / total - out.keypoints[s][img][k][1].item<double>()));
+        torch::Tensor features = out.keypoints[s][img][k].detach();
+        if (presence) {  // log(h·w·max p) / log(h·w)
+          const double ref = std::log(double(h * w) * peak / total) / std::log(double(h * w));
+          const double got = out.keypoint_presence[s][img][k].item<double>();
+          worst = std::max(worst, std::abs(ref - got));
+          features = torch::cat({features, torch::tensor({float(got)})});
+        } else {
+          EXPECT_FALSE(out.keypoint_presence.defined());
+        }
         // its token, at 1 + N·np + img·C + k in the backbone's input
-        torch::Tensor t = torch::matmul(param("kp_tok1.weight"), out.keypoints[s][img][k].detach()) +
-                          param("kp_tok1.bias");
+        torch::Tensor t = torch::matmul(param("kp_tok1.weight"), features) + param("kp_tok1.bias");
         t = torch::matmul(param("kp_tok2.weight"), torch::gelu(t)) + param("kp_tok2.bias");
         t = t + param("kp_id")[img * C + k];
         t = t / torch::sqrt(t.pow(2).mean() + c.norm_eps) * param("kp_norm.weight");
@@ -448,6 +460,7 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
     if (q.key().rfind("kp_", 0) == 0) EXPECT_TRUE(q.value().requires_grad()) << q.key();
   c.keypoints = -1;
   EXPECT_THROW(c.Validate(), core::Error);
+  }
 }
 
 // vision_norm: the backbone's input at the vision positions is the plain model's projected
