@@ -58,13 +58,15 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   proj3_ = register_module("proj3", LoraLinear(Lin(D, D, r, a)));
   if (c.keypoints > 0) {  // conv net (trained fully, no adapter), then the token MLP
     const int64_t ch = c.keypoint_channels;
-    kp_conv1_ = register_module("kp_conv1", torch::nn::Conv2d(torch::nn::Conv2dOptions(3, ch, 5).stride(2).padding(2)));
-    kp_conv2_ = register_module("kp_conv2", torch::nn::Conv2d(torch::nn::Conv2dOptions(ch, ch, 3).padding(1)));
-    kp_conv3_ = register_module("kp_conv3", torch::nn::Conv2d(torch::nn::Conv2dOptions(ch, c.keypoints, 3).padding(1)));
+    using torch::nn::Conv2dOptions;
+    kp_conv1_ = register_module("kp_conv1", torch::nn::Conv2d(Conv2dOptions(3, ch, 5).stride(2).padding(2)));
+    kp_conv2_ = register_module("kp_conv2", torch::nn::Conv2d(Conv2dOptions(ch, ch, 3).padding(1)));
+    kp_conv3_ = register_module("kp_conv3", torch::nn::Conv2d(Conv2dOptions(ch, c.keypoints, 3).padding(1)));
     kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(c.keypoint_presence ? 3 : 2, D, 0, a)));
     kp_tok2_ = register_module("kp_tok2", LoraLinear(Lin(D, D, 0, a)));
     kp_id_ = register_parameter("kp_id", torch::randn({c.keypoint_tokens(), D}) * 0.02);
-    kp_log_temp_ = register_parameter("kp_log_temp", torch::full({c.keypoints}, std::log(double(c.keypoint_temperature))));
+    kp_log_temp_ = register_parameter(
+        "kp_log_temp", torch::full({c.keypoints}, std::log(double(c.keypoint_temperature))));
     kp_norm_ = register_module("kp_norm", RmsNorm(D, c.norm_eps));
   }
   // proprio projector: P -> D -> D (trained fully, no adapter)
@@ -115,11 +117,11 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
       head_obj_score_ = register_module("head_obj_score", LoraLinear(Lin(D, c.object_slots, 0, a)));
       head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
       head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
+      const int64_t g = c.image_size / c.patch_size;  // patches are row-major: index = row·g + col
+      torch::Tensor centre = (torch::arange(g, torch::kFloat32) + 0.5) / double(g) * 2.0 - 1.0;
+      torch::Tensor u = centre.view({1, g}).expand({g, g}), v = centre.view({g, 1}).expand({g, g});
+      grid_uv_ = torch::stack({u.reshape({-1}), v.reshape({-1})}, 1);  // a constant, not state
     }
-    const int64_t g = c.image_size / c.patch_size;  // patches are row-major: index = row·g + col
-    torch::Tensor centre = (torch::arange(g, torch::kFloat32) + 0.5) / double(g) * 2.0 - 1.0;
-    torch::Tensor u = centre.view({1, g}).expand({g, g}), v = centre.view({g, 1}).expand({g, g});
-    grid_uv_ = torch::stack({u.reshape({-1}), v.reshape({-1})}, 1);  // a constant, not state
   }
   ConfigureTrainable();
 }
@@ -157,7 +159,8 @@ torch::Tensor VlaImpl::EncodeImages(const torch::Tensor& images) {
 }
 
 torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
-  const int64_t B = images.size(0), N = images.size(1), S = config_.image_size, C = config_.keypoints;
+  const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
+                C = config_.keypoints;
   torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
   x = kp_conv3_(torch::relu(kp_conv2_(torch::relu(kp_conv1_(x)))));  // (B·N, C, S/2, S/2)
   const int64_t h = x.size(2), w = x.size(3);
@@ -284,7 +287,8 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   if (head_obj1_ && keypoints.defined()) {
     const int64_t P = c.prefix_tokens();
     torch::Tensor feats = torch::cat({keypoints.reshape({B, -1}), hidden.select(1, P - 1)}, -1);
-    out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).view({B, c.object_slots, 3}).to(torch::kFloat32);
+    out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).view({B, c.object_slots, 3});
+    out.objects = out.objects.to(torch::kFloat32);
   } else if (head_obj1_) {
     // vision tokens sit at [1, 1 + N·np) image after image, the proprio token at prefix − 1
     const int64_t K = c.object_slots, P = c.prefix_tokens(), N = c.num_images(),
