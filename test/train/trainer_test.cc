@@ -383,13 +383,15 @@ TEST(Trainer, ObjectHeadLearnsWhereASquareIs) {
                                   << " dm against predicting the mean place " << baseline;
 }
 
-// The keypoint tokens learn it where the token head cannot: 64 px frames with 8 px patches and
-// a 4 px square (the token head stays at the mean there, docs/RESULTS.md S9/S10), 64 episodes.
+// The keypoint tokens learn it where the token head cannot: 64 px frames with the preset's 16 px
+// patches and a 4 px square (the token head stays at the mean there: docs/RESULTS.md, session 7
+// S3-S6 and session 8's square_toy), 64 episodes.
 TEST(Trainer, KeypointsLearnWhereASquareIs) {
   double baseline = 0;
   std::vector<data::Episode> eps = SquareEpisodes(64, 4, 64, &baseline);
   model::ModelConfig mc = TinyModel();
   mc.image_size = 64;
+  mc.patch_size = 16;
   mc.keypoints = 4;
   mc.keypoint_channels = 16;
   const double last = TrainObjectHead(mc, std::move(eps), 200, 1e-3f, "keypoints");
