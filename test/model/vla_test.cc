@@ -45,6 +45,18 @@ VlaInput RandomInput(Vla& vla, int64_t B, std::vector<int64_t> lens) {
   return in;
 }
 
+// After a backward: parameter `name` of `vla` received a non-zero gradient (`reached`), or none.
+void ExpectGradient(Vla& vla, const std::string& name, bool reached) {
+  const torch::Tensor* p = vla->named_parameters().find(name);
+  ASSERT_NE(p, nullptr) << name;
+  if (reached) {
+    ASSERT_TRUE(p->grad().defined()) << name;
+    EXPECT_GT(p->grad().abs().max().item<float>(), 0.0f) << name;
+  } else {
+    EXPECT_TRUE(!p->grad().defined() || p->grad().abs().max().item<float>() == 0.0f) << name;
+  }
+}
+
 TEST(Vla, OutputShapes) {
   torch::manual_seed(0);
   Vla vla(Tiny(MaskMode::kCustom));
@@ -69,10 +81,7 @@ TEST(Vla, ConvStemTokensAndGradient) {
   EXPECT_EQ(out.actions.sizes(), (std::vector<int64_t>{2, 2, 3}));
   EXPECT_EQ(out.hidden.size(1), vla->sequence_length(6));
   out.actions.sum().backward();
-  const torch::Tensor* first = vla->named_parameters().find("vit_stem.0.weight");
-  ASSERT_NE(first, nullptr);
-  ASSERT_TRUE(first->grad().defined());
-  EXPECT_GT(first->grad().abs().max().item<float>(), 0.0f);
+  ExpectGradient(vla, "vit_stem.0.weight", true);
   // a patch size that is not a power of 2, an unknown stem: refused
   c.patch_size = 6;
   EXPECT_THROW(c.Validate(), core::Error);
@@ -276,13 +285,8 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
   }
   EXPECT_LT(worst, 1e-5) << "goal head against the explicit reference, worst error " << worst;
   b.goal.sum().backward();
-  const torch::Tensor* stem = with_goal->named_parameters().find("vit_patch_embed.weight");
-  const torch::Tensor* head = with_goal->named_parameters().find("head_out.weight");
-  ASSERT_NE(stem, nullptr);
-  ASSERT_NE(head, nullptr);
-  ASSERT_TRUE(stem->grad().defined());
-  EXPECT_GT(stem->grad().abs().max().item<float>(), 0.0f);
-  EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
+  ExpectGradient(with_goal, "vit_patch_embed.weight", true);
+  ExpectGradient(with_goal, "head_out.weight", false);
 }
 
 // The auxiliary object head: on, the actions and the memory are bit-identical; each object's
@@ -352,13 +356,8 @@ TEST(Vla, ObjectHeadIsASoftArgmaxOverEachImageAndLeavesActionsAlone) {
       << "the object head sees the action placeholders";
 
   b.objects.sum().backward();
-  const torch::Tensor* stem = with_obj->named_parameters().find("vit_patch_embed.weight");
-  const torch::Tensor* head = with_obj->named_parameters().find("head_out.weight");
-  ASSERT_NE(stem, nullptr);
-  ASSERT_NE(head, nullptr);
-  ASSERT_TRUE(stem->grad().defined());
-  EXPECT_GT(stem->grad().abs().max().item<float>(), 0.0f);
-  EXPECT_TRUE(!head->grad().defined() || head->grad().abs().max().item<float>() == 0.0f);
+  ExpectGradient(with_obj, "vit_patch_embed.weight", true);
+  ExpectGradient(with_obj, "head_out.weight", false);
 }
 
 // Keypoint tokens: each keypoint is the spatial soft-argmax of its conv map (an explicit loop
@@ -449,10 +448,7 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
   EXPECT_TRUE(torch::equal(p.memory, out.memory)) << "the memory sees the placeholders";
 
   out.keypoints.sum().backward();
-  const torch::Tensor* first = vla->named_parameters().find("kp_conv1.weight");
-  ASSERT_NE(first, nullptr);
-  ASSERT_TRUE(first->grad().defined());
-  EXPECT_GT(first->grad().abs().max().item<float>(), 0.0f);
+  ExpectGradient(vla, "kp_conv1.weight", true);
 
   c.lora_rank = 2;
   Vla lora(c);

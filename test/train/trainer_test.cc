@@ -339,10 +339,10 @@ std::vector<data::Episode> SquareEpisodes(int size, int square, int count, doubl
   return eps;
 }
 
-// Trains `mc` (object_slots = 1) on the object loss alone for `steps` and returns the mean
-// object L1 of the last 30 steps.
-double TrainObjectHead(model::ModelConfig mc, std::vector<data::Episode> eps, int steps, float lr,
-                       const std::string& name) {
+// Trains `mc` (object_slots = 1) on the object loss alone for `steps` and expects the mean
+// object L1 of the last 30 steps below `ratio` × `baseline` (predicting the mean place).
+void TrainObjectHead(model::ModelConfig mc, std::vector<data::Episode> eps, int steps, float lr,
+                     const std::string& name, double baseline, double ratio) {
   auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
   const data::NormStats stats = pool->ComputeStats(false, "test");
   const model::Tokenizer tok = model::Tokenizer::Build({"find the square"}, 64);
@@ -364,7 +364,10 @@ double TrainObjectHead(model::ModelConfig mc, std::vector<data::Episode> eps, in
   fs::remove_all(out);
   double last = 0;
   for (size_t i = losses.size() - 30; i < losses.size(); ++i) last += losses[i] / 30;
-  return last;
+  std::printf("%s: object loss of the last 30 steps %.3f dm, predicting the mean place %.3f dm\n",
+              name.c_str(), last, baseline);
+  EXPECT_LT(last, ratio * baseline) << "object loss of the last 30 steps " << last
+                                    << " dm against predicting the mean place " << baseline;
 }
 
 // The object head learns where a visible object is: 32 px frames, a 4 px square, 32 episodes;
@@ -376,11 +379,7 @@ TEST(Trainer, ObjectHeadLearnsWhereASquareIs) {
   model::ModelConfig mc = TinyModel();
   mc.image_size = 32;
   mc.vision_norm = true;
-  const double last = TrainObjectHead(mc, std::move(eps), 300, 1e-3f, "square");
-  std::printf("object loss of the last 30 steps %.3f dm, predicting the mean place %.3f dm\n", last,
-              baseline);
-  EXPECT_LT(last, 0.5 * baseline) << "object loss of the last 30 steps " << last
-                                  << " dm against predicting the mean place " << baseline;
+  TrainObjectHead(mc, std::move(eps), 300, 1e-3f, "square", baseline, 0.5);
 }
 
 // The keypoint tokens learn it where the token head cannot: 64 px frames with the preset's 16 px
@@ -394,11 +393,7 @@ TEST(Trainer, KeypointsLearnWhereASquareIs) {
   mc.patch_size = 16;
   mc.keypoints = 4;
   mc.keypoint_channels = 16;
-  const double last = TrainObjectHead(mc, std::move(eps), 200, 1e-3f, "keypoints");
-  std::printf("object loss of the last 30 steps %.3f dm, predicting the mean place %.3f dm\n", last,
-              baseline);
-  EXPECT_LT(last, 0.25 * baseline) << "object loss of the last 30 steps " << last
-                                   << " dm against predicting the mean place " << baseline;
+  TrainObjectHead(mc, std::move(eps), 200, 1e-3f, "keypoints", baseline, 0.25);
 }
 
 TEST(Trainer, ResumeContinuesExactly) {
