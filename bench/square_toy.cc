@@ -9,8 +9,16 @@
 // iterations the object L1 against predicting the mean place (0.33 dm), and the spread of the
 // vision tokens across the batch (near 0: the features collapsed to a constant). Because the
 // batches are fresh, a falling loss is localisation, not memorisation. Deterministic (seed 0).
+//
+// cue=1 (objects >= 2) is RememberColor5's decisive step without the memory: camera 0 shows the
+// squares, camera 1 a large square of one of their colours (the cue), and the goal head
+// (model.goal_head) must predict the cued square's place (goal loss, weight 1, beside the object
+// loss, weight objw=W, default 1). Printed against predicting the mean place and against the
+// mean of the squares' places, the best answer of a model that locates the squares but does not
+// bind the cue to one of them.
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -58,22 +66,30 @@ void PrintStages(model::Vla& model, const model::ModelConfig& c, const torch::Te
 }
 
 int Run(double lr, int iters, std::vector<std::string> overrides) {
-  int square = 0, K = 1;
-  for (auto it = overrides.begin(); it != overrides.end();)
-    if (it->rfind("square=", 0) == 0) {
-      square = std::atoi(it->c_str() + 7);
-      it = overrides.erase(it);
-    } else if (it->rfind("objects=", 0) == 0) {
-      K = std::atoi(it->c_str() + 8);
-      it = overrides.erase(it);
-    } else {
-      ++it;
-    }
+  int square = 0, K = 1, cue = 0;
+  double object_weight = 1;
+  for (auto it = overrides.begin(); it != overrides.end();) {
+    auto take = [&](const char* key) {
+      const size_t n = std::strlen(key);
+      if (it->compare(0, n, key) != 0) return (const char*)nullptr;
+      return it->c_str() + n;
+    };
+    const char* v = nullptr;
+    if ((v = take("square="))) square = std::atoi(v);
+    else if ((v = take("objects="))) K = std::atoi(v);
+    else if ((v = take("cue="))) cue = std::atoi(v);
+    else if ((v = take("objw="))) object_weight = std::atof(v);
+    if (v) it = overrides.erase(it);
+    else ++it;
+  }
   MUVLA_CHECK(K >= 1 && K <= 5, "objects={} must be in [1, 5]", K);
+  MUVLA_CHECK(cue == 0 || K >= 2, "cue=1 needs objects >= 2 (got {})", K);
   overrides.push_back("model.object_slots=" + std::to_string(K));
+  if (cue) overrides.push_back("model.goal_head=true");
   const model::ModelConfig c =
       cli::LoadRunConfig(std::string(MUVLA_SOURCE_DIR) + "/configs/mikasa-base.toml", overrides).model;
   const int64_t S = c.image_size, B = 16, N = c.num_images();
+  MUVLA_CHECK(cue == 0 || N >= 2, "cue=1 needs two images (model.num_cameras = {})", c.num_cameras);
   if (square <= 0) square = int(S / 16);
   MUVLA_CHECK(square < S, "square={} must be smaller than the image ({} px)", square, S);
   std::printf("image %lld px, patches %d px, square %d px, D %d, layers %d, vit %d x %d, lr %g\n",
@@ -87,8 +103,9 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
   const torch::Tensor palette = torch::tensor({1.f, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f,
                                                1.f, 1.f, 0.f, 1.f, 0.f, 1.f}).view({5, 3, 1, 1});
   const int vision = int(N * c.patches_per_image());
-  double window = 0;
+  double window = 0, window_goal = 0, window_unbound = 0;
   for (int it = 0; it < iters; ++it) {
+    const torch::Tensor cued = torch::randint(0, K, {B}, torch::kLong);
     const torch::Tensor rows = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
     const torch::Tensor cols = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
     model::VlaInput in;
@@ -97,7 +114,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     for (int64_t b = 0; b < B; ++b)
       for (int64_t k = 0; k < K; ++k) {  // later squares may cover earlier ones
         const int64_t r = rows[b][k].item<int64_t>(), q = cols[b][k].item<int64_t>();
-        for (int64_t n = 0; n < N; ++n)
+        for (int64_t n = 0; n < (cue ? 1 : N); ++n)
           in.images[b][n].slice(1, r, r + square).slice(2, q, q + square).copy_(
               palette[k].expand({3, square, square}));
         const double half = (S - square) / 2.0;  // centre row/col -> [-0.1, 0.1] m = ±1 dm
@@ -105,24 +122,42 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
         objects[b][k][1] = float(0.1 * (double(q) - half) / half);
         objects[b][k][2] = 0.02f;
       }
+    torch::Tensor goal;
+    if (cue) {  // camera 1: the cued colour as a square of half the image side, centred
+      for (int64_t b = 0; b < B; ++b)
+        in.images[b][1].slice(1, S / 4, S / 4 + S / 2).slice(2, S / 4, S / 4 + S / 2).copy_(
+            palette[cued[b].item<int64_t>()].expand({3, S / 2, S / 2}));
+      goal = objects.gather(1, cued.view({B, 1, 1}).expand({B, 1, 3})).squeeze(1);
+    }
     in.proprio = torch::zeros({B, c.proprio_dim});
     in.text = torch::full({B, 5}, 7, torch::kLong);
     in.text_len = torch::full({B}, 5, torch::kLong);
     in.memory = model->InitialMemory(B);
     if (it == 0 || it == iters - 1) PrintStages(model, c, in.images);
     model::VlaOutput out = model->forward(in);
-    torch::Tensor loss = train::ObjectLoss(out.objects, objects, mask);
+    torch::Tensor object_loss = train::ObjectLoss(out.objects, objects, mask);
+    torch::Tensor loss = object_loss;
+    if (cue) {
+      const torch::Tensor all = torch::ones({B});
+      torch::Tensor goal_loss = train::GoalLoss(out.goal, goal, all);
+      loss = object_weight * object_loss + goal_loss;
+      window_goal += goal_loss.item<double>();
+      window_unbound += train::GoalLoss(10.0 * objects.mean(1), goal, all).item<double>();
+    }
     opt.zero_grad();
     loss.backward();
     opt.step();
-    window += loss.item<double>();
+    window += object_loss.item<double>();
     if ((it + 1) % 50 == 0 || it == iters - 1) {
       const int n = (it + 1) % 50 == 0 ? 50 : (it + 1) % 50;
       const double spread = out.inputs.slice(1, 1, 1 + vision).std(0).mean().item<double>();
       std::printf("it %4d  object L1 (mean of the last %d) %.3f dm, predicting the mean 0.333, "
                   "vision-token spread %.4f\n", it + 1, n, window / n, spread);
+      if (cue)
+        std::printf("         goal L1 %.3f dm, the mean of the squares' places (no binding) %.3f\n",
+                    window_goal / n, window_unbound / n);
       std::fflush(stdout);
-      window = 0;
+      window = window_goal = window_unbound = 0;
     }
   }
   return 0;

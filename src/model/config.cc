@@ -13,7 +13,7 @@ namespace muvla::model {
 #define MUVLA_MODEL_FIELDS(X)                                                               \
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
   X(vit_heads) X(vit_mlp) X(vit_stem) X(vision_norm) X(keypoints) X(keypoint_channels)        \
-  X(keypoint_temperature) X(keypoint_presence)                                                \
+  X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)                                                \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
   X(action_queries) X(goal_head) X(object_slots)                                             \
@@ -188,7 +188,8 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   if (c.keypoints > 0) {  // conv net at half resolution, then the token MLP per keypoint
     const double side = c.image_size / 2.0, ch = c.keypoint_channels;
     vit += side * side * (3 * ch * 25 + ch * ch * 9 + ch * c.keypoints * 9);
-    vit += c.keypoints * ((c.keypoint_presence ? 3 : 2) * D + D * D);
+    if (c.keypoint_features) vit += side * side * c.keypoints * ch;  // the pooled features
+    vit += c.keypoints * (c.keypoint_inputs() * D + D * D);
   }
   double flops = c.num_images() * vit;
   flops += c.proprio_dim * D + D * D;  // proprio projector

@@ -54,6 +54,15 @@ struct ModelConfig {
   // (0 = a flat map: nothing fires; 1 = one pixel), so a token can say "colour k is not in
   // view" (e.g. during a cue) instead of only where its soft-argmax lands.
   bool keypoint_presence = false;
+  // Also feed each keypoint token what is at its place: the conv net's last hidden layer
+  // (keypoint_channels values) averaged under the map's softmax weights. With it a token says
+  // "a red thing at (x, y)", so a query that knows the cued colour can find the token by content;
+  // without it, only by learning which map fires on which colour.
+  bool keypoint_features = false;
+  // the width of a keypoint token's input: (x, y[, presence][, features])
+  int keypoint_inputs() const {
+    return 2 + (keypoint_presence ? 1 : 0) + (keypoint_features ? keypoint_channels : 0);
+  }
   // backbone (Llama-style: RMSNorm, RoPE, SwiGLU, bidirectional multi-head attention)
   int width = 128;              // D
   int layers = 4;

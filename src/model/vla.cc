@@ -62,7 +62,7 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     kp_conv1_ = register_module("kp_conv1", torch::nn::Conv2d(Conv2dOptions(3, ch, 5).stride(2).padding(2)));
     kp_conv2_ = register_module("kp_conv2", torch::nn::Conv2d(Conv2dOptions(ch, ch, 3).padding(1)));
     kp_conv3_ = register_module("kp_conv3", torch::nn::Conv2d(Conv2dOptions(ch, c.keypoints, 3).padding(1)));
-    kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(c.keypoint_presence ? 3 : 2, D, 0, a)));
+    kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(c.keypoint_inputs(), D, 0, a)));
     kp_tok2_ = register_module("kp_tok2", LoraLinear(Lin(D, D, 0, a)));
     kp_id_ = register_parameter("kp_id", torch::randn({c.keypoint_tokens(), D}) * 0.02);
     kp_log_temp_ = register_parameter(
@@ -162,18 +162,24 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
   const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
                 C = config_.keypoints;
   torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
-  x = kp_conv3_(torch::relu(kp_conv2_(torch::relu(kp_conv1_(x)))));  // (B·N, C, S/2, S/2)
+  torch::Tensor hid = torch::relu(kp_conv2_(torch::relu(kp_conv1_(x))));  // (B·N, ch, S/2, S/2)
+  x = kp_conv3_(hid);                                                     // (B·N, C, S/2, S/2)
   const int64_t h = x.size(2), w = x.size(3);
   x = x * kp_log_temp_.exp().view({1, C, 1, 1});
   torch::Tensor p = torch::softmax(x.flatten(2), 2).view({B * N, C, h, w});
+  std::vector<torch::Tensor> out;
   auto centres = [&](int64_t n) {  // pixel centres in [-1, 1]
     return (torch::arange(n, p.options()) + 0.5) / double(n) * 2.0 - 1.0;
   };
-  torch::Tensor kx = (p.sum(2) * centres(w)).sum(-1), ky = (p.sum(3) * centres(h)).sum(-1);
-  if (!config_.keypoint_presence) return torch::stack({kx, ky}, -1).view({B, N, C, 2});
-  const double log_hw = std::log(double(h * w));
-  torch::Tensor presence = (torch::log(std::get<0>(p.flatten(2).max(2))) + log_hw) / log_hw;
-  return torch::stack({kx, ky, presence}, -1).view({B, N, C, 3});
+  out.push_back((p.sum(2) * centres(w)).sum(-1).unsqueeze(-1));  // x: (B·N, C, 1)
+  out.push_back((p.sum(3) * centres(h)).sum(-1).unsqueeze(-1));  // y
+  if (config_.keypoint_presence) {
+    const double log_hw = std::log(double(h * w));
+    out.push_back(((torch::log(std::get<0>(p.flatten(2).max(2))) + log_hw) / log_hw).unsqueeze(-1));
+  }
+  if (config_.keypoint_features)  // (B·N, C, h·w) × (B·N, h·w, ch)
+    out.push_back(torch::matmul(p.flatten(2), hid.flatten(2).transpose(1, 2)));
+  return torch::cat(out, -1).view({B, N, C, config_.keypoint_inputs()});
 }
 
 torch::Tensor VlaImpl::Head(const torch::Tensor& x) {

@@ -70,8 +70,9 @@ class VlaImpl : public torch::nn::Module {
  private:
   torch::Tensor EncodeImages(const torch::Tensor& images);  // (B, N, 3, S, S) -> (B, N·np, D)
   torch::Tensor Head(const torch::Tensor& x);                // (B, H, A·D) -> (B, H, A)
-  // (B, N, 3, S, S) -> keypoints (B, N, C, 2) in [-1, 1]² (x right, y down); with
-  // keypoint_presence, (B, N, C, 3): the presence in [0, 1] third
+  // (B, N, 3, S, S) -> each keypoint token's input (B, N, C, keypoint_inputs()): (x, y) in
+  // [-1, 1]² (x right, y down), then with keypoint_presence the presence in [0, 1], then with
+  // keypoint_features the pooled conv features
   torch::Tensor Keypoints(const torch::Tensor& images);
 
   ModelConfig config_;

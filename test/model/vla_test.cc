@@ -365,10 +365,11 @@ TEST(Vla, ObjectHeadIsASoftArgmaxOverEachImageAndLeavesActionsAlone) {
 // tokens, the object head then reads the keypoints, and none of it sees the action
 // placeholders. Under LoRA the keypoint encoder trains fully.
 TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
-  for (bool presence : {false, true}) {
-  SCOPED_TRACE(presence ? "with keypoint_presence" : "without keypoint_presence");
+  for (auto [presence, pooled] : {std::pair{false, false}, {true, false}, {false, true}, {true, true}}) {
+  SCOPED_TRACE(fmt::format("keypoint_presence {}, keypoint_features {}", presence, pooled));
   ModelConfig c = Tiny(MaskMode::kCustom);
   c.keypoint_presence = presence;
+  c.keypoint_features = pooled;
   c.keypoints = 3;
   c.keypoint_channels = 4;
   c.keypoint_temperature = 3;
@@ -395,13 +396,14 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
   for (int64_t s = 0; s < 2; ++s)
     for (int64_t img = 0; img < N; ++img) {
       torch::Tensor x = (in.images[s][img].unsqueeze(0) - 0.5) / 0.5;
-      x = conv(torch::relu(conv(torch::relu(conv(x, "kp_conv1", 2, 2)), "kp_conv2", 1, 1)),
-               "kp_conv3", 1, 1)[0];
+      const torch::Tensor hid = torch::relu(conv(torch::relu(conv(x, "kp_conv1", 2, 2)), "kp_conv2", 1, 1))[0];
+      x = conv(hid.unsqueeze(0), "kp_conv3", 1, 1)[0];
       const int64_t h = x.size(1), w = x.size(2);
       ASSERT_EQ(h, c.image_size / 2);
       x = x * 3.0;  // the initial inverse temperature
       for (int64_t k = 0; k < C; ++k) {
         double top = -1e30, total = 0, kx = 0, ky = 0, peak = 0;
+        torch::Tensor pooled_ref = torch::zeros({c.keypoint_channels}, torch::kDouble);
         for (int64_t i = 0; i < h; ++i)
           for (int64_t j = 0; j < w; ++j) top = std::max(top, x[k][i][j].item<double>());
         for (int64_t i = 0; i < h; ++i)
@@ -409,6 +411,7 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
             const double e = std::exp(x[k][i][j].item<double>() - top);
             total += e;
             peak = std::max(peak, e);
+            if (pooled) pooled_ref += e * hid.select(1, i).select(1, j).to(torch::kDouble);
             kx += e * ((double(j) + 0.5) / double(w) * 2 - 1);
             ky += e * ((double(i) + 0.5) / double(h) * 2 - 1);
           }
@@ -422,6 +425,10 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
           features = torch::cat({features, torch::tensor({float(got)})});
         } else {
           EXPECT_FALSE(out.keypoint_presence.defined());
+        }
+        if (pooled) {  // the hidden features averaged under the map's softmax weights
+          features = torch::cat({features, (pooled_ref / total).to(torch::kFloat)});
+          EXPECT_EQ(c.keypoint_inputs(), features.size(0));
         }
         // its token, at 1 + N·np + img·C + k in the backbone's input
         torch::Tensor t = torch::matmul(param("kp_tok1.weight"), features) + param("kp_tok1.bias");
