@@ -23,33 +23,16 @@
 #include <cstdlib>
 
 #include "core/error.h"
+#include "linear_probe.h"
 #include "train/checkpoint.h"
 #include "train/trainer.h"
 
 namespace {
 
 using namespace muvla;
-
-// Ridge solution of X w = Y on the first `train` rows.
-torch::Tensor Ridge(const torch::Tensor& x, const torch::Tensor& y, int64_t train, double lambda) {
-  torch::Tensor a = x.slice(0, 0, train);
-  return torch::linalg_solve(a.t().mm(a) + lambda * torch::eye(a.size(1)),
-                             a.t().mm(y.slice(0, 0, train)));
-}
-
-// Features standardised with the statistics of the first `train` rows (so the ridge penalty
-// does not depend on the feature scale, e.g. memory_write_scale), plus a bias column.
-torch::Tensor Standardise(const torch::Tensor& x, int64_t train) {
-  torch::Tensor head = x.slice(0, 0, train);
-  torch::Tensor z = (x - head.mean(0)) / (head.std(0) + 1e-6);
-  return torch::cat({z, torch::ones({x.size(0), 1})}, 1);
-}
-
-double R2(const torch::Tensor& pred, const torch::Tensor& target) {
-  const double ss = (pred - target).pow(2).sum().item<double>();
-  const double st = (target - target.mean()).pow(2).sum().item<double>();
-  return 1.0 - ss / std::max(st, 1e-12);
-}
+using bench::R2;
+using bench::Ridge;
+using bench::Standardise;
 
 int Run(const std::string& checkpoint, const std::string& episodes, int batches) {
   train::LoadedCheckpoint ck = train::LoadCheckpoint(checkpoint);

@@ -24,6 +24,7 @@
 
 #include "cli/run_config.h"
 #include "core/error.h"
+#include "linear_probe.h"
 #include "model/vla.h"
 #include "train/trainer.h"
 
@@ -65,6 +66,37 @@ void PrintStages(model::Vla& model, const model::ModelConfig& c, const torch::Te
   std::fflush(stdout);
 }
 
+// Where does the place information get lost? Held-out R² (ridge, fit on 3/4 of `batches`
+// fresh batches) of camera 0's keypoints (x, y) from their tokens at the backbone's input and
+// from their final states, and of the goal and of the squares' mean place from the pooled
+// action-placeholder states the goal head reads.
+template <typename MakeBatch>
+void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, MakeBatch make_batch) {
+  if (c.keypoints == 0) return;
+  torch::NoGradGuard g;
+  const int64_t C = c.keypoints, first = 1 + c.num_images() * c.patches_per_image();
+  std::vector<torch::Tensor> kp_in, kp_out, kp_xy, pooled, goal, mean;
+  for (int i = 0; i < batches; ++i) {
+    auto bt = make_batch();
+    model::VlaOutput out = model->forward(bt.in);
+    const int64_t B = out.hidden.size(0), D = out.hidden.size(2);
+    kp_in.push_back(out.inputs.slice(1, first, first + C).reshape({B * C, D}));
+    kp_out.push_back(out.hidden.slice(1, first, first + C).reshape({B * C, D}));
+    kp_xy.push_back(out.keypoints.select(1, 0).reshape({B * C, 2}));
+    const int64_t start = c.prefix_tokens() + c.memory_tokens + bt.in.text.size(1);
+    pooled.push_back(out.hidden.slice(1, start, start + c.action_tokens()).mean(1));
+    goal.push_back(bt.goal.slice(1, 0, 2));
+    mean.push_back(bt.objects.mean(1).slice(1, 0, 2));
+  }
+  auto r2 = [](const std::vector<torch::Tensor>& x, const std::vector<torch::Tensor>& y) {
+    torch::Tensor xs = torch::cat(x), ys = torch::cat(y);
+    return bench::ProbeR2(xs, ys, xs.size(0) * 3 / 4, 1.0);
+  };
+  std::printf("probe (held-out R^2): keypoint (x, y) from its input token %.3f, from its final "
+              "state %.3f; from the pooled placeholders: goal %.3f, squares' mean %.3f\n",
+              r2(kp_in, kp_xy), r2(kp_out, kp_xy), r2(pooled, goal), r2(pooled, mean));
+}
+
 int Run(double lr, int iters, std::vector<std::string> overrides) {
   int square = 0, K = 1, cue = 0;
   double object_weight = 1;
@@ -103,14 +135,19 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
   const torch::Tensor palette = torch::tensor({1.f, 0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f,
                                                1.f, 1.f, 0.f, 1.f, 0.f, 1.f}).view({5, 3, 1, 1});
   const int vision = int(N * c.patches_per_image());
-  double window = 0, window_goal = 0, window_unbound = 0;
-  for (int it = 0; it < iters; ++it) {
+  struct Batch {
+    model::VlaInput in;
+    torch::Tensor objects, goal;  // (B, K, 3), (B, 3) in m
+  };
+  auto make_batch = [&] {
+    Batch bt;
+    model::VlaInput& in = bt.in;
+    torch::Tensor& objects = bt.objects;
     const torch::Tensor cued = torch::randint(0, K, {B}, torch::kLong);
     const torch::Tensor rows = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
     const torch::Tensor cols = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
-    model::VlaInput in;
     in.images = tan.view({1, 1, 3, 1, 1}).expand({B, N, 3, S, S}).clone();
-    torch::Tensor objects = torch::zeros({B, K, 3});
+    objects = torch::zeros({B, K, 3});
     for (int64_t b = 0; b < B; ++b)
       for (int64_t k = 0; k < K; ++k) {  // later squares may cover earlier ones
         const int64_t r = rows[b][k].item<int64_t>(), q = cols[b][k].item<int64_t>();
@@ -122,7 +159,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
         objects[b][k][1] = float(0.1 * (double(q) - half) / half);
         objects[b][k][2] = 0.02f;
       }
-    torch::Tensor goal;
+    torch::Tensor& goal = bt.goal;
     if (cue) {  // camera 1: the cued colour as a square of half the image side, centred
       for (int64_t b = 0; b < B; ++b)
         in.images[b][1].slice(1, S / 4, S / 4 + S / 2).slice(2, S / 4, S / 4 + S / 2).copy_(
@@ -133,8 +170,14 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     in.text = torch::full({B, 5}, 7, torch::kLong);
     in.text_len = torch::full({B}, 5, torch::kLong);
     in.memory = model->InitialMemory(B);
-    if (it == 0 || it == iters - 1) PrintStages(model, c, in.images);
-    model::VlaOutput out = model->forward(in);
+    return bt;
+  };
+  double window = 0, window_goal = 0, window_unbound = 0;
+  for (int it = 0; it < iters; ++it) {
+    const Batch bt = make_batch();
+    const torch::Tensor &objects = bt.objects, &goal = bt.goal;
+    if (it == 0 || it == iters - 1) PrintStages(model, c, bt.in.images);
+    model::VlaOutput out = model->forward(bt.in);
     torch::Tensor object_loss = train::ObjectLoss(out.objects, objects, mask);
     torch::Tensor loss = object_loss;
     if (cue) {
@@ -160,6 +203,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
       window = window_goal = window_unbound = 0;
     }
   }
+  if (cue) ProbeReadOut(model, c, 24, make_batch);
   return 0;
 }
 
