@@ -95,6 +95,12 @@ void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, M
   std::printf("probe (held-out R^2): keypoint (x, y) from its input token %.3f, from its final "
               "state %.3f; from the pooled placeholders: goal %.3f, squares' mean %.3f\n",
               r2(kp_in, kp_xy), r2(kp_out, kp_xy), r2(pooled, goal), r2(pooled, mean));
+  // how much of the pooled state varies across samples at all: std over samples (mean over
+  // channels) against the RMS; what the goal head's LayerNorm and first linear must amplify
+  torch::Tensor all = torch::cat(pooled);
+  std::printf("pooled placeholders: spread %.4f, rms %.4f, ratio %.4f\n",
+              all.std(0).mean().item<double>(), all.pow(2).mean().sqrt().item<double>(),
+              all.std(0).mean().item<double>() / all.pow(2).mean().sqrt().item<double>());
 }
 
 int Run(double lr, int iters, std::vector<std::string> overrides) {
