@@ -13,7 +13,7 @@ namespace muvla::model {
 #define MUVLA_MODEL_FIELDS(X)                                                               \
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
   X(vit_heads) X(vit_mlp) X(vit_stem) X(vision_norm) X(keypoints) X(keypoint_channels)        \
-  X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)                                                \
+  X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)                          \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
   X(action_queries) X(goal_head) X(object_slots)                                             \
