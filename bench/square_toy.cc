@@ -104,7 +104,7 @@ void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, M
 }
 
 int Run(double lr, int iters, std::vector<std::string> overrides) {
-  int square = 0, K = 1, cue = 0;
+  int square = 0, K = 1, cue = 0, batch_norm = 0;
   double object_weight = 1;
   for (auto it = overrides.begin(); it != overrides.end();) {
     auto take = [&](const char* key) {
@@ -117,6 +117,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     else if ((v = take("objects="))) K = std::atoi(v);
     else if ((v = take("cue="))) cue = std::atoi(v);
     else if ((v = take("objw="))) object_weight = std::atof(v);
+    else if ((v = take("bn="))) batch_norm = std::atoi(v);
     if (v) it = overrides.erase(it);
     else ++it;
   }
@@ -134,7 +135,15 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
               (long long)S, c.patch_size, square, c.width, c.layers, c.vit_width, c.vit_layers, lr);
   torch::manual_seed(0);
   model::Vla model(c);
-  torch::optim::AdamW opt(model->parameters(), torch::optim::AdamWOptions(lr).weight_decay(0.01));
+  // bn=1 (with cue=1): the goal is read by a head of this program instead, BatchNorm1d over the
+  // pooled placeholder states (each feature standardised across the batch) -> MLP, to test
+  // whether the read-out fails because the sample-dependent part of those states is tiny
+  torch::nn::Sequential bn_head(torch::nn::BatchNorm1d(c.width), torch::nn::Linear(c.width, c.width),
+                                torch::nn::Functional(torch::gelu, "none"), torch::nn::Linear(c.width, 3));
+  std::vector<torch::Tensor> params = model->parameters();
+  if (batch_norm)
+    for (const auto& q : bn_head->parameters()) params.push_back(q);
+  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(lr).weight_decay(0.01));
   const torch::Tensor mask = torch::ones({B, K});
   const torch::Tensor tan = torch::tensor({200.f, 150.f, 100.f}).div(255).view({3, 1, 1});
   // object k's colour: RememberColor5's palette order (red, lime, blue, yellow, magenta)
@@ -188,7 +197,12 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     torch::Tensor loss = object_loss;
     if (cue) {
       const torch::Tensor all = torch::ones({B});
-      torch::Tensor goal_loss = train::GoalLoss(out.goal, goal, all);
+      torch::Tensor pred = out.goal;
+      if (batch_norm) {
+        const int64_t start = c.prefix_tokens() + c.memory_tokens + bt.in.text.size(1);
+        pred = bn_head->forward(out.hidden.slice(1, start, start + c.action_tokens()).mean(1));
+      }
+      torch::Tensor goal_loss = train::GoalLoss(pred, goal, all);
       loss = object_weight * object_loss + goal_loss;
       window_goal += goal_loss.item<double>();
       window_unbound += train::GoalLoss(10.0 * objects.mean(1), goal, all).item<double>();
