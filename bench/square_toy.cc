@@ -123,6 +123,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
   }
   MUVLA_CHECK(K >= 1 && K <= 5, "objects={} must be in [1, 5]", K);
   MUVLA_CHECK(cue == 0 || K >= 2, "cue=1 needs objects >= 2 (got {})", K);
+  MUVLA_CHECK(batch_norm == 0 || cue, "bn=1 needs cue=1");
   overrides.push_back("model.object_slots=" + std::to_string(K));
   if (cue) overrides.push_back("model.goal_head=true");
   const model::ModelConfig c =
@@ -138,11 +139,14 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
   // bn=1 (with cue=1): the goal is read by a head of this program instead, BatchNorm1d over the
   // pooled placeholder states (each feature standardised across the batch) -> MLP, to test
   // whether the read-out fails because the sample-dependent part of those states is tiny
-  torch::nn::Sequential bn_head(torch::nn::BatchNorm1d(c.width), torch::nn::Linear(c.width, c.width),
-                                torch::nn::Functional(torch::gelu, "none"), torch::nn::Linear(c.width, 3));
+  // (built only then, so that the other modes draw the same random numbers as before)
+  torch::nn::Sequential bn_head(nullptr);
   std::vector<torch::Tensor> params = model->parameters();
-  if (batch_norm)
+  if (batch_norm) {
+    bn_head = torch::nn::Sequential(torch::nn::BatchNorm1d(c.width), torch::nn::Linear(c.width, c.width),
+                                    torch::nn::Functional(torch::gelu, "none"), torch::nn::Linear(c.width, 3));
     for (const auto& q : bn_head->parameters()) params.push_back(q);
+  }
   torch::optim::AdamW opt(params, torch::optim::AdamWOptions(lr).weight_decay(0.01));
   const torch::Tensor mask = torch::ones({B, K});
   const torch::Tensor tan = torch::tensor({200.f, 150.f, 100.f}).div(255).view({3, 1, 1});
@@ -158,7 +162,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     Batch bt;
     model::VlaInput& in = bt.in;
     torch::Tensor& objects = bt.objects;
-    const torch::Tensor cued = torch::randint(0, K, {B}, torch::kLong);
+    const torch::Tensor cued = cue ? torch::randint(0, K, {B}, torch::kLong) : torch::Tensor();
     const torch::Tensor rows = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
     const torch::Tensor cols = torch::randint(0, S - square + 1, {B, K}, torch::kLong);
     in.images = tan.view({1, 1, 3, 1, 1}).expand({B, N, 3, S, S}).clone();
