@@ -32,6 +32,20 @@ namespace {
 
 using namespace muvla;
 
+// How much of `v` (samples first) varies across samples: the std over samples (mean over the
+// rest) against the RMS. Near 0: a constant that a read-out must amplify to see the samples.
+void PrintSpread(const char* name, const torch::Tensor& v) {
+  const double spread = v.std(0).mean().item<double>(), rms = v.pow(2).mean().sqrt().item<double>();
+  std::printf("  %-14s spread %.4f  rms %.4f  ratio %.4f\n", name, spread, rms, spread / rms);
+}
+
+// The pooled action-placeholder states (B, D), the goal head's input (VlaImpl::forward).
+torch::Tensor PooledPlaceholders(const model::VlaOutput& out, const model::ModelConfig& c,
+                                 int64_t text_tokens) {
+  const int64_t start = c.prefix_tokens() + c.memory_tokens + text_tokens;
+  return out.hidden.slice(1, start, start + c.action_tokens()).mean(1);
+}
+
 // The vision encoder's stages, replayed from the model's own modules (the order of
 // VlaImpl::EncodeImages for the patch stem): for each, the spread of the tokens across the batch
 // (std over samples, mean over tokens and channels) against their RMS. A ratio that falls from
@@ -47,9 +61,7 @@ void PrintStages(model::Vla& model, const model::ModelConfig& c, const torch::Te
   torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
   x = x.reshape({B * N, 3, gr, p, gr, p}).permute({0, 2, 4, 1, 3, 5}).reshape({B * N, gr * gr, 3 * p * p});
   auto show = [&](const char* name, const torch::Tensor& t) {
-    torch::Tensor v = t.reshape({B, N * gr * gr, t.size(-1)});
-    const double spread = v.std(0).mean().item<double>(), rms = v.pow(2).mean().sqrt().item<double>();
-    std::printf("  %-14s spread %.4f  rms %.4f  ratio %.4f\n", name, spread, rms, spread / rms);
+    PrintSpread(name, t.reshape({B, N * gr * gr, t.size(-1)}));
   };
   show("pixels", x);
   x = lin("vit_patch_embed", x);
@@ -83,8 +95,7 @@ void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, M
     kp_in.push_back(out.inputs.slice(1, first, first + C).reshape({B * C, D}));
     kp_out.push_back(out.hidden.slice(1, first, first + C).reshape({B * C, D}));
     kp_xy.push_back(out.keypoints.select(1, 0).reshape({B * C, 2}));
-    const int64_t start = c.prefix_tokens() + c.memory_tokens + bt.in.text.size(1);
-    pooled.push_back(out.hidden.slice(1, start, start + c.action_tokens()).mean(1));
+    pooled.push_back(PooledPlaceholders(out, c, bt.in.text.size(1)));
     goal.push_back(bt.goal.slice(1, 0, 2));
     mean.push_back(bt.objects.mean(1).slice(1, 0, 2));
   }
@@ -95,12 +106,7 @@ void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, M
   std::printf("probe (held-out R^2): keypoint (x, y) from its input token %.3f, from its final "
               "state %.3f; from the pooled placeholders: goal %.3f, squares' mean %.3f\n",
               r2(kp_in, kp_xy), r2(kp_out, kp_xy), r2(pooled, goal), r2(pooled, mean));
-  // how much of the pooled state varies across samples at all: std over samples (mean over
-  // channels) against the RMS; what the goal head's LayerNorm and first linear must amplify
-  torch::Tensor all = torch::cat(pooled);
-  std::printf("pooled placeholders: spread %.4f, rms %.4f, ratio %.4f\n",
-              all.std(0).mean().item<double>(), all.pow(2).mean().sqrt().item<double>(),
-              all.std(0).mean().item<double>() / all.pow(2).mean().sqrt().item<double>());
+  PrintSpread("pooled placeholders", torch::cat(pooled));  // what the goal head must amplify
 }
 
 int Run(double lr, int iters, std::vector<std::string> overrides) {
@@ -202,10 +208,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     if (cue) {
       const torch::Tensor all = torch::ones({B});
       torch::Tensor pred = out.goal;
-      if (batch_norm) {
-        const int64_t start = c.prefix_tokens() + c.memory_tokens + bt.in.text.size(1);
-        pred = bn_head->forward(out.hidden.slice(1, start, start + c.action_tokens()).mean(1));
-      }
+      if (batch_norm) pred = bn_head->forward(PooledPlaceholders(out, c, bt.in.text.size(1)));
       torch::Tensor goal_loss = train::GoalLoss(pred, goal, all);
       loss = object_weight * object_loss + goal_loss;
       window_goal += goal_loss.item<double>();
