@@ -6,8 +6,8 @@
 //   BM_InferenceStep     one receding-horizon query (batch 1, no grad), GFLOP/s and ms
 // Run: build/bench/bench_model --benchmark_counters_tabular=true
 #include <benchmark/benchmark.h>
-#include <dlfcn.h>
 
+#include "core/process.h"
 #include "model/config.h"
 #include "model/vla.h"
 #include "train/trainer.h"
@@ -16,11 +16,6 @@
 namespace {
 
 using muvla::model::ModelConfig;
-
-void SingleThreadedBlas() {
-  using SetThreads = void (*)(int);
-  if (auto fn = reinterpret_cast<SetThreads>(dlsym(RTLD_DEFAULT, "openblas_set_num_threads"))) fn(1);
-}
 
 // The model of configs/synthetic-base.toml.
 ModelConfig DefaultModel() {
@@ -48,7 +43,6 @@ muvla::train::TrainBatch RandomBatch(const ModelConfig& c, int64_t B) {
 }
 
 void BM_MatmulPeak(benchmark::State& state) {
-  SingleThreadedBlas();
   const int64_t n = state.range(0);
   torch::Tensor a = torch::randn({n, n}), b = torch::randn({n, n});
   for (auto _ : state) benchmark::DoNotOptimize(torch::mm(a, b));
@@ -58,7 +52,6 @@ void BM_MatmulPeak(benchmark::State& state) {
 BENCHMARK(BM_MatmulPeak)->Arg(128)->Arg(256)->Arg(512)->Arg(1024)->Unit(benchmark::kMillisecond);
 
 void BM_TrainStep(benchmark::State& state) {
-  SingleThreadedBlas();
   torch::manual_seed(0);
   const int64_t B = state.range(0);
   const int K = int(state.range(1));
@@ -88,7 +81,6 @@ BENCHMARK(BM_TrainStep)->Args({16, 1})->Args({16, 2})->Args({16, 8})->Args({4, 2
     ->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 void BM_InferenceStep(benchmark::State& state) {
-  SingleThreadedBlas();
   torch::manual_seed(0);
   ModelConfig c = DefaultModel();
   muvla::model::Vla vla(c);
@@ -109,4 +101,11 @@ BENCHMARK(BM_InferenceStep)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+int main(int argc, char** argv) {
+  muvla::core::ConfigureProcess();  // one BLAS thread, the heap keeps freed activations
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

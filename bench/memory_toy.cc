@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <string>
 
+#include "core/process.h"
 #include "cli/run_config.h"
 #include "core/error.h"
 #include "model/vla.h"
@@ -79,6 +80,7 @@ int Run(double lr, int iters, int memory_tokens) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  muvla::core::ConfigureProcess();
   if (argc < 2 || argc > 4) {
     std::fprintf(stderr, "usage: memory_toy LR [ITERS=400] [MEMORY_TOKENS=8]\n");
     return 2;

@@ -22,6 +22,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "core/process.h"
 #include "core/error.h"
 #include "linear_probe.h"
 #include "train/checkpoint.h"
@@ -186,6 +187,7 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
 }  // namespace
 
 int main(int argc, char** argv) {
+  muvla::core::ConfigureProcess();
   if (argc < 3 || argc > 4) {
     std::fprintf(stderr, "usage: probe_memory CHECKPOINT EPISODE_DIR [BATCHES=600]\n");
     return 2;

@@ -15,7 +15,7 @@
 // (model.goal_head) must predict the cued square's place (goal loss, weight 1, beside the object
 // loss, weight objw=W, default 1). Printed against predicting the mean place and against the
 // mean of the squares' places, the best answer of a model that locates the squares but does not
-// bind the cue to one of them.
+// bind the cue to one of them. model.readout_norm=batch reads the goal through BatchNorm.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -24,6 +24,7 @@
 
 #include "cli/run_config.h"
 #include "core/error.h"
+#include "core/process.h"
 #include "linear_probe.h"
 #include "model/vla.h"
 #include "train/trainer.h"
@@ -110,7 +111,7 @@ void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, M
 }
 
 int Run(double lr, int iters, std::vector<std::string> overrides) {
-  int square = 0, K = 1, cue = 0, batch_norm = 0;
+  int square = 0, K = 1, cue = 0;
   double object_weight = 1;
   for (auto it = overrides.begin(); it != overrides.end();) {
     auto take = [&](const char* key) {
@@ -123,13 +124,11 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     else if ((v = take("objects="))) K = std::atoi(v);
     else if ((v = take("cue="))) cue = std::atoi(v);
     else if ((v = take("objw="))) object_weight = std::atof(v);
-    else if ((v = take("bn="))) batch_norm = std::atoi(v);
     if (v) it = overrides.erase(it);
     else ++it;
   }
   MUVLA_CHECK(K >= 1 && K <= 5, "objects={} must be in [1, 5]", K);
   MUVLA_CHECK(cue == 0 || K >= 2, "cue=1 needs objects >= 2 (got {})", K);
-  MUVLA_CHECK(batch_norm == 0 || cue, "bn=1 needs cue=1");
   overrides.push_back("model.object_slots=" + std::to_string(K));
   if (cue) overrides.push_back("model.goal_head=true");
   const model::ModelConfig c =
@@ -142,18 +141,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
               (long long)S, c.patch_size, square, c.width, c.layers, c.vit_width, c.vit_layers, lr);
   torch::manual_seed(0);
   model::Vla model(c);
-  // bn=1 (with cue=1): the goal is read by a head of this program instead, BatchNorm1d over the
-  // pooled placeholder states (each feature standardised across the batch) -> MLP, to test
-  // whether the read-out fails because the sample-dependent part of those states is tiny
-  // (built only then, so that the other modes draw the same random numbers as before)
-  torch::nn::Sequential bn_head(nullptr);
-  std::vector<torch::Tensor> params = model->parameters();
-  if (batch_norm) {
-    bn_head = torch::nn::Sequential(torch::nn::BatchNorm1d(c.width), torch::nn::Linear(c.width, c.width),
-                                    torch::nn::Functional(torch::gelu, "none"), torch::nn::Linear(c.width, 3));
-    for (const auto& q : bn_head->parameters()) params.push_back(q);
-  }
-  torch::optim::AdamW opt(params, torch::optim::AdamWOptions(lr).weight_decay(0.01));
+  torch::optim::AdamW opt(model->parameters(), torch::optim::AdamWOptions(lr).weight_decay(0.01));
   const torch::Tensor mask = torch::ones({B, K});
   const torch::Tensor tan = torch::tensor({200.f, 150.f, 100.f}).div(255).view({3, 1, 1});
   // object k's colour: RememberColor5's palette order (red, lime, blue, yellow, magenta)
@@ -207,9 +195,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     torch::Tensor loss = object_loss;
     if (cue) {
       const torch::Tensor all = torch::ones({B});
-      torch::Tensor pred = out.goal;
-      if (batch_norm) pred = bn_head->forward(PooledPlaceholders(out, c, bt.in.text.size(1)));
-      torch::Tensor goal_loss = train::GoalLoss(pred, goal, all);
+      torch::Tensor goal_loss = train::GoalLoss(out.goal, goal, all);
       loss = object_weight * object_loss + goal_loss;
       window_goal += goal_loss.item<double>();
       window_unbound += train::GoalLoss(10.0 * objects.mean(1), goal, all).item<double>();
@@ -237,6 +223,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  muvla::core::ConfigureProcess();
   if (argc < 2) {
     std::fprintf(stderr, "usage: square_toy LR [ITERS=300] [KEY=VALUE ...]\n");
     return 2;

@@ -16,7 +16,7 @@ namespace muvla::model {
   X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)                          \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
-  X(action_queries) X(goal_head) X(object_slots)                                             \
+  X(action_queries) X(goal_head) X(readout_norm) X(object_slots)                             \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -69,6 +69,8 @@ void ModelConfig::Validate() const {
   MUVLA_CHECK(vit_stem != "conv" || (patch_size >= 2 && (patch_size & (patch_size - 1)) == 0),
               "model config: vit_stem = \"conv\" needs a power-of-2 patch_size, got {}",
               patch_size);
+  MUVLA_CHECK(readout_norm == "layer" || readout_norm == "batch",
+              "model config: readout_norm must be layer or batch, got '{}'", readout_norm);
   MUVLA_CHECK(dtype == "float32" || dtype == "bfloat16",
               "model config: dtype must be float32 or bfloat16, got '{}'", dtype);
 }

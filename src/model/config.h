@@ -86,6 +86,13 @@ struct ModelConfig {
   // Linear(D, 3) on the mean of the action-placeholder hidden states, predicting the episode's
   // privileged goal position (TrainConfig::goal_loss_weight). The action head never reads it.
   bool goal_head = false;
+  // How the action head and the goal head normalise what they read: "layer" = LayerNorm over
+  // each read-out vector (OpenVLA-OFT's MLPResNet); "batch" = BatchNorm1d over the batch (and
+  // chunk steps), with running statistics at evaluation. From scratch, the read-out positions'
+  // states differ across samples by ~0.3 % of their RMS (bench/square_toy: the cued square is
+  // linearly decodable there at R² 0.66, yet a LayerNorm head stays at a constant); standardising
+  // each feature across the batch makes that spread the input (docs/RESULTS.md, session 9).
+  std::string readout_norm = "layer";
   // Auxiliary object head (training aid, not in the paper): a spatial soft-argmax keypoint head
   // for K = object_slots object identities (object k of a task, e.g. its k-th colour). Each
   // vision token's final-norm state scores every object (LayerNorm → Linear(D, K)); a softmax

@@ -91,7 +91,9 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   if (c.vision_norm) vision_norm_ = register_module("vision_norm", RmsNorm(D, c.norm_eps));
   // L1 head: MLPResNet (trained fully)
   const int64_t in = int64_t(c.action_dim) * D;
-  head_in_norm_ = register_module("head_in_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({in})));
+  const bool batch_norm = c.readout_norm == "batch";
+  if (batch_norm) head_in_bn_ = register_module("head_in_norm", torch::nn::BatchNorm1d(in));
+  else head_in_norm_ = register_module("head_in_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({in})));
   head_in_ = register_module("head_in", LoraLinear(Lin(in, D, 0, a)));
   head_norms_ = register_module("head_norms", torch::nn::ModuleList());
   head_fcs_ = register_module("head_fcs", torch::nn::ModuleList());
@@ -102,8 +104,8 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   head_out_norm_ = register_module("head_out_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
   head_out_ = register_module("head_out", LoraLinear(Lin(D, c.action_dim, 0, a)));
   if (c.goal_head) {
-    head_goal_norm_ =
-        register_module("head_goal_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+    if (batch_norm) head_goal_bn_ = register_module("head_goal_norm", torch::nn::BatchNorm1d(D));
+    else head_goal_norm_ = register_module("head_goal_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
     head_goal1_ = register_module("head_goal1", LoraLinear(Lin(D, D, 0, a)));
     head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
   }
@@ -182,8 +184,15 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
   return torch::cat(out, -1).view({B, N, C, config_.keypoint_inputs()});
 }
 
+// config.readout_norm: LayerNorm over each vector, or BatchNorm over all leading dimensions
+static torch::Tensor ReadoutNorm(torch::nn::LayerNorm& layer, torch::nn::BatchNorm1d& batch,
+                                 const torch::Tensor& x) {
+  if (layer) return layer(x);
+  return batch(x.reshape({-1, x.size(-1)})).view(x.sizes());
+}
+
 torch::Tensor VlaImpl::Head(const torch::Tensor& x) {
-  torch::Tensor h = torch::relu(head_in_(head_in_norm_(x)));
+  torch::Tensor h = torch::relu(head_in_(ReadoutNorm(head_in_norm_, head_in_bn_, x)));
   for (size_t i = 0; i < head_fcs_->size(); ++i) {
     auto* norm = head_norms_[i]->as<torch::nn::LayerNormImpl>();
     auto* fc = head_fcs_[i]->as<LoraLinearImpl>();
@@ -288,7 +297,7 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   if (head_goal1_) {
     torch::Tensor act_idx = (action_pos + before_text).unsqueeze(-1).expand({B, HA, D});
     torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
-    out.goal = head_goal2_(torch::gelu(head_goal1_(head_goal_norm_(pooled)))).to(torch::kFloat32);
+    out.goal = head_goal2_(torch::gelu(head_goal1_(ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled)))).to(torch::kFloat32);
   }
   if (head_obj1_ && keypoints.defined()) {
     const int64_t P = c.prefix_tokens();

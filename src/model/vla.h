@@ -100,13 +100,15 @@ class VlaImpl : public torch::nn::Module {
   RmsNorm final_norm_{nullptr};
   RmsNorm vision_norm_{nullptr};  // config.vision_norm: on the projected vision tokens
   // head
-  torch::nn::LayerNorm head_in_norm_{nullptr};
+  torch::nn::LayerNorm head_in_norm_{nullptr};  // config.readout_norm == "layer", else ..._bn_
+  torch::nn::BatchNorm1d head_in_bn_{nullptr};
   LoraLinear head_in_{nullptr};
   torch::nn::ModuleList head_norms_, head_fcs_;
   torch::nn::LayerNorm head_out_norm_{nullptr};
   LoraLinear head_out_{nullptr};
   // goal head (config.goal_head)
   torch::nn::LayerNorm head_goal_norm_{nullptr};
+  torch::nn::BatchNorm1d head_goal_bn_{nullptr};
   LoraLinear head_goal1_{nullptr}, head_goal2_{nullptr};
   // object head (config.object_slots)
   torch::nn::LayerNorm head_obj_norm_{nullptr};

@@ -3,7 +3,9 @@
 #include "model/vla.h"
 
 #include "core/error.h"
+#include "model/weights.h"
 
+#include <cstdio>
 #include <limits>
 
 #include <gtest/gtest.h>
@@ -488,6 +490,86 @@ TEST(Vla, VisionNormPutsTheVisionTokensAtUnitScale) {
   EXPECT_LT(va.pow(2).mean().sqrt().item<double>(), 0.5) << "the plain projector is small";
   EXPECT_TRUE(torch::equal(a.slice(1, P - 1), b.slice(1, P - 1))) << "other positions changed";
   EXPECT_TRUE(torch::equal(a.slice(1, 0, 1), b.slice(1, 0, 1)));
+}
+
+// model.readout_norm = "batch": in training, the action head's input (the read-out rows of every
+// sample and chunk step) and the goal head's input are standardised across the batch, and the
+// running statistics follow them (momentum 0.1, unbiased variance); in evaluation the running
+// statistics are used, so a sample's actions no longer depend on the rest of the batch; the
+// statistics travel with the weights.
+TEST(Vla, BatchReadoutNormUsesTheBatchInTrainingAndRunningStatisticsInEvaluation) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.goal_head = true;
+  c.readout_norm = "batch";
+  torch::manual_seed(9);
+  Vla vla(c);
+  torch::manual_seed(10);
+  VlaInput in = RandomInput(vla, 4, {3, 5, 2, 4});
+  VlaOutput out = vla->forward(in);  // a fresh module is in training mode
+  const int64_t B = 4, HA = c.action_tokens(), D = c.width;
+  std::vector<torch::Tensor> rows, pooled;
+  for (int64_t s = 0; s < B; ++s) {
+    const int64_t start = out.context_length[s].item<int64_t>();  // the read-out is one left
+    rows.push_back(out.hidden[s].slice(0, start - 1, start - 1 + HA).reshape({c.chunk, -1}));
+    pooled.push_back(out.hidden[s].slice(0, start, start + HA).mean(0));
+  }
+  const torch::Tensor x = torch::cat(rows, 0).detach(), g = torch::stack(pooled, 0).detach();
+  auto state = [&](const std::string& name) {
+    const auto named = NamedState(*vla);
+    auto it = named.find(name);
+    EXPECT_NE(it, named.end()) << name;
+    return it == named.end() ? torch::Tensor() : it->second.detach().clone();
+  };
+  double worst = 0;
+  auto track = [&](const torch::Tensor& a, const torch::Tensor& b) {
+    worst = std::max(worst, (a - b).abs().max().item<double>());
+  };
+  track(state("head_in_norm.running_mean"), 0.1 * x.mean(0));
+  track(state("head_in_norm.running_var"), 0.9 + 0.1 * x.var(0, /*unbiased=*/true));
+  track(state("head_goal_norm.running_mean"), 0.1 * g.mean(0));
+  track(state("head_goal_norm.running_var"), 0.9 + 0.1 * g.var(0, /*unbiased=*/true));
+  EXPECT_LT(worst, 1e-5) << "running statistics against the batch's, worst error " << worst;
+  auto goal = [&](const torch::Tensor& mean, const torch::Tensor& var) {
+    torch::Tensor z = (g - mean) / torch::sqrt(var + 1e-5) * state("head_goal_norm.weight") +
+                      state("head_goal_norm.bias");
+    z = torch::gelu(torch::linear(z, state("head_goal1.weight"), state("head_goal1.bias")));
+    return torch::linear(z, state("head_goal2.weight"), state("head_goal2.bias"));
+  };
+  worst = 0;
+  track(goal(g.mean(0), g.var(0, /*unbiased=*/false)), out.goal.detach());
+  EXPECT_LT(worst, 1e-5) << "training goal head against the batch standardisation, worst error "
+                         << worst;
+
+  vla->eval();
+  torch::NoGradGuard no_grad;
+  const torch::Tensor running = state("head_in_norm.running_mean");
+  VlaOutput ev = vla->forward(in);
+  worst = 0;
+  track(goal(state("head_goal_norm.running_mean"), state("head_goal_norm.running_var")), ev.goal);
+  EXPECT_LT(worst, 1e-5) << "evaluation goal head against the running statistics, worst error "
+                         << worst;
+  EXPECT_TRUE(torch::equal(state("head_in_norm.running_mean"), running))
+      << "evaluation moved the running statistics";
+  worst = 0;
+  for (int64_t s = 0; s < B; ++s) {
+    VlaInput one;
+    one.images = in.images.slice(0, s, s + 1);
+    one.proprio = in.proprio.slice(0, s, s + 1);
+    one.text = in.text.slice(0, s, s + 1);
+    one.text_len = in.text_len.slice(0, s, s + 1);
+    one.memory = in.memory.slice(0, s, s + 1);
+    track(vla->forward(one).actions[0], ev.actions[s]);
+  }
+  EXPECT_LT(worst, 1e-5) << "evaluation: a sample alone against in its batch, worst error " << worst;
+
+  const std::string path = ::testing::TempDir() + "/batch_readout.safetensors";
+  SaveModule(*vla, path);
+  torch::manual_seed(11);
+  Vla loaded(c);
+  LoadModule(*loaded, path);
+  loaded->eval();
+  EXPECT_TRUE(torch::equal(loaded->forward(in).actions, ev.actions)) << "statistics not saved";
+  std::remove(path.c_str());
 }
 
 TEST(ApplyReset, InitReceivesGradientOnlyFromResetSlots) {

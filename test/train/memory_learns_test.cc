@@ -1,10 +1,11 @@
 // Integration: on the procedural delayed-cue task, a small μVLA with memory (TBPTT) beats the
 // memoryless reference (m = 0, same code, same data, same budget) in closed-loop success under
-// the benchmark protocol, by a wide margin. About 2.5 minutes on 2 cores.
+// the benchmark protocol, by a wide margin. About 3 minutes on 2 cores (2 × 3600 batches).
 #include <filesystem>
 
 #include <gtest/gtest.h>
 
+#include "core/process.h"
 #include "eval/benchmark.h"
 #include "eval/vla_policy.h"
 #include "synthetic_episodes.h"
@@ -18,6 +19,8 @@ namespace fs = std::filesystem;
 
 // DelayedCue3 with the cue and empty phases fixed to 1 step each and 16 px images, so the
 // task is cheap; the decision (which of 3 squares) still needs the cue seen 2 steps earlier.
+// The model is small for speed: one 16 px patch per camera and a chunk of H = 4 (the chunk at
+// the cue step still reaches into the act phase, so the cue gets a direct training signal).
 const sim::TaskParams kParams = {{"image_size", 16}, {"cue_steps", 1}, {"empty_steps", 1}};
 
 double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
@@ -26,7 +29,7 @@ double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
   model::Tokenizer tok = model::Tokenizer::Build({pool->episodes()[0].instruction}, 64);
   model::ModelConfig mc;
   mc.image_size = 16;
-  mc.patch_size = 8;
+  mc.patch_size = 16;
   mc.vit_width = 32;
   mc.vit_layers = 1;
   mc.vit_heads = 2;
@@ -36,11 +39,12 @@ double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
   mc.heads = 4;
   mc.mlp_hidden = 128;
   mc.vocab_size = 64;
+  mc.chunk = 4;
   mc.memory_tokens = memory_tokens;
   TrainConfig tc;
   tc.batch = 16;
   tc.tbptt_k = k;
-  tc.steps = 1800 / k;  // the same number of batches for every K
+  tc.steps = 3600 / k;  // the same number of batches for every K
   tc.lr = 2e-4f;  // 1e-3 collapses the from-scratch vision features (docs/RESULTS.md)
   tc.warmup_steps = 20;
   tc.augment = false;
@@ -54,7 +58,7 @@ double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
   eval::VlaPolicy policy(ck, {});
   eval::BenchmarkConfig bc;
   bc.tasks = {"DelayedCue3-v0"};
-  bc.episodes = 60;
+  bc.episodes = 120;  // chance 1/3 ± 0.043
   bc.params = kParams;
   bc.num_envs = 12;
   bc.progress = false;
@@ -64,18 +68,19 @@ double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
 }
 
 TEST(MemoryLearns, TbpttBeatsNoMemoryOnDelayedCue) {
+  core::ConfigureProcess();  // as the muvla binary: ~2× faster training steps
   const std::string base = (fs::temp_directory_path() / ("muvla_learns_" + std::to_string(getpid()))).string();
   const double with_memory = TrainAndEvaluate(/*memory_tokens=*/4, /*k=*/3, base + "_m4");
   const double without = TrainAndEvaluate(/*memory_tokens=*/0, /*k=*/1, base + "_m0");
   std::printf("success: memory (m=4, K=3) %.3f, no memory (m=0) %.3f, chance 0.333\n", with_memory,
               without);
-  // Measured (1800 batches, lr 2e-4), memory / no memory: 0.60 / 0.10 with libtorch's default
-  // threads on the 2-core CI machine, 0.53 / 0.07 with OMP_NUM_THREADS=1, 0.37 / 0.10 with
-  // torch::set_num_threads(2) called here (the float sums, hence the episodes, follow the
-  // thread settings). At lr 1e-3 (collapsed features) it was 0.38 / 0.33.
-  EXPECT_GE(with_memory, 0.35);
-  EXPECT_LE(without, 0.35);
-  EXPECT_GE(with_memory - without, 0.25);
+  // Measured (3600 batches, lr 2e-4, 120 episodes; PLACEHOLDER).
+  // m = 0 reaches a square precisely but cannot know which: chance. With half the batches the
+  // outcome was chaotic: memory 0.25 to 0.83 across machines and thread settings (float
+  // rounding), so this budget leaves a wide margin on both sides.
+  EXPECT_GE(with_memory, 0.75);
+  EXPECT_LE(without, 0.5);  // chance + 3.9 standard deviations: above it, look for a leak
+  EXPECT_GE(with_memory - without, 0.35);
 }
 
 }  // namespace
