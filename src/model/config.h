@@ -92,6 +92,8 @@ struct ModelConfig {
   // states differ across samples by ~0.3 % of their RMS (bench/square_toy: the cued square is
   // linearly decodable there at R² 0.66, yet a LayerNorm head stays at a constant); standardising
   // each feature across the batch makes that spread the input (docs/RESULTS.md, session 9).
+  // Training batches must hold more than one sample; under data parallelism each rank keeps its
+  // own running statistics and rank 0's are saved.
   std::string readout_norm = "layer";
   // Auxiliary object head (training aid, not in the paper): a spatial soft-argmax keypoint head
   // for K = object_slots object identities (object k of a task, e.g. its k-th colour). Each

@@ -74,10 +74,11 @@ TEST(MemoryLearns, TbpttBeatsNoMemoryOnDelayedCue) {
   const double without = TrainAndEvaluate(/*memory_tokens=*/0, /*k=*/1, base + "_m0");
   std::printf("success: memory (m=4, K=3) %.3f, no memory (m=0) %.3f, chance 0.333\n", with_memory,
               without);
-  // Measured (3600 batches, lr 2e-4, 120 episodes; PLACEHOLDER).
-  // m = 0 reaches a square precisely but cannot know which: chance. With half the batches the
-  // outcome was chaotic: memory 0.25 to 0.83 across machines and thread settings (float
-  // rounding), so this budget leaves a wide margin on both sides.
+  // Measured 2026-12-17 (3600 batches, lr 2e-4, 120 episodes): memory 1.000, no memory 0.342,
+  // with libtorch's default threads and with OMP_NUM_THREADS=1; the same recipe through the CLI
+  // with training seeds 1, 2, 3 also gave memory 1.00 (docs/RESULTS.md). m = 0 reaches a square
+  // precisely but cannot know which: chance. The earlier recipe (1800 batches, 8 px patches,
+  // H = 8) was chaotic: memory 0.25 to 0.83 across machines, thread settings and front ends.
   EXPECT_GE(with_memory, 0.75);
   EXPECT_LE(without, 0.5);  // chance + 3.9 standard deviations: above it, look for a leak
   EXPECT_GE(with_memory - without, 0.35);
