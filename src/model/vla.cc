@@ -92,8 +92,11 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   // L1 head: MLPResNet (trained fully)
   const int64_t in = int64_t(c.action_dim) * D;
   const bool batch_norm = c.readout_norm == "batch";
-  if (batch_norm) head_in_bn_ = register_module("head_in_norm", torch::nn::BatchNorm1d(in));
-  else head_in_norm_ = register_module("head_in_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({in})));
+  if (batch_norm)
+    head_in_bn_ = register_module("head_in_norm", torch::nn::BatchNorm1d(in));
+  else
+    head_in_norm_ =
+        register_module("head_in_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({in})));
   head_in_ = register_module("head_in", LoraLinear(Lin(in, D, 0, a)));
   head_norms_ = register_module("head_norms", torch::nn::ModuleList());
   head_fcs_ = register_module("head_fcs", torch::nn::ModuleList());
@@ -104,8 +107,11 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   head_out_norm_ = register_module("head_out_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
   head_out_ = register_module("head_out", LoraLinear(Lin(D, c.action_dim, 0, a)));
   if (c.goal_head) {
-    if (batch_norm) head_goal_bn_ = register_module("head_goal_norm", torch::nn::BatchNorm1d(D));
-    else head_goal_norm_ = register_module("head_goal_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+    if (batch_norm)
+      head_goal_bn_ = register_module("head_goal_norm", torch::nn::BatchNorm1d(D));
+    else
+      head_goal_norm_ =
+          register_module("head_goal_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
     head_goal1_ = register_module("head_goal1", LoraLinear(Lin(D, D, 0, a)));
     head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
   }
@@ -297,7 +303,8 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   if (head_goal1_) {
     torch::Tensor act_idx = (action_pos + before_text).unsqueeze(-1).expand({B, HA, D});
     torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
-    out.goal = head_goal2_(torch::gelu(head_goal1_(ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled)))).to(torch::kFloat32);
+    torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled);
+    out.goal = head_goal2_(torch::gelu(head_goal1_(z))).to(torch::kFloat32);
   }
   if (head_obj1_ && keypoints.defined()) {
     const int64_t P = c.prefix_tokens();

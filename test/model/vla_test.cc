@@ -560,7 +560,8 @@ TEST(Vla, BatchReadoutNormUsesTheBatchInTrainingAndRunningStatisticsInEvaluation
     one.memory = in.memory.slice(0, s, s + 1);
     track(vla->forward(one).actions[0], ev.actions[s]);
   }
-  EXPECT_LT(worst, 1e-5) << "evaluation: a sample alone against in its batch, worst error " << worst;
+  EXPECT_LT(worst, 1e-5) << "evaluation: a sample alone against in its batch, worst error "
+                         << worst;
 
   const std::string path = ::testing::TempDir() + "/batch_readout.safetensors";
   SaveModule(*vla, path);
