@@ -88,10 +88,10 @@ struct ModelConfig {
   bool goal_head = false;
   // How the action head and the goal head normalise what they read: "layer" = LayerNorm over
   // each read-out vector (OpenVLA-OFT's MLPResNet); "batch" = BatchNorm1d over the batch (and
-  // chunk steps), with running statistics at evaluation. From scratch, the read-out positions'
-  // states differ across samples by ~0.3 % of their RMS (bench/square_toy: the cued square is
-  // linearly decodable there at R² 0.66, yet a LayerNorm head stays at a constant); standardising
-  // each feature across the batch makes that spread the input (docs/RESULTS.md, session 9).
+  // chunk steps), with running statistics at evaluation. An experiment, not a remedy: in
+  // bench/square_toy cue=1 the batch read-out reached the squares' mean at once but then never
+  // bound the cue, and it slowed the object head, while the layer read-out bound it after a
+  // ~400-iteration plateau (docs/RESULTS.md, session 10).
   // Training batches must hold more than one sample; under data parallelism each rank keeps its
   // own running statistics and rank 0's are saved.
   std::string readout_norm = "layer";

@@ -68,7 +68,7 @@ double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
 }
 
 TEST(MemoryLearns, TbpttBeatsNoMemoryOnDelayedCue) {
-  core::ConfigureProcess();  // as the muvla binary: ~2× faster training steps
+  core::ConfigureProcess();  // as the muvla binary: 1.3-1.5x faster steps (docs/PERFORMANCE.md)
   const std::string base = (fs::temp_directory_path() / ("muvla_learns_" + std::to_string(getpid()))).string();
   const double with_memory = TrainAndEvaluate(/*memory_tokens=*/4, /*k=*/3, base + "_m4");
   const double without = TrainAndEvaluate(/*memory_tokens=*/0, /*k=*/1, base + "_m0");
