@@ -16,6 +16,11 @@
 // loss, weight objw=W, default 1). Printed against predicting the mean place and against the
 // mean of the squares' places, the best answer of a model that locates the squares but does not
 // bind the cue to one of them. model.readout_norm=batch reads the goal through BatchNorm.
+// cue=2 moves the cue into the memory, as in RememberColor5: each sample is two steps, the
+// cue step (camera 1 shows the cue, camera 0 the empty table) writes the memory, and the
+// squares step (camera 0 the squares, camera 1 the empty table) reads it; the goal and object
+// losses are taken at the squares step, and the gradient flows back through the memory write
+// (TBPTT with K = 2).
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -83,15 +88,16 @@ void PrintStages(model::Vla& model, const model::ModelConfig& c, const torch::Te
 // fresh batches) of camera 0's keypoints (x, y) from their tokens at the backbone's input and
 // from their final states, and of the goal and of the squares' mean place from the pooled
 // action-placeholder states the goal head reads.
-template <typename MakeBatch>
-void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, MakeBatch make_batch) {
+template <typename MakeBatch, typename Run>
+void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, MakeBatch make_batch,
+                  Run run) {
   if (c.keypoints == 0) return;
   torch::NoGradGuard g;
   const int64_t C = c.keypoints, first = 1 + c.num_images() * c.patches_per_image();
   std::vector<torch::Tensor> kp_in, kp_out, kp_xy, pooled, goal, mean;
   for (int i = 0; i < batches; ++i) {
     auto bt = make_batch();
-    model::VlaOutput out = model->forward(bt.in);
+    model::VlaOutput out = run(bt);
     const int64_t B = out.hidden.size(0), D = out.hidden.size(2);
     kp_in.push_back(out.inputs.slice(1, first, first + C).reshape({B * C, D}));
     kp_out.push_back(out.hidden.slice(1, first, first + C).reshape({B * C, D}));
@@ -128,13 +134,16 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     else ++it;
   }
   MUVLA_CHECK(K >= 1 && K <= 5, "objects={} must be in [1, 5]", K);
-  MUVLA_CHECK(cue == 0 || K >= 2, "cue=1 needs objects >= 2 (got {})", K);
+  MUVLA_CHECK(cue >= 0 && cue <= 2, "cue={} must be 0, 1 or 2", cue);
+  MUVLA_CHECK(cue == 0 || K >= 2, "cue={} needs objects >= 2 (got {})", cue, K);
   overrides.push_back("model.object_slots=" + std::to_string(K));
   if (cue) overrides.push_back("model.goal_head=true");
   const model::ModelConfig c =
       cli::LoadRunConfig(std::string(MUVLA_SOURCE_DIR) + "/configs/mikasa-base.toml", overrides).model;
   const int64_t S = c.image_size, B = 16, N = c.num_images();
-  MUVLA_CHECK(cue == 0 || N >= 2, "cue=1 needs two images (model.num_cameras = {})", c.num_cameras);
+  MUVLA_CHECK(cue == 0 || N >= 2, "cue={} needs two images (model.num_cameras = {})", cue,
+              c.num_cameras);
+  MUVLA_CHECK(cue != 2 || c.memory_tokens > 0, "cue=2 needs model.memory_tokens > 0");
   if (square <= 0) square = int(S / 16);
   MUVLA_CHECK(square < S, "square={} must be smaller than the image ({} px)", square, S);
   std::printf("image %lld px, patches %d px, square %d px, D %d, layers %d, vit %d x %d, lr %g\n",
@@ -150,6 +159,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
   const int vision = int(N * c.patches_per_image());
   struct Batch {
     model::VlaInput in;
+    model::VlaInput cue_in;  // cue=2: the cue step, whose memory write `in` reads
     torch::Tensor objects, goal;  // (B, K, 3), (B, 3) in m
   };
   auto make_batch = [&] {
@@ -173,24 +183,34 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
         objects[b][k][2] = 0.02f;
       }
     torch::Tensor& goal = bt.goal;
-    if (cue) {  // camera 1: the cued colour as a square of half the image side, centred
-      for (int64_t b = 0; b < B; ++b)
-        in.images[b][1].slice(1, S / 4, S / 4 + S / 2).slice(2, S / 4, S / 4 + S / 2).copy_(
-            palette[cued[b].item<int64_t>()].expand({3, S / 2, S / 2}));
-      goal = objects.gather(1, cued.view({B, 1, 1}).expand({B, 1, 3})).squeeze(1);
-    }
     in.proprio = torch::zeros({B, c.proprio_dim});
     in.text = torch::full({B, 5}, 7, torch::kLong);
     in.text_len = torch::full({B}, 5, torch::kLong);
     in.memory = model->InitialMemory(B);
+    if (cue) {  // camera 1: the cued colour as a square of half the image side, centred
+      model::VlaInput& at = cue == 2 ? bt.cue_in : in;
+      if (cue == 2) {
+        at = in;
+        at.images = tan.view({1, 1, 3, 1, 1}).expand({B, N, 3, S, S}).clone();
+      }
+      for (int64_t b = 0; b < B; ++b)
+        at.images[b][1].slice(1, S / 4, S / 4 + S / 2).slice(2, S / 4, S / 4 + S / 2).copy_(
+            palette[cued[b].item<int64_t>()].expand({3, S / 2, S / 2}));
+      goal = objects.gather(1, cued.view({B, 1, 1}).expand({B, 1, 3})).squeeze(1);
+    }
     return bt;
+  };
+  // the squares step's output; with cue=2 after the cue step, whose memory it reads
+  auto run = [&](Batch& bt) {
+    if (cue == 2) bt.in.memory = model->forward(bt.cue_in).memory;
+    return model->forward(bt.in);
   };
   double window = 0, window_goal = 0, window_unbound = 0;
   for (int it = 0; it < iters; ++it) {
-    const Batch bt = make_batch();
+    Batch bt = make_batch();
     const torch::Tensor &objects = bt.objects, &goal = bt.goal;
     if (it == 0 || it == iters - 1) PrintStages(model, c, bt.in.images);
-    model::VlaOutput out = model->forward(bt.in);
+    model::VlaOutput out = run(bt);
     torch::Tensor object_loss = train::ObjectLoss(out.objects, objects, mask);
     torch::Tensor loss = object_loss;
     if (cue) {
@@ -216,7 +236,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
       window = window_goal = window_unbound = 0;
     }
   }
-  if (cue) ProbeReadOut(model, c, 24, make_batch);
+  if (cue) ProbeReadOut(model, c, 24, make_batch, run);
   return 0;
 }
 
