@@ -14,9 +14,9 @@
 #include <cstdlib>
 #include <string>
 
-#include "core/process.h"
 #include "cli/run_config.h"
 #include "core/error.h"
+#include "core/process.h"
 #include "model/vla.h"
 #include "train/trainer.h"
 

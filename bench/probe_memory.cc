@@ -22,8 +22,8 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "core/process.h"
 #include "core/error.h"
+#include "core/process.h"
 #include "linear_probe.h"
 #include "train/checkpoint.h"
 #include "train/trainer.h"

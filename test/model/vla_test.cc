@@ -47,6 +47,18 @@ VlaInput RandomInput(Vla& vla, int64_t B, std::vector<int64_t> lens) {
   return in;
 }
 
+// Sample s of `in` as a batch of one; text_tokens > 0 cuts the prompt's padding to that length.
+VlaInput Sample(const VlaInput& in, int64_t s, int64_t text_tokens = 0) {
+  VlaInput one;
+  one.images = in.images.slice(0, s, s + 1);
+  one.proprio = in.proprio.slice(0, s, s + 1);
+  one.text = in.text.slice(0, s, s + 1);
+  if (text_tokens > 0) one.text = one.text.slice(1, 0, text_tokens);
+  one.text_len = in.text_len.slice(0, s, s + 1);
+  one.memory = in.memory.slice(0, s, s + 1);
+  return one;
+}
+
 // After a backward: parameter `name` of `vla` received a non-zero gradient (`reached`), or none.
 void ExpectGradient(Vla& vla, const std::string& name, bool reached) {
   const torch::Tensor* p = vla->named_parameters().find(name);
@@ -159,12 +171,7 @@ TEST(Vla, PaddingDoesNotChangeASample) {
   torch::manual_seed(8);
   Vla vla(Tiny(MaskMode::kCustom));
   VlaInput two = RandomInput(vla, 2, {3, 7});
-  VlaInput one;
-  one.images = two.images.slice(0, 0, 1);
-  one.proprio = two.proprio.slice(0, 0, 1);
-  one.text = two.text.slice(0, 0, 1).slice(1, 0, 3);
-  one.text_len = two.text_len.slice(0, 0, 1);
-  one.memory = two.memory.slice(0, 0, 1);
+  VlaInput one = Sample(two, 0, /*text_tokens=*/3);
   VlaOutput a = vla->forward(one), b = vla->forward(two);
   const double err_act = (a.actions[0] - b.actions[0]).abs().max().item<double>();
   const double err_mem = (a.memory[0] - b.memory[0]).abs().max().item<double>();
@@ -551,15 +558,7 @@ TEST(Vla, BatchReadoutNormUsesTheBatchInTrainingAndRunningStatisticsInEvaluation
   EXPECT_TRUE(torch::equal(state("head_in_norm.running_mean"), running))
       << "evaluation moved the running statistics";
   worst = 0;
-  for (int64_t s = 0; s < B; ++s) {
-    VlaInput one;
-    one.images = in.images.slice(0, s, s + 1);
-    one.proprio = in.proprio.slice(0, s, s + 1);
-    one.text = in.text.slice(0, s, s + 1);
-    one.text_len = in.text_len.slice(0, s, s + 1);
-    one.memory = in.memory.slice(0, s, s + 1);
-    track(vla->forward(one).actions[0], ev.actions[s]);
-  }
+  for (int64_t s = 0; s < B; ++s) track(vla->forward(Sample(in, s)).actions[0], ev.actions[s]);
   EXPECT_LT(worst, 1e-5) << "evaluation: a sample alone against in its batch, worst error "
                          << worst;
 
