@@ -156,10 +156,11 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     }
   }
   if (!obj_pred[0].empty()) {
-    std::vector<torch::Tensor> all_t, all_m;
+    std::vector<torch::Tensor> all_t, all_m, all_p;
     for (int r = 0; r < kGoalRels; ++r) {
       all_t.insert(all_t.end(), obj_true[size_t(r)].begin(), obj_true[size_t(r)].end());
       all_m.insert(all_m.end(), obj_mask[size_t(r)].begin(), obj_mask[size_t(r)].end());
+      all_p.insert(all_p.end(), obj_pred[size_t(r)].begin(), obj_pred[size_t(r)].end());
     }
     const torch::Tensor mt = torch::stack(all_m).unsqueeze(-1);  // (n, K, 1)
     const torch::Tensor mean = (torch::stack(all_t) * mt).sum(0) / mt.sum(0).clamp_min(1);  // (K, 3)
@@ -180,6 +181,17 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
                   t.select(2, 0).std(0).mean().item<double>(),
                   t.select(2, 1).std(0).mean().item<double>());
     }
+    // per object (slot k is the task's object k, e.g. RememberColor's k-th palette colour),
+    // pooled over r = 0 … +5: which objects the context locates
+    const torch::Tensor p = torch::stack(all_p), t = torch::stack(all_t);
+    const std::vector<int64_t> samples_xyz = {0, 2};
+    const torch::Tensor count = (mt.sum(samples_xyz) * 3).clamp_min(1);
+    const torch::Tensor err = ((p - t).abs() * mt).sum(samples_xyz) / count;
+    const torch::Tensor base = ((t - mean).abs() * mt).sum(samples_xyz) / count;
+    std::printf("per object, r = 0 … +%d pooled (head / mean place):", kGoalRels - 1);
+    for (int64_t k = 0; k < p.size(1); ++k)
+      std::printf("  %lld: %.3f / %.3f", (long long)k, err[k].item<double>(), base[k].item<double>());
+    std::printf("\n");
   }
   return 0;
 }

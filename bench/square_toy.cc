@@ -21,6 +21,8 @@
 // squares step (camera 0 the squares, camera 1 the empty table) reads it; the goal and object
 // losses are taken at the squares step, and the gradient flows back through the memory write
 // (TBPTT with K = 2).
+// goal_after=N (with cue) trains the object loss alone for the first N iterations and adds the
+// goal loss from iteration N on: a perception stage, then the binding, in one run.
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -117,7 +119,7 @@ void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, M
 }
 
 int Run(double lr, int iters, std::vector<std::string> overrides) {
-  int square = 0, K = 1, cue = 0;
+  int square = 0, K = 1, cue = 0, goal_after = 0;
   double object_weight = 1;
   for (auto it = overrides.begin(); it != overrides.end();) {
     auto take = [&](const char* key) {
@@ -130,12 +132,15 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     else if ((v = take("objects="))) K = std::atoi(v);
     else if ((v = take("cue="))) cue = std::atoi(v);
     else if ((v = take("objw="))) object_weight = std::atof(v);
+    else if ((v = take("goal_after="))) goal_after = std::atoi(v);
     if (v) it = overrides.erase(it);
     else ++it;
   }
   MUVLA_CHECK(K >= 1 && K <= 5, "objects={} must be in [1, 5]", K);
   MUVLA_CHECK(cue >= 0 && cue <= 2, "cue={} must be 0, 1 or 2", cue);
   MUVLA_CHECK(cue == 0 || K >= 2, "cue={} needs objects >= 2 (got {})", cue, K);
+  MUVLA_CHECK(goal_after >= 0 && (goal_after == 0 || cue), "goal_after={} needs cue and >= 0",
+              goal_after);
   overrides.push_back("model.object_slots=" + std::to_string(K));
   if (cue) overrides.push_back("model.goal_head=true");
   const model::ModelConfig c =
@@ -216,7 +221,7 @@ int Run(double lr, int iters, std::vector<std::string> overrides) {
     if (cue) {
       const torch::Tensor all = torch::ones({B});
       torch::Tensor goal_loss = train::GoalLoss(out.goal, goal, all);
-      loss = object_weight * object_loss + goal_loss;
+      loss = it < goal_after ? object_loss : object_weight * object_loss + goal_loss;
       window_goal += goal_loss.item<double>();
       window_unbound += train::GoalLoss(10.0 * objects.mean(1), goal, all).item<double>();
     }

@@ -16,7 +16,7 @@ namespace muvla::model {
   X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)                          \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
-  X(action_queries) X(goal_head) X(readout_norm) X(object_slots)                             \
+  X(action_queries) X(goal_head) X(readout_norm) X(object_slots) X(object_tied_keypoints)    \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -64,6 +64,9 @@ void ModelConfig::Validate() const {
   MUVLA_CHECK(keypoints == 0 || (keypoint_channels > 0 && image_size % 2 == 0),
               "model config: keypoints need keypoint_channels > 0 (got {}) and an even image_size "
               "(got {})", keypoint_channels, image_size);
+  MUVLA_CHECK(!object_tied_keypoints || (object_slots > 0 && keypoints >= object_slots),
+              "model config: object_tied_keypoints needs object_slots > 0 and keypoints >= "
+              "object_slots (got object_slots {}, keypoints {})", object_slots, keypoints);
   MUVLA_CHECK(vit_stem == "patch" || vit_stem == "conv",
               "model config: vit_stem must be patch or conv, got '{}'", vit_stem);
   MUVLA_CHECK(vit_stem != "conv" || (patch_size >= 2 && (patch_size & (patch_size - 1)) == 0),
@@ -201,7 +204,9 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   // head: per chunk step A·D -> D, blocks D -> D, D -> A
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
   if (c.goal_head) flops += D * D + 3 * D;
-  if (c.object_slots > 0 && c.keypoints > 0) {  // one MLP over all keypoints
+  if (c.object_slots > 0 && c.object_tied_keypoints) {  // the shared MLP per slot
+    flops += c.object_slots * ((2.0 * c.num_images() + D) * D + D * 3);
+  } else if (c.object_slots > 0 && c.keypoints > 0) {  // one MLP over all keypoints
     flops += (2.0 * c.keypoint_tokens() + D) * D + D * 3 * c.object_slots;
   } else if (c.object_slots > 0) {  // token scores, expected coordinates, then the MLP per object
     const double nv = c.num_images() * np, K = c.object_slots, N = c.num_images();

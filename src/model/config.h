@@ -59,6 +59,13 @@ struct ModelConfig {
   // "a red thing at (x, y)", so a query that knows the cued colour can find the token by content;
   // without it, only by learning which map fires on which colour.
   bool keypoint_features = false;
+  // With object_slots > 0, the object head reads object k from keypoint map k alone (its (x, y)
+  // in every image and the proprio token's state, through one MLP shared by the slots, the
+  // token head's form below) instead of from all keypoints at once. Then the object loss tells
+  // map k directly to fire on object k; without it one MLP must learn which map is which object
+  // while the maps learn what to fire on, and in RememberColor5 two of the five colours are
+  // found and three never are (docs/RESULTS.md, session 11). Needs keypoints >= object_slots.
+  bool object_tied_keypoints = false;
   // the width of a keypoint token's input: (x, y[, presence][, features])
   int keypoint_inputs() const {
     return 2 + (keypoint_presence ? 1 : 0) + (keypoint_features ? keypoint_channels : 0);

@@ -116,7 +116,10 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
   }
   if (c.object_slots > 0) {
-    if (c.keypoints > 0) {  // one MLP from all keypoints and the proprio state to every place
+    if (c.object_tied_keypoints) {  // slot k: keypoint k of every image and the proprio state
+      head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
+      head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
+    } else if (c.keypoints > 0) {  // one MLP from all keypoints and the proprio state to every place
       head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.keypoint_tokens() + D, D, 0, a)));
       head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3 * c.object_slots, 0, a)));
     } else {
@@ -306,7 +309,14 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled);
     out.goal = head_goal2_(torch::gelu(head_goal1_(z))).to(torch::kFloat32);
   }
-  if (head_obj1_ && keypoints.defined()) {
+  if (head_obj1_ && c.object_tied_keypoints) {
+    const int64_t K = c.object_slots, P = c.prefix_tokens(), N = c.num_images();
+    torch::Tensor uv = keypoints.slice(2, 0, K).permute({0, 2, 1, 3});  // (B, K, N, 2)
+    out.object_keypoints = uv.to(torch::kFloat32);
+    torch::Tensor self = hidden.select(1, P - 1).unsqueeze(1).expand({B, K, D});
+    torch::Tensor feats = torch::cat({uv.reshape({B, K, 2 * N}), self}, -1);
+    out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
+  } else if (head_obj1_ && keypoints.defined()) {
     const int64_t P = c.prefix_tokens();
     torch::Tensor feats = torch::cat({keypoints.reshape({B, -1}), hidden.select(1, P - 1)}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).view({B, c.object_slots, 3});

@@ -475,6 +475,59 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
   }
 }
 
+// object_tied_keypoints: slot k is the shared MLP of keypoint k's (x, y) in every image and the
+// proprio token's state, so map k is told directly where object k is; maps beyond the slots
+// feed the backbone only.
+TEST(Vla, TiedObjectHeadReadsKeypointKForSlotK) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.keypoints = 4;
+  c.keypoint_channels = 4;
+  c.object_slots = 3;
+  c.object_tied_keypoints = true;
+  c.Validate();
+  torch::manual_seed(21);
+  Vla vla(c);
+  torch::manual_seed(22);
+  VlaInput in = RandomInput(vla, 2, {3, 5});
+  VlaOutput out = vla->forward(in);
+  const int64_t N = c.num_images(), K = c.object_slots, P = c.prefix_tokens();
+  ASSERT_TRUE(out.objects.defined());
+  EXPECT_EQ(out.objects.sizes(), (std::vector<int64_t>{2, K, 3}));
+  EXPECT_EQ(out.object_keypoints.sizes(), (std::vector<int64_t>{2, K, N, 2}));
+  auto param = [&](const std::string& name) { return vla->named_parameters()[name].detach(); };
+  double worst = 0;
+  for (int64_t s = 0; s < 2; ++s)
+    for (int64_t k = 0; k < K; ++k) {
+      std::vector<float> coords;
+      for (int64_t img = 0; img < N; ++img)
+        for (int64_t xy = 0; xy < 2; ++xy) {
+          coords.push_back(out.keypoints[s][img][k][xy].item<float>());
+          worst = std::max(worst, std::abs(double(coords.back()) -
+                                           out.object_keypoints[s][k][img][xy].item<double>()));
+        }
+      torch::Tensor z = torch::cat({torch::tensor(coords), out.hidden[s][P - 1].detach()});
+      z = torch::gelu(torch::matmul(param("head_obj1.weight"), z) + param("head_obj1.bias"));
+      z = torch::matmul(param("head_obj2.weight"), z) + param("head_obj2.bias");
+      worst = std::max(worst, (z - out.objects[s][k].detach()).abs().max().item<double>());
+    }
+  EXPECT_LT(worst, 1e-5) << "tied object head against the explicit reference, worst error " << worst;
+  // the head's gradient reaches map 1's keypoints only (the tokens are built from the maps'
+  // features, not from this slice, so this is the head's path alone)
+  const torch::Tensor g =
+      torch::autograd::grad({out.objects.select(1, 1).sum()}, {out.keypoints})[0];
+  for (int64_t k = 0; k < c.keypoints; ++k) {
+    const double norm = g.select(2, k).abs().sum().item<double>();
+    if (k == 1) EXPECT_GT(norm, 0) << "slot 1 does not reach map 1";
+    else EXPECT_EQ(norm, 0) << "slot 1 reaches map " << k;
+  }
+
+  c.keypoints = 2;  // fewer maps than slots
+  EXPECT_THROW(c.Validate(), core::Error);
+  c.keypoints = 4;
+  c.object_slots = 0;
+  EXPECT_THROW(c.Validate(), core::Error);
+}
+
 // vision_norm: the backbone's input at the vision positions is the plain model's projected
 // tokens at unit RMS (gain 1 at initialisation), every other input position unchanged.
 TEST(Vla, VisionNormPutsTheVisionTokensAtUnitScale) {
