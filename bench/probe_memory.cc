@@ -14,7 +14,11 @@
 //      step r = 0 … +5, against predicting the goals' mean: does the model know where the
 //      target is when the candidates appear?
 //   6. with an object head (model.object_slots): its L1 error (dm) per step r = 0 … +5 against
-//      predicting each object's mean place: does the context say where each object is?
+//      predicting each object's mean place, overall and per object: does the context say where
+//      each object is?
+//   7. with keypoints: for each object, the keypoint map (per image) whose (x, y) at the reveal
+//      best predicts the object's place (held-out R² of a linear probe): which objects the
+//      maps have found at all, whatever the object head makes of them.
 // The episodes stream through the recurrent loop as in training (TBPTT(1) write rule, no
 // augmentation), so the memory is what the policy would carry.
 #include <algorithm>
@@ -60,6 +64,8 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   // object head: per r, the (K, 3) predictions, places (dm) and masks of each sample
   std::vector<std::vector<torch::Tensor>> obj_pred(kGoalRels), obj_true(kGoalRels),
       obj_mask(kGoalRels);
+  // keypoints (N, C, 2) and object places (K, 3) at the reveal, where the arm is at home
+  std::vector<torch::Tensor> kp_reveal, obj_reveal;
   for (int i = 0; i < batches; ++i) {
     data::StepBatch sb = loader->Next();
     train::TrainBatch tb = train::MakeTrainBatch(sb, ck.tokenizer, ck.model_config, torch::kCPU);
@@ -89,6 +95,10 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
         obj_pred[size_t(rel)].push_back(out.objects[b]);
         obj_true[size_t(rel)].push_back(tb.objects[b] * 10.0);
         obj_mask[size_t(rel)].push_back(tb.objects_mask[b]);
+      }
+      if (rel == 0 && out.keypoints.defined() && tb.objects.defined()) {
+        kp_reveal.push_back(out.keypoints[b]);
+        obj_reveal.push_back(tb.objects[b] * 10.0);
       }
       if (rel == 0 && ck.model_config.memory_tokens > 0) {
         mem_x.push_back(in.memory[b].reshape({-1}));
@@ -192,6 +202,37 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     for (int64_t k = 0; k < p.size(1); ++k)
       std::printf("  %lld: %.3f / %.3f", (long long)k, err[k].item<double>(), base[k].item<double>());
     std::printf("\n");
+  }
+  if (kp_reveal.size() >= 8) {
+    // which keypoint map, in which image, says where object k is: held-out R² of a linear
+    // probe from one map's (x, y) to the object's (x, y) at the reveal (the arm at home, so
+    // the mapping from image to table is fixed in every camera); the best map per image
+    const torch::Tensor kp = torch::stack(kp_reveal), obj = torch::stack(obj_reveal);
+    const int64_t n = kp.size(0), train = n * 3 / 4;
+    std::printf("object k's place from one keypoint map at the reveal (held-out R^2 of a linear "
+                "probe, %lld samples; best map per image):\n", (long long)n);
+    for (int64_t k = 0; k < obj.size(1); ++k) {
+      std::printf("  object %lld:", (long long)k);
+      for (int64_t img = 0; img < kp.size(1); ++img) {
+        double best = -1e9;
+        int64_t best_map = 0;
+        for (int64_t c = 0; c < kp.size(2); ++c) {
+          const double r2 = bench::ProbeR2(kp.select(1, img).select(1, c),
+                                           obj.select(1, k).slice(1, 0, 2), train, 1e-3);
+          if (r2 > best) best = r2, best_map = c;
+        }
+        std::printf("  image %lld map %2lld R^2 %.3f", (long long)img, (long long)best_map, best);
+      }
+      std::printf("\n");
+    }
+    // a map whose (x, y) barely moves across scenes sits on something static (the arm, an edge)
+    std::printf("each map's across-sample std of (x, y) at the reveal, image by image (of [-1, 1]):\n");
+    const torch::Tensor spread = kp.std(0).mean(-1);  // (N, C)
+    for (int64_t img = 0; img < kp.size(1); ++img) {
+      std::printf("  image %lld:", (long long)img);
+      for (int64_t c = 0; c < kp.size(2); ++c) std::printf(" %.3f", spread[img][c].item<double>());
+      std::printf("\n");
+    }
   }
   return 0;
 }

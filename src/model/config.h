@@ -62,9 +62,11 @@ struct ModelConfig {
   // With object_slots > 0, the object head reads object k from keypoint map k alone (its (x, y)
   // in every image and the proprio token's state, through one MLP shared by the slots, the
   // token head's form below) instead of from all keypoints at once. Then the object loss tells
-  // map k directly to fire on object k; without it one MLP must learn which map is which object
-  // while the maps learn what to fire on, and in RememberColor5 two of the five colours are
-  // found and three never are (docs/RESULTS.md, session 11). Needs keypoints >= object_slots.
+  // map k directly where object k is; without it one MLP must learn which map is which object
+  // while the maps learn what to fire on. In square_toy (5 colours, one camera) it localises
+  // all five in 200 iterations where the untied head stays at 0.165 dm; in RememberColor5 it
+  // finds two or three of the five colours, like the untied head (docs/RESULTS.md, session 11).
+  // Needs keypoints >= object_slots.
   bool object_tied_keypoints = false;
   // the width of a keypoint token's input: (x, y[, presence][, features])
   int keypoint_inputs() const {
