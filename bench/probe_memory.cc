@@ -64,8 +64,8 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   // object head: per r, the (K, 3) predictions, places (dm) and masks of each sample
   std::vector<std::vector<torch::Tensor>> obj_pred(kGoalRels), obj_true(kGoalRels),
       obj_mask(kGoalRels);
-  // keypoints (N, C, 2) and object places (K, 3) at the reveal, where the arm is at home
-  std::vector<torch::Tensor> kp_reveal, obj_reveal;
+  // keypoints (N, C, 2) at the reveal, where the arm is at home; obj_true[0] holds the places
+  std::vector<torch::Tensor> kp_reveal;
   for (int i = 0; i < batches; ++i) {
     data::StepBatch sb = loader->Next();
     train::TrainBatch tb = train::MakeTrainBatch(sb, ck.tokenizer, ck.model_config, torch::kCPU);
@@ -95,10 +95,7 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
         obj_pred[size_t(rel)].push_back(out.objects[b]);
         obj_true[size_t(rel)].push_back(tb.objects[b] * 10.0);
         obj_mask[size_t(rel)].push_back(tb.objects_mask[b]);
-      }
-      if (rel == 0 && out.keypoints.defined() && tb.objects.defined()) {
-        kp_reveal.push_back(out.keypoints[b]);
-        obj_reveal.push_back(tb.objects[b] * 10.0);
+        if (rel == 0 && out.keypoints.defined()) kp_reveal.push_back(out.keypoints[b]);
       }
       if (rel == 0 && ck.model_config.memory_tokens > 0) {
         mem_x.push_back(in.memory[b].reshape({-1}));
@@ -173,7 +170,8 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       all_p.insert(all_p.end(), obj_pred[size_t(r)].begin(), obj_pred[size_t(r)].end());
     }
     const torch::Tensor mt = torch::stack(all_m).unsqueeze(-1);  // (n, K, 1)
-    const torch::Tensor mean = (torch::stack(all_t) * mt).sum(0) / mt.sum(0).clamp_min(1);  // (K, 3)
+    const torch::Tensor t_all = torch::stack(all_t);
+    const torch::Tensor mean = (t_all * mt).sum(0) / mt.sum(0).clamp_min(1);  // (K, 3)
     std::printf("object head |error| (dm) by step r from the first free step, against predicting "
                 "each object's mean place:\n");
     for (int r = 0; r < kGoalRels && !obj_pred[size_t(r)].empty(); ++r) {
@@ -193,13 +191,13 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     }
     // per object (slot k is the task's object k, e.g. RememberColor's k-th palette colour),
     // pooled over r = 0 … +5: which objects the context locates
-    const torch::Tensor p = torch::stack(all_p), t = torch::stack(all_t);
+    const torch::Tensor p_all = torch::stack(all_p);
     const std::vector<int64_t> samples_xyz = {0, 2};
     const torch::Tensor count = (mt.sum(samples_xyz) * 3).clamp_min(1);
-    const torch::Tensor err = ((p - t).abs() * mt).sum(samples_xyz) / count;
-    const torch::Tensor base = ((t - mean).abs() * mt).sum(samples_xyz) / count;
+    const torch::Tensor err = ((p_all - t_all).abs() * mt).sum(samples_xyz) / count;
+    const torch::Tensor base = ((t_all - mean).abs() * mt).sum(samples_xyz) / count;
     std::printf("per object, r = 0 … +%d pooled (head / mean place):", kGoalRels - 1);
-    for (int64_t k = 0; k < p.size(1); ++k)
+    for (int64_t k = 0; k < p_all.size(1); ++k)
       std::printf("  %lld: %.3f / %.3f", (long long)k, err[k].item<double>(), base[k].item<double>());
     std::printf("\n");
   }
@@ -207,7 +205,7 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     // which keypoint map, in which image, says where object k is: held-out R² of a linear
     // probe from one map's (x, y) to the object's (x, y) at the reveal (the arm at home, so
     // the mapping from image to table is fixed in every camera); the best map per image
-    const torch::Tensor kp = torch::stack(kp_reveal), obj = torch::stack(obj_reveal);
+    const torch::Tensor kp = torch::stack(kp_reveal), obj = torch::stack(obj_true[0]);
     const int64_t n = kp.size(0), train = n * 3 / 4;
     std::printf("object k's place from one keypoint map at the reveal (held-out R^2 of a linear "
                 "probe, %lld samples; best map per image):\n", (long long)n);

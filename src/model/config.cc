@@ -204,13 +204,12 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   // head: per chunk step A·D -> D, blocks D -> D, D -> A
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
   if (c.goal_head) flops += D * D + 3 * D;
-  if (c.object_slots > 0 && c.object_tied_keypoints) {  // the shared MLP per slot
-    flops += c.object_slots * ((2.0 * c.num_images() + D) * D + D * 3);
-  } else if (c.object_slots > 0 && c.keypoints > 0) {  // one MLP over all keypoints
+  if (c.object_slots > 0 && c.keypoints > 0 && !c.object_tied_keypoints) {  // one MLP, all maps
     flops += (2.0 * c.keypoint_tokens() + D) * D + D * 3 * c.object_slots;
-  } else if (c.object_slots > 0) {  // token scores, expected coordinates, then the MLP per object
+  } else if (c.object_slots > 0) {  // [token scores, expected coordinates,] the MLP per object
     const double nv = c.num_images() * np, K = c.object_slots, N = c.num_images();
-    flops += nv * D * K + 2 * nv * K + K * ((2 * N + D) * D + 3 * D);
+    if (!c.object_tied_keypoints) flops += nv * D * K + 2 * nv * K;
+    flops += K * ((2 * N + D) * D + 3 * D);
   }
   return 2.0 * flops;
 }

@@ -116,22 +116,25 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
   }
   if (c.object_slots > 0) {
-    if (c.object_tied_keypoints) {  // slot k: keypoint k of every image and the proprio state
-      head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
-      head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
-    } else if (c.keypoints > 0) {  // one MLP from all keypoints and the proprio state to every place
+    if (c.keypoints > 0 && !c.object_tied_keypoints) {  // one MLP from all keypoints and the
+      // proprio state to every place
       head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.keypoint_tokens() + D, D, 0, a)));
       head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3 * c.object_slots, 0, a)));
-    } else {
-      head_obj_norm_ =
-          register_module("head_obj_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
-      head_obj_score_ = register_module("head_obj_score", LoraLinear(Lin(D, c.object_slots, 0, a)));
+    } else {  // one MLP per slot from its (u, v) in every image and the proprio state
+      if (!c.object_tied_keypoints) {  // the slot's (u, v) from scores over each image's tokens
+        head_obj_norm_ = register_module(
+            "head_obj_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+        head_obj_score_ =
+            register_module("head_obj_score", LoraLinear(Lin(D, c.object_slots, 0, a)));
+        // patches are row-major: index = row·g + col
+        const int64_t g = c.image_size / c.patch_size;
+        torch::Tensor centre = (torch::arange(g, torch::kFloat32) + 0.5) / double(g) * 2.0 - 1.0;
+        torch::Tensor u = centre.view({1, g}).expand({g, g});
+        torch::Tensor v = centre.view({g, 1}).expand({g, g});
+        grid_uv_ = torch::stack({u.reshape({-1}), v.reshape({-1})}, 1);  // a constant, not state
+      }
       head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
       head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
-      const int64_t g = c.image_size / c.patch_size;  // patches are row-major: index = row·g + col
-      torch::Tensor centre = (torch::arange(g, torch::kFloat32) + 0.5) / double(g) * 2.0 - 1.0;
-      torch::Tensor u = centre.view({1, g}).expand({g, g}), v = centre.view({g, 1}).expand({g, g});
-      grid_uv_ = torch::stack({u.reshape({-1}), v.reshape({-1})}, 1);  // a constant, not state
     }
   }
   ConfigureTrainable();
@@ -309,28 +312,28 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled);
     out.goal = head_goal2_(torch::gelu(head_goal1_(z))).to(torch::kFloat32);
   }
-  if (head_obj1_ && c.object_tied_keypoints) {
-    const int64_t K = c.object_slots, P = c.prefix_tokens(), N = c.num_images();
-    torch::Tensor uv = keypoints.slice(2, 0, K).permute({0, 2, 1, 3});  // (B, K, N, 2)
-    out.object_keypoints = uv.to(torch::kFloat32);
-    torch::Tensor self = hidden.select(1, P - 1).unsqueeze(1).expand({B, K, D});
-    torch::Tensor feats = torch::cat({uv.reshape({B, K, 2 * N}), self}, -1);
-    out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
-  } else if (head_obj1_ && keypoints.defined()) {
+  if (head_obj1_ && keypoints.defined() && !c.object_tied_keypoints) {
     const int64_t P = c.prefix_tokens();
     torch::Tensor feats = torch::cat({keypoints.reshape({B, -1}), hidden.select(1, P - 1)}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).view({B, c.object_slots, 3});
     out.objects = out.objects.to(torch::kFloat32);
-  } else if (head_obj1_) {
-    // vision tokens sit at [1, 1 + N·np) image after image, the proprio token at prefix − 1
-    const int64_t K = c.object_slots, P = c.prefix_tokens(), N = c.num_images(),
-                  np = c.patches_per_image();
-    torch::Tensor vis = hidden.slice(1, 1, 1 + N * np).reshape({B, N, np, D});
-    torch::Tensor weights = torch::softmax(head_obj_score_(head_obj_norm_(vis)), 2);  // (B,N,np,K)
-    torch::Tensor uv = torch::matmul(weights.transpose(2, 3), grid_uv_.to(weights.options()));
-    out.object_keypoints = uv.permute({0, 2, 1, 3}).to(torch::kFloat32);  // (B, K, N, 2)
+  } else if (head_obj1_) {  // per slot: its (u, v) in every image and the proprio token's state
+    const int64_t K = c.object_slots, P = c.prefix_tokens(), N = c.num_images();
+    torch::Tensor uv;  // (B, K, N, 2)
+    if (c.object_tied_keypoints) {  // slot k is keypoint map k
+      uv = keypoints.slice(2, 0, K).permute({0, 2, 1, 3});
+    } else {  // expected patch centre under each slot's scores over an image's tokens
+      // vision tokens sit at [1, 1 + N·np) image after image, the proprio token at prefix − 1
+      const int64_t np = c.patches_per_image();
+      torch::Tensor vis = hidden.slice(1, 1, 1 + N * np).reshape({B, N, np, D});
+      // (B, N, np, K)
+      torch::Tensor weights = torch::softmax(head_obj_score_(head_obj_norm_(vis)), 2);
+      uv = torch::matmul(weights.transpose(2, 3), grid_uv_.to(weights.options()))
+               .permute({0, 2, 1, 3});
+    }
+    out.object_keypoints = uv.to(torch::kFloat32);
     torch::Tensor self = hidden.select(1, P - 1).unsqueeze(1).expand({B, K, D});
-    torch::Tensor feats = torch::cat({uv.permute({0, 2, 1, 3}).reshape({B, K, 2 * N}), self}, -1);
+    torch::Tensor feats = torch::cat({uv.reshape({B, K, 2 * N}), self}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
   if (keypoints.defined()) out.keypoints = keypoints.to(torch::kFloat32);
