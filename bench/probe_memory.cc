@@ -19,6 +19,9 @@
 //   7. with keypoints: for each object, the keypoint map (per image) whose (x, y) at the reveal
 //      best predicts the object's place (held-out R² of a linear probe): which objects the
 //      maps have found at all, whatever the object head makes of them.
+//   8. with keypoints and episodes recorded with camera poses: map k's (x, y) against object
+//      k's projected pixel, per object and image, over the steps r = 0 … +5 where it is in view
+//      (the heatmap loss's target): mean distance in model pixels and the share within 2 px.
 // The episodes stream through the recurrent loop as in training (TBPTT(1) write rule, no
 // augmentation), so the memory is what the policy would carry.
 #include <algorithm>
@@ -48,6 +51,9 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   lo.image.out_size = ck.model_config.image_size;
   lo.augment = false;
   lo.object_slots = ck.model_config.object_slots;
+  lo.object_pixels = lo.object_slots > 0 && ck.model_config.keypoints >= lo.object_slots &&
+                     std::all_of(pool->episodes().begin(), pool->episodes().end(),
+                                 [](const data::Episode& e) { return e.has_camera_poses(); });
   auto loader = data::MakeEpisodicStreams(pool, ck.stats, lo);
   train::TbpttRule rule(1);
   torch::NoGradGuard no_grad;
@@ -66,6 +72,9 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
       obj_mask(kGoalRels);
   // keypoints (N, C, 2) at the reveal, where the arm is at home; obj_true[0] holds the places
   std::vector<torch::Tensor> kp_reveal;
+  // object_pixels: per (object, image), the summed distance (model px), count within 2 px, count
+  const int64_t K = lo.object_slots, N_img = ck.model_config.num_cameras;
+  std::vector<double> pix_dist(size_t(K * N_img)), pix_near(size_t(K * N_img)), pix_n(size_t(K * N_img));
   for (int i = 0; i < batches; ++i) {
     data::StepBatch sb = loader->Next();
     train::TrainBatch tb = train::MakeTrainBatch(sb, ck.tokenizer, ck.model_config, torch::kCPU);
@@ -96,6 +105,16 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
         obj_true[size_t(rel)].push_back(tb.objects[b] * 10.0);
         obj_mask[size_t(rel)].push_back(tb.objects_mask[b]);
         if (rel == 0 && out.keypoints.defined()) kp_reveal.push_back(out.keypoints[b]);
+        for (int64_t k = 0; lo.object_pixels && k < K; ++k)
+          for (int64_t img = 0; img < N_img; ++img) {
+            if (tb.object_uv_mask[b][k][img].item<float>() == 0) continue;
+            const double px = (out.keypoints[b][img][k] - tb.object_uv[b][k][img]).norm().item<double>() *
+                              ck.model_config.image_size / 2.0;
+            const size_t cell = size_t(k * N_img + img);
+            pix_dist[cell] += px;
+            pix_near[cell] += px <= 2.0;
+            pix_n[cell] += 1;
+          }
       }
       if (rel == 0 && ck.model_config.memory_tokens > 0) {
         mem_x.push_back(in.memory[b].reshape({-1}));
@@ -229,6 +248,21 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     for (int64_t img = 0; img < kp.size(1); ++img) {
       std::printf("  image %lld:", (long long)img);
       for (int64_t c = 0; c < kp.size(2); ++c) std::printf(" %.3f", spread[img][c].item<double>());
+      std::printf("\n");
+    }
+  }
+  if (lo.object_pixels) {
+    std::printf("map k against object k's projected pixel, r = 0 … +%d where in view (mean "
+                "distance in %lld px images, share within 2 px, samples):\n", kGoalRels - 1,
+                (long long)ck.model_config.image_size);
+    for (int64_t k = 0; k < K; ++k) {
+      std::printf("  object %lld:", (long long)k);
+      for (int64_t img = 0; img < N_img; ++img) {
+        const size_t cell = size_t(k * N_img + img);
+        const double n = std::max(pix_n[cell], 1.0);
+        std::printf("  image %lld %.2f px, %.2f, %.0f", (long long)img, pix_dist[cell] / n,
+                    pix_near[cell] / n, pix_n[cell]);
+      }
       std::printf("\n");
     }
   }

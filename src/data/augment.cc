@@ -136,8 +136,21 @@ void AdjustHsv(float* chw, size_t plane, float sat_factor, float hue_delta) {
 
 }  // namespace
 
+void MapToCrop(const CropBox& box, int height, int width, int out_size, double u, double v,
+               double* out_u, double* out_v) {
+  // source pixel index -> output index: the inverse of CropAndResize's sampling grid
+  auto map = [&](double c, double start, int n) {
+    const double src = (c + 1.0) / 2.0 * n - 0.5;
+    const double step = out_size > 1 ? box.side * (n - 1) / double(out_size - 1) : 1.0;
+    const double j = n > 1 ? (src - start * (n - 1)) / step : (out_size - 1) / 2.0;
+    return (j + 0.5) / out_size * 2.0 - 1.0;
+  };
+  *out_u = map(u, box.x1, width);
+  *out_v = map(v, box.y1, height);
+}
+
 void TransformImage(const uint8_t* hwc, int height, int width, const ImageTransform& transform,
-                    core::Rng* rng, float* out) {
+                    core::Rng* rng, float* out, CropBox* box) {
   MUVLA_CHECK(height > 0 && width > 0, "TransformImage: empty source image {}x{}", height, width);
   MUVLA_CHECK(transform.out_size > 0, "TransformImage: out_size {} must be positive",
               transform.out_size);
@@ -156,6 +169,7 @@ void TransformImage(const uint8_t* hwc, int height, int width, const ImageTransf
     }
   }
   CropAndResize(hwc, height, width, y1, x1, y1 + side, x1 + side, S, out);
+  if (box != nullptr) *box = {y1, x1, side};
   if (rng == nullptr || !transform.jitter) return;
 
   // colour jitter, each factor drawn per frame, in dlimp's order

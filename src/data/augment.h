@@ -17,8 +17,21 @@ struct ImageTransform {
   bool jitter = true;  // colour jitter (training only)
 };
 
+// The source window a transform sampled: top-left corner and side, as fractions of the source
+// height and width (the whole frame is {0, 0, 1}).
+struct CropBox {
+  double y1 = 0, x1 = 0, side = 1;
+};
+
 // Writes 3×out_size×out_size floats to `out`. `rng` == nullptr selects the evaluation path.
+// With `box`, also reports the window it sampled (the same draws either way).
 void TransformImage(const uint8_t* hwc, int height, int width, const ImageTransform& transform,
-                    core::Rng* rng, float* out);
+                    core::Rng* rng, float* out, CropBox* box = nullptr);
+
+// A point (u, v) in [-1, 1]² of the source frame (u right, v down, pixel i's centre at
+// (i + 0.5) / n · 2 − 1) mapped to the same convention in the transformed out_size image, with
+// the crop's exact bilinear sampling grid.
+void MapToCrop(const CropBox& box, int height, int width, int out_size, double u, double v,
+               double* out_u, double* out_v);
 
 }  // namespace muvla::data

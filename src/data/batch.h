@@ -35,6 +35,11 @@ struct StepBatch {
   // object_slots = K, with mask 1 where object k exists and is visible (t >= info.goal_from).
   std::vector<float> objects;       // B × K × 3 (empty when K = 0)
   std::vector<float> objects_mask;  // B × K
+  // With LoaderOptions::object_pixels: object k's place projected into camera n's model image,
+  // (u, v) in [-1, 1]² (u right, v down, as the keypoint encoder's soft-argmax), and mask 1
+  // where objects_mask is 1 and the point lies in front of the camera and inside the image.
+  std::vector<float> object_uv;       // B × K × N_img × 2 (empty without object_pixels)
+  std::vector<float> object_uv_mask;  // B × K × N_img
 };
 
 }  // namespace muvla::data

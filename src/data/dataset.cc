@@ -74,6 +74,12 @@ class SlotFiller {
     stats_.NormalizeProprio(zero, tmp);
     MUVLA_CHECK(options_.object_slots >= 0, "loader: object_slots {} must be >= 0",
                 options_.object_slots);
+    MUVLA_CHECK(!options_.object_pixels || options_.object_slots > 0,
+                "loader: object_pixels needs object_slots > 0");
+    for (size_t e = 0; options_.object_pixels && e < pool_->episodes().size(); ++e)
+      MUVLA_CHECK(pool_->episodes()[e].has_camera_poses(),
+                  "loader: object_pixels needs camera poses, but episode '{}' has none (recollect "
+                  "it with this build's `muvla collect`)", pool_->paths()[e]);
     MUVLA_CHECK(std::isfinite(options_.onset_weight) && options_.onset_weight >= 0,
                 "loader: onset_weight {} must be finite and >= 0", options_.onset_weight);
     for (const Episode& ep : pool_->episodes()) {
@@ -122,6 +128,9 @@ class SlotFiller {
     batch->weight.resize(B);
     batch->objects.resize(size_t(B) * options_.object_slots * 3);
     batch->objects_mask.resize(size_t(B) * options_.object_slots);
+    const size_t uv = options_.object_pixels ? size_t(B) * options_.object_slots * num_cameras_ : 0;
+    batch->object_uv.resize(uv * 2);
+    batch->object_uv_mask.resize(uv);
   }
 
   // Fills slot b with step t of episode e; `rng` drives augmentation (nullptr: eval path).
@@ -132,8 +141,10 @@ class SlotFiller {
     const size_t frame = size_t(ep.image_height) * ep.image_width * 3;
     for (int c = 0; c < num_cameras_; ++c) {
       float* out = &batch->images[(size_t(b) * num_cameras_ + c) * image_floats()];
+      CropBox box;
       TransformImage(ep.images[c].data() + size_t(t) * frame, ep.image_height, ep.image_width,
-                     options_.image, rng, out);
+                     options_.image, rng, out, &box);
+      if (options_.object_pixels) ProjectObjects(batch, b, e, c, t, box);
     }
     stats_.NormalizeProprio(ep.proprio[t].data(), &batch->proprio[size_t(b) * core::kProprioDim]);
 
@@ -163,6 +174,28 @@ class SlotFiller {
       const size_t i = size_t(b) * K + k;
       std::copy(g.objects[k].begin(), g.objects[k].end(), batch->objects.begin() + ptrdiff_t(i) * 3);
       batch->objects_mask[i] = g.object_known[k] && t >= g.from ? 1.0f : 0.0f;
+    }
+  }
+
+  // StepBatch::object_uv and its mask of slot b for camera c at step t, through `box`.
+  void ProjectObjects(StepBatch* batch, int b, int64_t e, int c, int t, const CropBox& box) const {
+    const int K = options_.object_slots;
+    const Episode& ep = episode(e);
+    const EpisodeGoal& g = goals_[size_t(e)];
+    const core::CameraPose pose = ep.CameraPoseAt(c, t);
+    for (int k = 0; k < K; ++k) {
+      const size_t i = (size_t(b) * K + k) * num_cameras_ + c;
+      double u = 0, v = 0, cu = 0, cv = 0;
+      const std::array<float, 3>& o = g.objects[k];
+      bool in_view = g.object_known[k] && t >= g.from &&
+                     core::ProjectToImage(pose, {o[0], o[1], o[2]}, &u, &v);
+      if (in_view) {
+        MapToCrop(box, ep.image_height, ep.image_width, options_.image.out_size, u, v, &cu, &cv);
+        in_view = std::abs(cu) < 1.0 && std::abs(cv) < 1.0;
+      }
+      batch->object_uv[2 * i] = in_view ? float(cu) : 0.0f;
+      batch->object_uv[2 * i + 1] = in_view ? float(cv) : 0.0f;
+      batch->object_uv_mask[i] = in_view ? 1.0f : 0.0f;
     }
   }
 

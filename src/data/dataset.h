@@ -58,6 +58,10 @@ struct LoaderOptions {
   bool goal_until_onset = false;
   // K: StepBatch::objects carries info.object<k>_* for k < K (0 = none).
   int object_slots = 0;
+  // StepBatch::object_uv: where each of those objects lands in each camera's transformed image
+  // (the recorded camera poses, the crop of this very sample). Needs object_slots > 0 and
+  // episodes with camera poses (Error naming the first without).
+  bool object_pixels = false;
 };
 
 class Loader {

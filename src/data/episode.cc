@@ -71,6 +71,8 @@ const std::string& Meta(const core::SafetensorsFile& file, const std::string& pa
   return it->second;
 }
 
+constexpr int kPoseFloats = 13;  // pos 3, xmat 9, fovy 1
+
 }  // namespace
 
 void Episode::Append(const core::Observation& obs, const core::Action& action, float reward) {
@@ -87,6 +89,7 @@ void Episode::Append(const core::Observation& obs, const core::Action& action, f
       image_width = obs.cameras[0].second.width;
     }
     images.assign(camera_names.size(), {});
+    camera_poses.assign(obs.camera_poses.empty() ? 0 : camera_names.size(), {});
     if (instruction.empty()) instruction = obs.instruction;
   }
   MUVLA_CHECK(obs.cameras.size() == camera_names.size(),
@@ -103,9 +106,19 @@ void Episode::Append(const core::Observation& obs, const core::Action& action, f
                 "Episode::Append: step {}: camera '{}' is {}x{}x{}, expected {}x{}x3", length(),
                 name, img.height, img.width, img.channels, image_height, image_width);
   }
+  MUVLA_CHECK(obs.camera_poses.size() == camera_poses.size(),
+              "Episode::Append: step {}: {} camera poses, the episode records {}", length(),
+              obs.camera_poses.size(), camera_poses.size());
   for (size_t c = 0; c < camera_names.size(); ++c) {
     const auto& px = obs.cameras[c].second.pixels;
     images[c].insert(images[c].end(), px.begin(), px.end());
+  }
+  for (size_t c = 0; c < camera_poses.size(); ++c) {
+    const core::CameraPose& pose = obs.camera_poses[c];
+    std::vector<float>& out = camera_poses[c];
+    out.insert(out.end(), pose.pos.begin(), pose.pos.end());
+    out.insert(out.end(), pose.xmat.begin(), pose.xmat.end());
+    out.push_back(float(pose.fovy_deg));
   }
   proprio.push_back(obs.proprio);
   core::Action clipped;
@@ -127,10 +140,25 @@ core::Image Episode::Frame(int camera, int t) const {
   return img;
 }
 
+core::CameraPose Episode::CameraPoseAt(int camera, int t) const {
+  MUVLA_CHECK(camera >= 0 && camera < int(camera_poses.size()),
+              "Episode::CameraPoseAt: camera {} out of range [0, {}) (episode of {}, seed {})",
+              camera, camera_poses.size(), task, seed);
+  MUVLA_CHECK(t >= 0 && t < length(), "Episode::CameraPoseAt: t {} out of range [0, {})", t,
+              length());
+  const float* p = camera_poses[camera].data() + size_t(t) * kPoseFloats;
+  core::CameraPose pose;
+  std::copy(p, p + 3, pose.pos.begin());
+  std::copy(p + 3, p + 12, pose.xmat.begin());
+  pose.fovy_deg = p[12];
+  return pose;
+}
+
 void Episode::Truncate(int n) {
   MUVLA_CHECK(n >= 0 && n <= length(), "Episode::Truncate: n {} out of range [0, {}]", n, length());
   const size_t frame = size_t(image_height) * image_width * 3;
   for (auto& cam : images) cam.resize(size_t(n) * frame);
+  for (auto& cam : camera_poses) cam.resize(size_t(n) * kPoseFloats);
   proprio.resize(n);
   actions.resize(n);
   phases.resize(n);
@@ -163,6 +191,16 @@ void WriteEpisode(const std::string& path, const Episode& ep) {
                 path, name, ep.images[c].size(), T, ep.image_height, ep.image_width);
     file.tensors["image." + name] =
         core::MakeTensor(DType::kU8, {T, ep.image_height, ep.image_width, 3}, ep.images[c].data());
+  }
+  MUVLA_CHECK(ep.camera_poses.empty() || ep.camera_poses.size() == ep.camera_names.size(),
+              "WriteEpisode '{}': {} camera pose streams for {} cameras", path,
+              ep.camera_poses.size(), ep.camera_names.size());
+  for (size_t c = 0; c < ep.camera_poses.size(); ++c) {
+    MUVLA_CHECK(ep.camera_poses[c].size() == size_t(T) * kPoseFloats,
+                "WriteEpisode '{}': camera '{}' has {} pose floats, expected T*13 = {}", path,
+                ep.camera_names[c], ep.camera_poses[c].size(), size_t(T) * kPoseFloats);
+    file.tensors["camera_pose." + ep.camera_names[c]] =
+        core::MakeTensor(DType::kF32, {T, kPoseFloats}, ep.camera_poses[c].data());
   }
   file.tensors["proprio"] =
       core::MakeTensor(DType::kF32, {T, core::kProprioDim}, ep.proprio.data());
@@ -284,7 +322,29 @@ Episode ReadEpisode(const std::string& path) {
     }
     ep.images.push_back(std::move(file.tensors[name].bytes));  // img is not used after this
   }
+  // camera poses: for every camera or for none
+  size_t poses = 0;
+  for (const std::string& cam : ep.camera_names) poses += file.has("camera_pose." + cam);
+  MUVLA_CHECK(poses == 0 || poses == ep.camera_names.size(),
+              "episode '{}': {} of the {} cameras have a 'camera_pose.<camera>' field (want all "
+              "or none)", path, poses, ep.camera_names.size());
+  for (size_t c = 0; poses > 0 && c < ep.camera_names.size(); ++c) {
+    const TensorData& pose = CheckTensor(file, path, "camera_pose." + ep.camera_names[c],
+                                         DType::kF32, {T, kPoseFloats});
+    ep.camera_poses.emplace_back(size_t(T) * kPoseFloats);
+    std::memcpy(ep.camera_poses.back().data(), pose.bytes.data(), pose.bytes.size());
+    for (size_t i = 0; i < ep.camera_poses.back().size(); ++i)
+      MUVLA_CHECK(std::isfinite(ep.camera_poses.back()[i]),
+                  "episode '{}': field 'camera_pose.{}' holds a non-finite value at t = {}", path,
+                  ep.camera_names[c], i / kPoseFloats);
+  }
   for (const auto& [name, t] : file.tensors) {
+    if (name.rfind("camera_pose.", 0) == 0) {
+      MUVLA_CHECK(std::find(ep.camera_names.begin(), ep.camera_names.end(), name.substr(12)) !=
+                      ep.camera_names.end(),
+                  "episode '{}': field '{}' is not listed in metadata 'cameras' ('{}')", path,
+                  name, cameras);
+    }
     if (name.rfind("image.", 0) != 0) continue;
     auto it = std::find(ep.camera_names.begin(), ep.camera_names.end(), name.substr(6));
     MUVLA_CHECK(it != ep.camera_names.end(),

@@ -7,6 +7,8 @@
 //   action          F32 (T, 7)         clipped to [-1, 1]
 //   phase           U8  (T)            index into the metadata list "phase_names"
 //   reward          F32 (T)
+//   camera_pose.<camera> F32 (T, 13)   optional, for every camera or none: the pose before
+//                                      step t's action (pos 3, row-major cam_xmat 9, fovy deg)
 // Metadata (string -> string): format ("muvla-episode"), format_version ("1"), task,
 //   instruction, seed, cameras (comma list), phase_names (comma list), success_once,
 //   and every entry of `info` as "info.<key>" (e.g. info.cue_steps).
@@ -38,13 +40,19 @@ struct Episode {
   std::vector<std::string> phases;           // T phase names
   std::vector<float> rewards;                // T
   std::map<std::string, double> info;        // per-episode latents (cue_steps, target, ...)
+  // camera_poses[c] holds T*13 floats for camera c (core::CameraPose per step), or the vector
+  // is empty when the source recorded no poses (then for no camera).
+  std::vector<std::vector<float>> camera_poses;
 
   int length() const { return int(actions.size()); }
-  // Appends (obs_t, action_t, reward_t). The first call fixes cameras and image size; later
-  // observations must match them (Error otherwise).
+  // Appends (obs_t, action_t, reward_t). The first call fixes cameras and image size, and
+  // whether camera poses are recorded; later observations must match them (Error otherwise).
   void Append(const core::Observation& obs, const core::Action& action, float reward);
   // Frame t of camera c as an Image (copy).
   core::Image Frame(int camera, int t) const;
+  bool has_camera_poses() const { return !camera_poses.empty(); }
+  // Camera c's pose at step t (Error when the episode has none).
+  core::CameraPose CameraPoseAt(int camera, int t) const;
   // Keeps the first n steps.
   void Truncate(int n);
 };

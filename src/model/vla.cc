@@ -172,7 +172,7 @@ torch::Tensor VlaImpl::EncodeImages(const torch::Tensor& images) {
   return x.reshape({B, N * g * g, config_.width});
 }
 
-torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
+torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images, torch::Tensor* log_probs) {
   const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
                 C = config_.keypoints;
   torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
@@ -181,6 +181,7 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images) {
   const int64_t h = x.size(2), w = x.size(3);
   x = x * kp_log_temp_.exp().view({1, C, 1, 1});
   torch::Tensor p = torch::softmax(x.flatten(2), 2).view({B * N, C, h, w});
+  *log_probs = torch::log_softmax(x.flatten(2), 2).view({B, N, C, h, w});
   std::vector<torch::Tensor> out;
   auto centres = [&](int64_t n) {  // pixel centres in [-1, 1]
     return (torch::arange(n, p.options()) + 0.5) / double(n) * 2.0 - 1.0;
@@ -260,8 +261,9 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   if (vision_norm_) vision = vision_norm_(vision);
   torch::Tensor proprio = proprio2_(torch::gelu(proprio1_(in.proprio.to(fopts)))).unsqueeze(1);
   torch::Tensor keypoints, kp_tokens, out_presence;  // (B, N, C, 2), (B, N·C, D), (B, N, C)
+  torch::Tensor kp_log_probs;                         // (B, N, C, h, w)
   if (kp_conv1_) {
-    torch::Tensor features = Keypoints(in.images.to(fopts));  // (x, y[, presence])
+    torch::Tensor features = Keypoints(in.images.to(fopts), &kp_log_probs);
     kp_tokens = kp_tok2_(torch::gelu(kp_tok1_(features))).reshape({B, c.keypoint_tokens(), D});
     kp_tokens = kp_norm_(kp_tokens + kp_id_);
     keypoints = features.slice(3, 0, 2);
@@ -337,6 +339,7 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
   if (keypoints.defined()) out.keypoints = keypoints.to(torch::kFloat32);
+  out.keypoint_log_probs = kp_log_probs;
   if (out_presence.defined()) out.keypoint_presence = out_presence.to(torch::kFloat32);
   out.hidden = hidden;
   out.inputs = inputs;

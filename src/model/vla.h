@@ -43,6 +43,9 @@ struct VlaOutput {
   torch::Tensor object_keypoints;  // (B, K, N_img, 2) its expected grid (u, v) per image
   torch::Tensor keypoints;  // (B, N_img, C, 2) the keypoint encoder's (x, y) (config.keypoints)
   torch::Tensor keypoint_presence;  // (B, N_img, C) how peaked each map is (keypoint_presence)
+  // (B, N_img, C, h, w) each map's log-softmax over its h × w = (S/2)² grid (row y, column x;
+  // cell (y, x)'s centre at ((x + 0.5) / w · 2 − 1, (y + 0.5) / h · 2 − 1)), in the model dtype
+  torch::Tensor keypoint_log_probs;
 };
 
 class VlaImpl : public torch::nn::Module {
@@ -72,8 +75,8 @@ class VlaImpl : public torch::nn::Module {
   torch::Tensor Head(const torch::Tensor& x);                // (B, H, A·D) -> (B, H, A)
   // (B, N, 3, S, S) -> each keypoint token's input (B, N, C, keypoint_inputs()): (x, y) in
   // [-1, 1]² (x right, y down), then with keypoint_presence the presence in [0, 1], then with
-  // keypoint_features the pooled conv features
-  torch::Tensor Keypoints(const torch::Tensor& images);
+  // keypoint_features the pooled conv features; *log_probs gets each map's log-softmax
+  torch::Tensor Keypoints(const torch::Tensor& images, torch::Tensor* log_probs);
 
   ModelConfig config_;
   // vision

@@ -1,5 +1,6 @@
 #include "sim/renderer.h"
 
+#include <algorithm>
 #include <cstring>
 
 #include "core/error.h"
@@ -34,6 +35,16 @@ Renderer::Renderer(const mjModel* m, int width, int height)
 
 void Renderer::Render(const mjModel* m, mjData* d, int camera_id, core::Image* out) {
   RenderCameras(m, d, {camera_id}, {out});
+}
+
+core::CameraPose ReadCameraPose(const mjModel* m, const mjData* d, int camera_id) {
+  MUVLA_CHECK(camera_id >= 0 && camera_id < m->ncam, "ReadCameraPose: camera id {} (model has {})",
+              camera_id, m->ncam);
+  core::CameraPose pose;
+  std::copy(d->cam_xpos + 3 * camera_id, d->cam_xpos + 3 * camera_id + 3, pose.pos.begin());
+  std::copy(d->cam_xmat + 9 * camera_id, d->cam_xmat + 9 * camera_id + 9, pose.xmat.begin());
+  pose.fovy_deg = m->cam_fovy[camera_id];
+  return pose;
 }
 
 void Renderer::RenderCameras(const mjModel* m, mjData* d, const std::vector<int>& camera_ids,

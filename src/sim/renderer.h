@@ -14,10 +14,14 @@
 #include <mujoco/mujoco.h>
 
 #include "core/image.h"
+#include "core/observation.h"
 #include "sim/gl_context.h"
 #include "sim/mujoco_ptr.h"
 
 namespace muvla::sim {
+
+// The pose of camera `camera_id` in the current state of `d` (kinematics up to date).
+core::CameraPose ReadCameraPose(const mjModel* m, const mjData* d, int camera_id);
 
 class Renderer {
  public:

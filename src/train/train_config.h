@@ -38,6 +38,12 @@ struct TrainConfig {
   // object_loss_weight · ObjectLoss: the object head (model.object_slots) predicts every
   // object's place (info.object<k>_*) from the vision tokens at the steps where it is visible.
   float object_loss_weight = 0.0f;
+  // heatmap_loss_weight · HeatmapLoss: keypoint map k (model.keypoints) learns to put its
+  // softmax on object k's projected pixel in every image where object k is in view (a Gaussian
+  // of heatmap_sigma in the [-1, 1] image frame); needs model.object_slots ≤ model.keypoints
+  // and episodes recorded with camera poses (docs/FORMATS.md).
+  float heatmap_loss_weight = 0.0f;
+  float heatmap_sigma = 0.06f;
   // Weight of the action loss itself: 0 trains only the auxiliary heads (a perception stage
   // whose checkpoint a policy run then starts from with --init).
   float action_loss_weight = 1.0f;

@@ -99,6 +99,16 @@ TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& toke
                 B, b.objects.size(), b.objects_mask.size());
     t.objects = model::TensorFromBuffer(b.objects, {B, K, 3}).to(device);
     t.objects_mask = model::TensorFromBuffer(b.objects_mask, {B, K}).to(device);
+    if (!b.object_uv.empty() || !b.object_uv_mask.empty()) {
+      const int64_t N = b.num_cameras;
+      MUVLA_CHECK(b.object_uv_mask.size() == size_t(B * K * N) &&
+                      b.object_uv.size() == size_t(B * K * N * 2),
+                  "batch of {}: object_uv has {} values and object_uv_mask {} (want B × K × N × 2 "
+                  "and B × K × N, K = {}, N = {})", B, b.object_uv.size(), b.object_uv_mask.size(),
+                  K, N);
+      t.object_uv = model::TensorFromBuffer(b.object_uv, {B, K, N, 2}).to(device);
+      t.object_uv_mask = model::TensorFromBuffer(b.object_uv_mask, {B, K, N}).to(device);
+    }
   }
   return t;
 }
@@ -130,6 +140,29 @@ torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects
   return MaskedPointL1(pred, objects, mask);
 }
 
+torch::Tensor HeatmapLoss(const torch::Tensor& log_probs, const torch::Tensor& uv,
+                          const torch::Tensor& mask, double sigma) {
+  MUVLA_CHECK(log_probs.dim() == 5 && uv.dim() == 4 && uv.size(3) == 2 && mask.dim() == 3 &&
+                  uv.size(0) == log_probs.size(0) && uv.size(1) <= log_probs.size(2) &&
+                  uv.size(2) <= log_probs.size(1) && mask.sizes() == uv.sizes().slice(0, 3),
+              "HeatmapLoss: log_probs must be (B, N, C, h, w), uv (B, K, N', 2) and mask (B, K, N') "
+              "with K <= C and N' <= N, got {}, {}, {}", model::Shape(log_probs), model::Shape(uv),
+              model::Shape(mask));
+  MUVLA_CHECK(sigma > 0, "HeatmapLoss: sigma {} must be > 0", sigma);
+  const int64_t K = uv.size(1), N = uv.size(2), h = log_probs.size(3), w = log_probs.size(4);
+  // (B, K, N, h·w): map k of image n, for k < K and n < N
+  torch::Tensor lp = log_probs.slice(1, 0, N).slice(2, 0, K).transpose(1, 2).flatten(3).to(torch::kFloat32);
+  auto centres = [&](int64_t n) {
+    return (torch::arange(n, uv.options()) + 0.5) / double(n) * 2.0 - 1.0;
+  };
+  torch::Tensor dx = centres(w).view({1, 1, 1, 1, w}) - uv.select(3, 0).unsqueeze(-1).unsqueeze(-1);
+  torch::Tensor dy = centres(h).view({1, 1, 1, h, 1}) - uv.select(3, 1).unsqueeze(-1).unsqueeze(-1);
+  torch::Tensor log_q =
+      torch::log_softmax((-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).flatten(3), 3);
+  torch::Tensor kl = (log_q.exp() * (log_q - lp)).sum(3) * mask;  // (B, K, N)
+  return kl.sum() / mask.sum().clamp_min(1);
+}
+
 RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
                           torch::Tensor& memory) {
   RecurrentStep s;
@@ -158,6 +191,16 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
     torch::Tensor o = ObjectLoss(out.objects, batch.objects, batch.objects_mask);
     s.loss = s.loss + batch.object_loss_weight * o;
     s.object_loss = o.detach();
+  }
+  if (batch.heatmap_loss_weight > 0) {
+    MUVLA_CHECK(out.keypoint_log_probs.defined(),
+                "train.heatmap_loss_weight > 0 needs model.keypoints > 0");
+    MUVLA_CHECK(batch.object_uv.defined(), "train.heatmap_loss_weight > 0: the batch carries no "
+                "object pixels (LoaderOptions::object_pixels)");
+    torch::Tensor hm =
+        HeatmapLoss(out.keypoint_log_probs, batch.object_uv, batch.object_uv_mask, batch.heatmap_sigma);
+    s.loss = s.loss + batch.heatmap_loss_weight * hm;
+    s.heatmap_loss = hm.detach();
   }
   s.actions = out.actions;
   memory = rule.Next(out.memory, s.memory_in);
@@ -233,6 +276,17 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
                 config_.object_loss_weight);
     lo.object_slots = model_config_.object_slots;
   }
+  if (config_.heatmap_loss_weight > 0) {
+    MUVLA_CHECK(model_config_.object_slots > 0 && model_config_.keypoints >= model_config_.object_slots,
+                "train.heatmap_loss_weight = {} needs model.object_slots > 0 and model.keypoints >= "
+                "object_slots (map k learns object k), got object_slots {} and keypoints {}",
+                config_.heatmap_loss_weight, model_config_.object_slots, model_config_.keypoints);
+    MUVLA_CHECK(records("object0_x"), "train.heatmap_loss_weight = {}: no episode in train.data records object "
+                "places (info.object0_x); recollect with a task that does (docs/TASKS.md)",
+                config_.heatmap_loss_weight);
+    lo.object_slots = model_config_.object_slots;
+    lo.object_pixels = true;  // the loader names an episode without camera poses
+  }
   if (config_.goal_loss_weight > 0) {
     MUVLA_CHECK(model_config_.goal_head,
                 "train.goal_loss_weight = {} needs model.goal_head = true", config_.goal_loss_weight);
@@ -255,7 +309,7 @@ StepMetrics Trainer::TrainStep() {
   for (auto& group : optimizer_->param_groups())
     static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
 
-  double loss_sum = 0, step0_sum = 0, goal_sum = 0, object_sum = 0;
+  double loss_sum = 0, step0_sum = 0, goal_sum = 0, object_sum = 0, heatmap_sum = 0;
   std::map<std::string, std::pair<double, int>> by_phase;
   int batches = 0;
   optimizer_->zero_grad();
@@ -267,12 +321,15 @@ StepMetrics Trainer::TrainStep() {
       batch.squared_loss = config_.loss == "mse";
       batch.goal_loss_weight = config_.goal_loss_weight;
       batch.object_loss_weight = config_.object_loss_weight;
+      batch.heatmap_loss_weight = config_.heatmap_loss_weight;
+      batch.heatmap_sigma = config_.heatmap_sigma;
       batch.action_loss_weight = config_.action_loss_weight;
       RecurrentStep r = ForwardStep(*model_, *rule_, batch, memory_);
       acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
       loss_sum += r.loss.item<double>();
       if (r.goal_loss.defined()) goal_sum += r.goal_loss.item<double>();
       if (r.object_loss.defined()) object_sum += r.object_loss.item<double>();
+      if (r.heatmap_loss.defined()) heatmap_sum += r.heatmap_loss.item<double>();
       step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
                             batch.mask.slice(1, 0, 1), nullptr, batch.action_dims)
                        .item<double>();
@@ -310,6 +367,7 @@ StepMetrics Trainer::TrainStep() {
   m.loss_step0 = step0_sum / batches;
   m.loss_goal = goal_sum / batches;
   m.loss_objects = object_sum / batches;
+  m.loss_heatmap = heatmap_sum / batches;
   for (const auto& [phase, e] : by_phase) m.loss_by_phase[phase] = e.first / e.second;
   m.lr = lr;
   m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -335,6 +393,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
     j["loss_step0"] = m.loss_step0;
     if (config_.goal_loss_weight > 0) j["loss_goal"] = m.loss_goal;
     if (config_.object_loss_weight > 0) j["loss_objects"] = m.loss_objects;
+    if (config_.heatmap_loss_weight > 0) j["loss_heatmap"] = m.loss_heatmap;
     j["loss_by_phase"] = m.loss_by_phase;
     j["grad_norm"] = m.grad_norm;
     j["lr"] = m.lr;
@@ -346,6 +405,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
       for (const auto& [p, v] : m.loss_by_phase) phases += fmt::format(" {} {:.4f}", p, v);
       if (config_.goal_loss_weight > 0) phases += fmt::format(" goal {:.3f}", m.loss_goal);
       if (config_.object_loss_weight > 0) phases += fmt::format(" obj {:.3f}", m.loss_objects);
+      if (config_.heatmap_loss_weight > 0) phases += fmt::format(" heat {:.3f}", m.loss_heatmap);
       progress.Update(m.step, fmt::format("loss {:.4f} (avg {:.4f}) step0 {:.4f}{} gnorm {:.3f} lr {:.2e}",
                                           m.loss, loss_window / n_window, m.loss_step0, phases,
                                           m.grad_norm, m.lr));

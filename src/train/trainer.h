@@ -32,6 +32,7 @@ struct StepMetrics {
   double loss_step0 = 0;     // L1 of chunk step 0 only (the executed action)
   double loss_goal = 0;      // mean goal-head L1 (dm) over the visible-goal samples (0 if off)
   double loss_objects = 0;   // mean object-head L1 (dm) over the visible objects (0 if off)
+  double loss_heatmap = 0;   // mean HeatmapLoss (nats) over the in-view objects (0 if off)
   std::map<std::string, double> loss_by_phase;  // mean per-sample L1 by observation phase
   double grad_norm = 0;
   double lr = 0;
@@ -73,6 +74,10 @@ struct TrainBatch {
   torch::Tensor objects;       // (B, K, 3) every object's place, m (K = LoaderOptions::object_slots)
   torch::Tensor objects_mask;  // (B, K) 1 where object k exists and is visible
   float object_loss_weight = 0;  // TrainConfig::object_loss_weight (needs model.object_slots)
+  torch::Tensor object_uv;       // (B, K, N_img, 2) object k in image n (LoaderOptions::object_pixels)
+  torch::Tensor object_uv_mask;  // (B, K, N_img) 1 where it is in view
+  float heatmap_loss_weight = 0;  // TrainConfig::heatmap_loss_weight (needs model.keypoints)
+  float heatmap_sigma = 0.06f;
   float action_loss_weight = 1;  // TrainConfig::action_loss_weight
 };
 TrainBatch MakeTrainBatch(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
@@ -88,15 +93,26 @@ torch::Tensor GoalLoss(const torch::Tensor& pred, const torch::Tensor& goal,
 torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects,
                          const torch::Tensor& mask);
 
+// The keypoint heatmap loss: map k of image n (k < K) against a Gaussian of std `sigma` (in the
+// [-1, 1] frame) at object k's place uv[b, k, n], normalised over the map's cells: the mean over
+// the samples with mask 1 of KL(target ‖ softmax) = Σ q (log q − log p) in nats (0 when the map
+// is the target; 0 when no sample is masked in). log_probs (B, N, C, h, w) with C ≥ K, as
+// VlaOutput::keypoint_log_probs; uv (B, K, N', 2) and mask (B, K, N') cover the first N' ≤ N
+// images (the first frame of R3 carries no target).
+torch::Tensor HeatmapLoss(const torch::Tensor& log_probs, const torch::Tensor& uv,
+                          const torch::Tensor& mask, double sigma);
+
 // One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
 // memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
 // loss = action_loss_weight · MaskedActionLoss (each sample's mask × its weight)
-//        + goal_loss_weight · GoalLoss + object_loss_weight · ObjectLoss.
+//        + goal_loss_weight · GoalLoss + object_loss_weight · ObjectLoss
+//        + heatmap_loss_weight · HeatmapLoss.
 struct RecurrentStep {
   torch::Tensor memory_in;   // (B, m, D) what the model read
   torch::Tensor loss;        // scalar: weighted masked L1 (+ the weighted auxiliary losses)
   torch::Tensor goal_loss;   // scalar, detached; undefined when goal_loss_weight = 0
   torch::Tensor object_loss;  // scalar, detached; undefined when object_loss_weight = 0
+  torch::Tensor heatmap_loss;  // scalar, detached; undefined when heatmap_loss_weight = 0
   torch::Tensor per_sample;  // (B) detached
   torch::Tensor actions;     // (B, H, A)
 };

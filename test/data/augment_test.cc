@@ -2,7 +2,9 @@
 // eval path's determinism, random-crop offsets, and jitter's brightness on a grey image.
 #include "data/augment.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -111,6 +113,55 @@ TEST(AugmentTest, RandomCropOffsetsComeFromTheRng) {
     ExpectNear(out, ReferenceCrop(img, h, w, y1, x1, kSide, S), 1e-5f);
     EXPECT_EQ(rng.NextU64(), mirror.NextU64()) << "two draws per frame without jitter";
   }
+}
+
+// MapToCrop against the pixels: on a source whose red channel is 2·column and green 2·row,
+// bilinear resampling is exact, so the transformed image's channels say which source
+// coordinate each output pixel sampled. A source point mapped by MapToCrop must land where the
+// (linear) output ramp reads the point's own source coordinate, for the eval crop, random
+// crops (the box TransformImage reports) and the plain resize.
+TEST(AugmentTest, MapToCropFollowsTheSamplingGrid) {
+  const int h = 90, w = 100, S = 24;
+  std::vector<uint8_t> img(size_t(h) * w * 3, 0);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      img[(size_t(y) * w + x) * 3 + 0] = uint8_t(2 * x);
+      img[(size_t(y) * w + x) * 3 + 1] = uint8_t(2 * y);
+    }
+  double worst = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    ImageTransform tf;
+    tf.out_size = S;
+    tf.jitter = false;
+    tf.crop = trial != 5;
+    core::Rng rng{uint64_t(trial)}, mirror{uint64_t(trial)};
+    std::vector<float> out(3 * S * S), plain(3 * S * S);
+    CropBox box;
+    TransformImage(img.data(), h, w, tf, trial < 2 ? nullptr : &rng, out.data(), &box);
+    TransformImage(img.data(), h, w, tf, trial < 2 ? nullptr : &mirror, plain.data());
+    EXPECT_EQ(out, plain) << "reporting the box changes nothing";
+    // the output ramp: source column (row) read by output column (row) j, linear in j
+    auto source_x = [&](double j) {
+      const double a = out[0 * S * S + 0] * 255.0 / 2.0, b = out[0 * S * S + S - 1] * 255.0 / 2.0;
+      return a + (b - a) * j / (S - 1);
+    };
+    auto source_y = [&](double i) {
+      const double a = out[1 * S * S + 0] * 255.0 / 2.0, b = out[1 * S * S + (S - 1) * S] * 255.0 / 2.0;
+      return a + (b - a) * i / (S - 1);
+    };
+    for (double u : {-0.6, -0.1, 0.33, 0.7}) {
+      for (double v : {-0.5, 0.05, 0.8}) {
+        double cu = 0, cv = 0;
+        MapToCrop(box, h, w, S, u, v, &cu, &cv);
+        const double j = (cu + 1) / 2 * S - 0.5, i = (cv + 1) / 2 * S - 0.5;
+        const double ex = (u + 1) / 2 * w - 0.5, ey = (v + 1) / 2 * h - 0.5;
+        const double err = std::max(std::abs(source_x(j) - ex), std::abs(source_y(i) - ey));
+        worst = std::max(worst, err);
+        EXPECT_LT(err, 0.02) << "trial " << trial << " (u, v) = (" << u << ", " << v << ")";
+      }
+    }
+  }
+  std::printf("MapToCrop: worst error %.5f source pixels\n", worst);
 }
 
 TEST(AugmentTest, JitterOnGreyImageIsBrightnessOnly) {

@@ -230,6 +230,72 @@ TEST(EpisodicStreamsTest, ObjectPlacesByIdentity) {
   EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
 }
 
+// LoaderOptions::object_pixels: each object's place through the step's recorded camera pose.
+// Camera 0 looks straight down from 1 m and slides 1 cm in x per step (fovy 90: u = Δx / depth,
+// v = −Δy / depth); camera 1 looks up, so every object is behind it. Object 0 is in view,
+// object 1 outside the frame, object 2 is not recorded. Without crop and at the source size
+// the transform is the identity, so the expected (u, v) is exact; the eval centre crop scales
+// them by 1 / sqrt(0.9) about the centre.
+TEST(EpisodicStreamsTest, ObjectPixelsProjectThroughTheStepsCameraPose) {
+  const int T = 6;
+  Episode ep = MakeEpisode(0, T, 8, 8);
+  ep.info["goal_from"] = 2;
+  const double places[2][3] = {{0.3, -0.2, 0.02}, {1.5, 0.0, 0.02}};
+  for (int k = 0; k < 2; ++k) {
+    const std::string p = "object" + std::to_string(k) + "_";
+    ep.info[p + "x"] = places[k][0];
+    ep.info[p + "y"] = places[k][1];
+    ep.info[p + "z"] = places[k][2];
+  }
+  ep.camera_poses.assign(2, {});
+  for (int t = 0; t < T; ++t) {
+    const float down[13] = {0.01f * t, 0, 1, 1, 0, 0, 0, 1, 0, 0, 0, 1, 90};
+    const float up[13] = {0, 0, 1, 1, 0, 0, 0, -1, 0, 0, 0, -1, 90};
+    ep.camera_poses[0].insert(ep.camera_poses[0].end(), down, down + 13);
+    ep.camera_poses[1].insert(ep.camera_poses[1].end(), up, up + 13);
+  }
+  auto pool = EpisodePool::FromEpisodes({ep});
+  NormStats stats = pool->ComputeStats(false, "test");
+  for (bool crop : {false, true}) {
+    LoaderOptions opt = Options(1, 2);
+    opt.augment = false;
+    opt.image.crop = crop;
+    opt.object_slots = 3;
+    opt.object_pixels = true;
+    auto loader = MakeEpisodicStreams(pool, stats, opt);
+    const double scale = crop ? 1.0 / 0.9486832980505138 : 1.0;
+    const double tol = crop ? 0.02 : 1e-5;
+    for (int n = 0; n < T; ++n) {
+      StepBatch b = loader->Next();
+      const int t = b.step[0];
+      ASSERT_EQ(b.object_uv.size(), 3u * 2 * 2);
+      ASSERT_EQ(b.object_uv_mask.size(), 3u * 2);
+      const std::string where = std::string(crop ? "crop" : "no crop") + " t " + std::to_string(t);
+      // object 0 in camera 0: index (k 0, camera 0)
+      EXPECT_EQ(b.object_uv_mask[0], t >= 2 ? 1.0f : 0.0f) << where;
+      if (t >= 2) {
+        EXPECT_NEAR(b.object_uv[0], (0.3 - 0.01 * t) / 0.98 * scale, tol) << where;
+        EXPECT_NEAR(b.object_uv[1], 0.2 / 0.98 * scale, tol) << where;
+      }
+      EXPECT_EQ(b.object_uv_mask[1], 0.0f) << where << ": object 0 is behind camera 1";
+      EXPECT_EQ(b.object_uv_mask[2], 0.0f) << where << ": object 1 is outside the frame";
+      EXPECT_EQ(b.object_uv_mask[3], 0.0f) << where;
+      EXPECT_EQ(b.object_uv_mask[4] + b.object_uv_mask[5], 0.0f) << where << ": object 2 unknown";
+    }
+  }
+  LoaderOptions opt = Options(1, 2);
+  opt.object_pixels = true;
+  EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error) << "needs object_slots";
+  opt.object_slots = 1;
+  auto bare = EpisodePool::FromEpisodes({MakeEpisode(0, T, 8, 8)});
+  try {
+    MakeEpisodicStreams(bare, stats, opt);
+    ADD_FAILURE() << "episodes without camera poses were accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("<episode 0>"), std::string::npos) << e.what();
+  }
+}
+
 TEST(EpisodicStreamsTest, AugmentedFirstFrameIsFixedPerEpisode) {
   auto pool = MakePool();
   LoaderOptions opt = Options(2, 2);

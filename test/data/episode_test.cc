@@ -72,6 +72,54 @@ TEST(EpisodeTest, WriteReadRoundTrip) {
   EXPECT_EQ(back.info, ep.info);  // doubles round trip exactly through "%.17g"
 }
 
+// Camera poses: recorded per step and camera when the observations carry them, round-tripped
+// through the file, kept by Truncate; a file with poses for some cameras only is refused, and
+// an observation without poses cannot join an episode that records them.
+TEST(EpisodeTest, CameraPosesRoundTripAndAreAllOrNothing) {
+  Episode ep;
+  for (int t = 0; t < 4; ++t) {
+    core::Observation obs;
+    obs.cameras.emplace_back("base", core::Image(4, 4));
+    obs.cameras.emplace_back("wrist", core::Image(4, 4));
+    for (int c = 0; c < 2; ++c) {
+      core::CameraPose pose;
+      pose.pos = {0.1 * t, -0.2 * c, 0.5};
+      for (int i = 0; i < 9; ++i) pose.xmat[i] = 0.01 * (i + 1) + t + 10 * c;
+      pose.fovy_deg = 45 + c;
+      obs.camera_poses.push_back(pose);
+    }
+    ep.Append(obs, core::Action{}, 0.0f);
+  }
+  ASSERT_TRUE(ep.has_camera_poses());
+  EXPECT_FLOAT_EQ(float(ep.CameraPoseAt(1, 3).pos[1]), -0.2f);
+  EXPECT_FLOAT_EQ(float(ep.CameraPoseAt(1, 3).xmat[8]), 0.09f + 3 + 10);
+  EXPECT_FLOAT_EQ(float(ep.CameraPoseAt(0, 2).fovy_deg), 45.0f);
+  core::Observation bare;
+  bare.cameras.emplace_back("base", core::Image(4, 4));
+  bare.cameras.emplace_back("wrist", core::Image(4, 4));
+  EXPECT_THROW(ep.Append(bare, core::Action{}, 0.0f), core::Error);
+  EXPECT_EQ(ep.length(), 4);
+
+  const std::string dir = MakeTempDir("episode_poses");
+  WriteEpisode(dir + "/ep.safetensors", ep);
+  Episode back = ReadEpisode(dir + "/ep.safetensors");
+  EXPECT_EQ(back.camera_poses, ep.camera_poses);
+  back.Truncate(2);
+  EXPECT_EQ(back.camera_poses[1].size(), 2u * 13);
+  EXPECT_THROW(back.CameraPoseAt(0, 2), core::Error);
+  EXPECT_FALSE(MakeEpisode(0, 3).has_camera_poses());
+
+  core::SafetensorsFile file = core::ReadSafetensors(dir + "/ep.safetensors");
+  file.tensors.erase("camera_pose.wrist");
+  core::WriteSafetensors(dir + "/half.safetensors", file);
+  try {
+    ReadEpisode(dir + "/half.safetensors");
+    ADD_FAILURE() << "a file with poses for one camera of two was read";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("camera_pose"), std::string::npos) << e.what();
+  }
+}
+
 TEST(EpisodeTest, OnDiskLayoutMatchesDocumentation) {
   std::string dir = MakeTempDir("episode_layout");
   std::string path = dir + "/ep.safetensors";

@@ -426,6 +426,10 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
           }
         worst = std::max(worst, std::abs(kx / total - out.keypoints[s][img][k][0].item<double>()));
         worst = std::max(worst, std::abs(ky / total - out.keypoints[s][img][k][1].item<double>()));
+        for (int64_t i = 0; i < h; i += 3)  // the maps' log-softmax (VlaOutput::keypoint_log_probs)
+          for (int64_t j = 0; j < w; j += 3)
+            worst = std::max(worst, std::abs(x[k][i][j].item<double>() - top - std::log(total) -
+                                             out.keypoint_log_probs[s][img][k][i][j].item<double>()));
         torch::Tensor features = out.keypoints[s][img][k].detach();
         if (presence) {  // log(h·w·max p) / log(h·w)
           const double ref = std::log(double(h * w) * peak / total) / std::log(double(h * w));

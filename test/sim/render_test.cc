@@ -2,8 +2,10 @@
 // deterministic, the cue object is visible during the cue phase, absent in the empty phase,
 // and all candidates are visible after the reveal; the ShellGame ball never shows in either
 // camera once the mugs cover it, also while the expert pushes a mug (wrist camera housing).
+#include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 
 #include "sim/tasks/common/shapes.h"
@@ -58,6 +60,60 @@ TEST_F(RenderTest, CueVisibleDuringCueAbsentAfterAndCandidatesRevealed) {
       }
     }
   }
+}
+
+// Observation::camera_poses against the pixels: each candidate's recorded place, projected with
+// core::ProjectToImage through the pose of the step, lands on the centroid of that candidate's
+// colour in both cameras, at the reveal and while the expert moves the arm (and the wrist
+// camera with it). Tolerance 0.05 in the [-1, 1] frame (3.2 px at 128): the visible faces'
+// centroid is not the cube's centre under perspective.
+TEST_F(RenderTest, CameraPosesProjectObjectsOntoTheirPixels) {
+  auto task = MakeTask("RememberColor3-VLA-v0");  // Red, Lime, Blue: pure channel colours
+  const auto& palette = RememberColorPalette();
+  double worst = 0;
+  int checked = 0;
+  for (uint64_t seed : {41u, 42u}) {
+    core::Observation obs = task->Reset(seed);
+    const auto info = task->episode_info();
+    const int reveal = int(info.at("goal_from"));
+    while (!task->done()) {
+      if (obs.step >= reveal && obs.step % 4 == 0) {
+        ASSERT_EQ(obs.camera_poses.size(), obs.cameras.size());
+        for (size_t c = 0; c < obs.cameras.size(); ++c) {
+          const core::Image& img = obs.cameras[c].second;
+          for (int k = 0; k < 3; ++k) {
+            const std::string p = "object" + std::to_string(k) + "_";
+            double u = 0, v = 0;
+            if (!core::ProjectToImage(obs.camera_poses[c],
+                                      {info.at(p + "x"), info.at(p + "y"), info.at(p + "z")}, &u, &v))
+              continue;
+            double sx = 0, sy = 0;
+            int n = 0;
+            for (int y = 0; y < img.height; ++y)
+              for (int x = 0; x < img.width; ++x) {
+                core::Image one(1, 1);
+                std::copy(img.at(y, x), img.at(y, x) + 3, one.pixels.begin());
+                if (CountColour(one, palette[k].rgb) == 0) continue;
+                sx += (x + 0.5) / img.width * 2 - 1;
+                sy += (y + 0.5) / img.height * 2 - 1;
+                ++n;
+              }
+            // a cube cut by the frame edge or hidden behind the fingers has a biased centroid
+            if (n < 12 || std::abs(u) > 0.75 || std::abs(v) > 0.75) continue;
+            const double err = std::max(std::abs(sx / n - u), std::abs(sy / n - v));
+            worst = std::max(worst, err);
+            ++checked;
+            EXPECT_LT(err, 0.05) << palette[k].name << " in camera " << obs.cameras[c].first
+                                 << " at t=" << obs.step << ": projected (" << u << ", " << v
+                                 << "), pixels (" << sx / n << ", " << sy / n << ")";
+          }
+        }
+      }
+      obs = task->Step(task->ExpertAction()).observation;
+    }
+  }
+  EXPECT_GE(checked, 20);
+  std::printf("camera pose projection: %d checks, worst error %.4f\n", checked, worst);
 }
 
 TEST_F(RenderTest, ImagesAreUprightAndDeterministic) {

@@ -297,9 +297,60 @@ TEST(Trainer, ObjectLossInTheStep) {
   EXPECT_THROW(tc.Validate(), core::Error);
 }
 
+// HeatmapLoss against explicit loops: per (sample, object, image) with mask 1, the target is a
+// Gaussian of std sigma at uv over the cell centres, normalised, and the loss the mean
+// KL(target ‖ exp(log_probs)); a map equal to its target gives 0, no masked sample gives 0.
+TEST(HeatmapLoss, MatchesExplicitLoops) {
+  torch::manual_seed(6);
+  const int64_t B = 2, N = 3, C = 4, h = 5, w = 6, K = 2, Nt = 2;
+  torch::Tensor lp = torch::log_softmax(torch::randn({B, N, C, h * w}) * 2, 3).view({B, N, C, h, w});
+  torch::Tensor uv = torch::rand({B, K, Nt, 2}) * 1.6 - 0.8;
+  torch::Tensor mask = torch::tensor({1.f, 0.f, 1.f, 1.f, 0.f, 1.f, 1.f, 1.f}).view({B, K, Nt});
+  const double sigma = 0.3;
+  auto target = [&](int64_t b, int64_t k, int64_t n) {  // the normalised Gaussian, h·w cells
+    std::vector<double> q(h * w);
+    double z = 0;
+    for (int64_t y = 0; y < h; ++y)
+      for (int64_t x = 0; x < w; ++x) {
+        const double cx = (x + 0.5) / w * 2 - 1, cy = (y + 0.5) / h * 2 - 1;
+        const double dx = cx - uv[b][k][n][0].item<double>(), dy = cy - uv[b][k][n][1].item<double>();
+        q[y * w + x] = std::exp(-(dx * dx + dy * dy) / (2 * sigma * sigma));
+        z += q[y * w + x];
+      }
+    for (double& v : q) v /= z;
+    return q;
+  };
+  double sum = 0;
+  int count = 0;
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t k = 0; k < K; ++k)
+      for (int64_t n = 0; n < Nt; ++n) {
+        if (mask[b][k][n].item<float>() == 0) continue;
+        const std::vector<double> q = target(b, k, n);
+        for (int64_t y = 0; y < h; ++y)
+          for (int64_t x = 0; x < w; ++x)
+            sum += q[y * w + x] * (std::log(q[y * w + x]) - lp[b][n][k][y][x].item<double>());
+        ++count;
+      }
+  const double got = HeatmapLoss(lp, uv, mask, sigma).item<double>();
+  EXPECT_NEAR(got, sum / count, 1e-4) << "reference " << sum / count;
+  EXPECT_EQ(HeatmapLoss(lp, uv, torch::zeros({B, K, Nt}), sigma).item<double>(), 0.0);
+  // log_probs set to the targets of sample 0, object 1, image 0: that one term is 0
+  torch::Tensor exact = lp.clone();
+  const std::vector<double> q = target(0, 1, 0);
+  for (int64_t y = 0; y < h; ++y)
+    for (int64_t x = 0; x < w; ++x) exact[0][0][1][y][x] = std::log(q[y * w + x]);
+  torch::Tensor only = torch::zeros({B, K, Nt});
+  only[0][1][0] = 1;
+  EXPECT_NEAR(HeatmapLoss(exact, uv, only, sigma).item<double>(), 0.0, 1e-5);
+  EXPECT_THROW(HeatmapLoss(lp, uv, mask.slice(2, 0, 1), sigma), core::Error);
+  EXPECT_THROW(HeatmapLoss(lp.slice(2, 0, 1), uv, mask, sigma), core::Error);  // C < K
+  EXPECT_THROW(HeatmapLoss(lp, uv, mask, 0.0), core::Error);
+}
+
 // Episodes of `size` px frames of a tan table with one `square` px red square at a random place
 // per episode (both cameras), its place in info.object0_* (the image spans ±1 dm in x and y),
-// visible from step 0. `baseline` gets the L1 (dm, mean over x, y, z) of predicting the mean place.
+// visible from step 0, with camera poses under which that place projects onto the square. `baseline` gets the L1 (dm, mean over x, y, z) of predicting the mean place.
 std::vector<data::Episode> SquareEpisodes(int size, int square, int count, double* baseline) {
   core::Rng rng(3);
   std::vector<data::Episode> eps;
@@ -321,6 +372,12 @@ std::vector<data::Episode> SquareEpisodes(int size, int square, int count, doubl
           }
         obs.cameras.emplace_back(cam, img);
       }
+      // 1 dm above the object plane, looking down, image right = +y and down = +x, fovy 90: the
+      // square's place projects onto its pixels (LoaderOptions::object_pixels)
+      core::CameraPose pose;
+      pose.pos = {0, 0, 0.12};
+      pose.xmat = {0, -1, 0, 1, 0, 0, 0, 0, 1};
+      obs.camera_poses.assign(2, pose);
       obs.instruction = "find the square";
       obs.phase = "act";
       ep.Append(obs, core::Action{}, 0.0f);
@@ -394,6 +451,82 @@ TEST(Trainer, KeypointsLearnWhereASquareIs) {
   mc.keypoints = 4;
   mc.keypoint_channels = 16;
   TrainObjectHead(mc, std::move(eps), 200, 1e-3f, "keypoints", baseline, 0.25);
+}
+
+// The heatmap loss through the whole path (recorded camera poses -> loader's object_uv ->
+// keypoint map 0's log-softmax) teaches map 0 where the square is: trained on it alone, map 0's
+// soft-argmax must come within 0.1 of the square's centre (predicting the centre: ~0.5). Also
+// the loss in the step and the refusals.
+TEST(Trainer, HeatmapLossTeachesMapZeroTheSquare) {
+  double baseline = 0;
+  std::vector<data::Episode> eps = SquareEpisodes(32, 4, 32, &baseline);
+  auto pool = data::EpisodePool::FromEpisodes(eps);
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  const model::Tokenizer tok = model::Tokenizer::Build({"find the square"}, 64);
+  model::ModelConfig mc = TinyModel();
+  mc.image_size = 32;
+  mc.keypoints = 2;
+  mc.keypoint_channels = 16;
+  mc.object_slots = 1;
+  const std::string out = TempDir("heatmap");
+  TrainConfig tc = TinyTrain(out);
+  tc.steps = 150;
+  tc.tbptt_k = 1;
+  tc.lr = 1e-3f;
+  tc.warmup_steps = 10;
+  tc.augment = false;
+  tc.batch = 8;
+  tc.action_loss_weight = 0;
+  tc.heatmap_loss_weight = 1;
+  tc.heatmap_sigma = 0.1f;
+  std::vector<double> losses;
+  torch::manual_seed(2);
+  Trainer t(mc, tc, pool, stats, tok);
+  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_heatmap); });
+  fs::remove_all(out);
+  ASSERT_EQ(losses.size(), 150u);
+  // map 0's (x, y) on fresh batches of the eval path against the square's projected centre
+  data::LoaderOptions lo;
+  lo.batch = 8;
+  lo.chunk = mc.chunk;
+  lo.image.out_size = mc.image_size;
+  lo.augment = false;
+  lo.object_slots = 1;
+  lo.object_pixels = true;
+  auto loader = data::MakeEpisodicStreams(pool, stats, lo);
+  torch::NoGradGuard no_grad;
+  t.model()->eval();
+  double err = 0, centre = 0;
+  int n = 0;
+  for (int i = 0; i < 8; ++i) {
+    data::StepBatch sb = loader->Next();
+    TrainBatch b = MakeTrainBatch(sb, tok, mc, torch::kCPU);
+    model::VlaInput in = b.input;
+    in.memory = t.model()->InitialMemory(8);
+    model::VlaOutput o = t.model()->forward(in);
+    for (int64_t s = 0; s < 8; ++s)
+      for (int64_t c = 0; c < 2; ++c) {
+        if (b.object_uv_mask[s][0][c].item<float>() == 0) continue;
+        err += (o.keypoints[s][c][0] - b.object_uv[s][0][c]).abs().max().item<double>();
+        centre += b.object_uv[s][0][c].abs().max().item<double>();
+        ++n;
+      }
+  }
+  ASSERT_GT(n, 64);
+  std::printf("heatmap: first loss %.3f, last %.3f nats; map 0 error %.3f (centre %.3f)\n",
+              losses.front(), losses.back(), err / n, centre / n);
+  EXPECT_LT(losses.back(), 0.5 * losses.front());
+  EXPECT_LT(err / n, 0.1) << "map 0 vs the square, predicting the centre " << centre / n;
+
+  mc.keypoints = 0;  // no maps to supervise
+  EXPECT_THROW(Trainer(mc, tc, pool, stats, tok), core::Error);
+  mc.keypoints = 2;
+  std::vector<data::Episode> bare = SquareEpisodes(32, 4, 2, &baseline);
+  for (auto& e : bare) e.camera_poses.clear();
+  EXPECT_THROW(Trainer(mc, tc, data::EpisodePool::FromEpisodes(std::move(bare)), stats, tok),
+               core::Error);  // no camera poses recorded
+  tc.heatmap_sigma = 0;
+  EXPECT_THROW(tc.Validate(), core::Error);
 }
 
 TEST(Trainer, ResumeContinuesExactly) {

@@ -381,6 +381,8 @@ core::Observation CueRecallTask::Observe() {
     obs.cameras[1].first = "wrist";
     renderer_->RenderCameras(model_.get(), data_.get(), {panda_.base_camera, panda_.wrist_camera},
                              {&obs.cameras[0].second, &obs.cameras[1].second});
+    obs.camera_poses = {ReadCameraPose(model_.get(), data_.get(), panda_.base_camera),
+                        ReadCameraPose(model_.get(), data_.get(), panda_.wrist_camera)};
     render_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   return obs;

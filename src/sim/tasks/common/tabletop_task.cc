@@ -169,6 +169,8 @@ core::Observation TabletopTask::Observe() {
     obs.cameras[1].first = "wrist";
     renderer_->RenderCameras(model_.get(), data_.get(), {panda_.base_camera, panda_.wrist_camera},
                              {&obs.cameras[0].second, &obs.cameras[1].second});
+    obs.camera_poses = {ReadCameraPose(model_.get(), data_.get(), panda_.base_camera),
+                        ReadCameraPose(model_.get(), data_.get(), panda_.wrist_camera)};
     render_s_ += Seconds(start);
   }
   return obs;
