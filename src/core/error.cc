@@ -33,7 +33,8 @@ bool ProjectToImage(const CameraPose& camera, const std::array<double, 3>& p, do
     c[j] = camera.xmat[j] * d[0] + camera.xmat[3 + j] * d[1] + camera.xmat[6 + j] * d[2];
   const double depth = -c[2];
   if (!(depth > 1e-9)) return false;
-  const double f = 1.0 / std::tan(0.5 * camera.fovy_deg * M_PI / 180.0);
+  constexpr double kPi = 3.14159265358979323846;
+  const double f = 1.0 / std::tan(0.5 * camera.fovy_deg * kPi / 180.0);
   *u = f * c[0] / depth;
   *v = -f * c[1] / depth;  // image rows go down, the camera's y up
   return true;

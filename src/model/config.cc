@@ -16,7 +16,7 @@ namespace muvla::model {
   X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)                          \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
-  X(action_queries) X(goal_head) X(readout_norm) X(object_slots) X(object_tied_keypoints)    \
+  X(action_queries) X(goal_head) X(goal_pointer) X(goal_to_action) X(readout_norm) X(object_slots) X(object_tied_keypoints)    \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -67,6 +67,10 @@ void ModelConfig::Validate() const {
   MUVLA_CHECK(!object_tied_keypoints || (object_slots > 0 && keypoints >= object_slots),
               "model config: object_tied_keypoints needs object_slots > 0 and keypoints >= "
               "object_slots (got object_slots {}, keypoints {})", object_slots, keypoints);
+  MUVLA_CHECK(!goal_pointer || (goal_head && object_slots > 0),
+              "model config: goal_pointer needs goal_head = true and object_slots > 0 (got "
+              "goal_head {}, object_slots {})", goal_head, object_slots);
+  MUVLA_CHECK(!goal_to_action || goal_head, "model config: goal_to_action needs goal_head = true");
   MUVLA_CHECK(vit_stem == "patch" || vit_stem == "conv",
               "model config: vit_stem must be patch or conv, got '{}'", vit_stem);
   MUVLA_CHECK(vit_stem != "conv" || (patch_size >= 2 && (patch_size & (patch_size - 1)) == 0),
@@ -203,7 +207,8 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   flops += c.layers * (L * (4 * D * D + 3 * D * c.mlp_hidden) + 2 * L * L * D);
   // head: per chunk step A·D -> D, blocks D -> D, D -> A
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
-  if (c.goal_head) flops += D * D + 3 * D;
+  if (c.goal_head) flops += D * D + (c.goal_pointer ? c.object_slots : 3) * D;
+  if (c.goal_to_action) flops += (3 + c.proprio_dim) * c.action_dim * D;
   if (c.object_slots > 0 && c.keypoints > 0 && !c.object_tied_keypoints) {  // one MLP, all maps
     flops += (2.0 * c.keypoint_tokens() + D) * D + D * 3 * c.object_slots;
   } else if (c.object_slots > 0) {  // [token scores, expected coordinates,] the MLP per object

@@ -95,6 +95,15 @@ struct ModelConfig {
   // Linear(D, 3) on the mean of the action-placeholder hidden states, predicting the episode's
   // privileged goal position (TrainConfig::goal_loss_weight). The action head never reads it.
   bool goal_head = false;
+  // goal_pointer: the goal head points at one of the object head's places instead of
+  // regressing a position: its last layer gives K = object_slots logits, and the goal is
+  // Σ_k softmax_k · objects_k with the places detached (so the goal loss trains which object,
+  // never where the objects are). Needs goal_head and object_slots > 0.
+  bool goal_pointer = false;
+  // goal_to_action: the action head also reads the goal head's prediction and the proprio
+  // state: Linear(3 + P, A·D) of [goal (dm), proprio] is added to every chunk step's read-out
+  // before the MLPResNet, so the head can steer to the goal. Needs goal_head.
+  bool goal_to_action = false;
   // How the action head and the goal head normalise what they read: "layer" = LayerNorm over
   // each read-out vector (OpenVLA-OFT's MLPResNet); "batch" = BatchNorm1d over the batch (and
   // chunk steps), with running statistics at evaluation. An experiment, not a remedy: in

@@ -113,7 +113,8 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
       head_goal_norm_ =
           register_module("head_goal_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
     head_goal1_ = register_module("head_goal1", LoraLinear(Lin(D, D, 0, a)));
-    head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, 3, 0, a)));
+    // goal_pointer: K logits over the object head's places instead of a position
+    head_goal2_ = register_module("head_goal2", LoraLinear(Lin(D, c.goal_pointer ? c.object_slots : 3, 0, a)));
   }
   if (c.object_slots > 0) {
     if (c.keypoints > 0 && !c.object_tied_keypoints) {  // one MLP from all keypoints and the
@@ -137,6 +138,9 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
       head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
     }
   }
+  if (c.goal_to_action)  // registered last: every other module keeps its initialisation
+    head_goal_in_ = register_module(
+        "head_goal_in", LoraLinear(Lin(3 + c.proprio_dim, c.action_dim * D, 0, a)));
   ConfigureTrainable();
 }
 
@@ -307,13 +311,6 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   // read-out: one position left of each action placeholder
   torch::Tensor read_idx = (action_pos + before_text - 1).unsqueeze(-1).expand({B, HA, D});
   torch::Tensor feats = hidden.gather(1, read_idx).reshape({B, c.chunk, c.action_dim * D});
-  out.actions = Head(feats).to(torch::kFloat32);
-  if (head_goal1_) {
-    torch::Tensor act_idx = (action_pos + before_text).unsqueeze(-1).expand({B, HA, D});
-    torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
-    torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled);
-    out.goal = head_goal2_(torch::gelu(head_goal1_(z))).to(torch::kFloat32);
-  }
   if (head_obj1_ && keypoints.defined() && !c.object_tied_keypoints) {
     const int64_t P = c.prefix_tokens();
     torch::Tensor feats = torch::cat({keypoints.reshape({B, -1}), hidden.select(1, P - 1)}, -1);
@@ -338,6 +335,21 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     torch::Tensor feats = torch::cat({uv.reshape({B, K, 2 * N}), self}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
+  if (head_goal1_) {  // after the object head: goal_pointer reads its places
+    torch::Tensor act_idx = (action_pos + before_text).unsqueeze(-1).expand({B, HA, D});
+    torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
+    torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled);
+    out.goal = head_goal2_(torch::gelu(head_goal1_(z))).to(torch::kFloat32);
+    if (c.goal_pointer) {
+      out.goal_weights = torch::softmax(out.goal, 1);  // (B, K)
+      out.goal = (out.goal_weights.unsqueeze(-1) * out.objects.detach()).sum(1);
+    }
+  }
+  if (head_goal_in_) {  // goal_to_action: the read-out of every chunk step gets [goal, proprio]
+    torch::Tensor g = head_goal_in_(torch::cat({out.goal.to(fopts), in.proprio.to(fopts)}, 1));
+    feats = feats + g.unsqueeze(1);
+  }
+  out.actions = Head(feats).to(torch::kFloat32);
   if (keypoints.defined()) out.keypoints = keypoints.to(torch::kFloat32);
   out.keypoint_log_probs = kp_log_probs;
   if (out_presence.defined()) out.keypoint_presence = out_presence.to(torch::kFloat32);

@@ -298,6 +298,86 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
   ExpectGradient(with_goal, "head_out.weight", false);
 }
 
+// goal_pointer: the goal is the softmax-weighted mean of the object head's places under the
+// goal head's K logits (explicit reference), and the places are detached in it (the goal's
+// gradient reaches no keypoint map). goal_to_action: with its input layer zeroed the actions are
+// bit-identical to the model without it (it is registered last, so the rest starts the same);
+// then the actions depend on the goal head (perturbing head_goal2 changes them), which they
+// never do without it. The config checks.
+TEST(Vla, GoalPointerAndGoalToAction) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.keypoints = 4;
+  c.keypoint_channels = 4;
+  c.object_slots = 3;
+  c.object_tied_keypoints = true;
+  c.goal_head = true;
+  c.goal_pointer = true;
+  c.Validate();
+  torch::manual_seed(31);
+  Vla pointer(c);
+  torch::manual_seed(32);
+  VlaInput in = RandomInput(pointer, 2, {3, 5});
+  VlaOutput out = pointer->forward(in);
+  ASSERT_TRUE(out.goal_weights.defined());
+  EXPECT_EQ(out.goal_weights.sizes(), (std::vector<int64_t>{2, 3}));
+  const torch::Tensor* w2 = pointer->named_parameters().find("head_goal2.weight");
+  ASSERT_NE(w2, nullptr);
+  EXPECT_EQ(w2->size(0), 3) << "one logit per object slot";
+  double worst = 0;
+  for (int64_t s = 0; s < 2; ++s) {
+    EXPECT_NEAR(out.goal_weights[s].sum().item<double>(), 1.0, 1e-6);
+    for (int64_t d = 0; d < 3; ++d) {
+      double ref = 0;
+      for (int64_t k = 0; k < 3; ++k)
+        ref += out.goal_weights[s][k].item<double>() * out.objects[s][k][d].item<double>();
+      worst = std::max(worst, std::abs(ref - out.goal[s][d].item<double>()));
+    }
+  }
+  EXPECT_LT(worst, 1e-5) << "pointer goal against Σ softmax · places, worst error " << worst;
+  torch::Tensor g = torch::autograd::grad({out.goal.sum()}, {out.keypoints}, {}, true, false, true)[0];
+  EXPECT_TRUE(!g.defined() || g.abs().max().item<double>() == 0.0)
+      << "the goal's gradient reached the keypoint maps through the places";
+
+  c.goal_to_action = true;
+  c.Validate();
+  torch::manual_seed(31);
+  Vla steer(c);
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : steer->named_parameters())
+      if (p.key().rfind("head_goal_in.", 0) == 0) p.value().zero_();
+  }
+  VlaOutput zeroed = steer->forward(in);
+  EXPECT_TRUE(torch::equal(zeroed.actions, out.actions)) << "a zero goal input changed the actions";
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : steer->named_parameters())
+      if (p.key().rfind("head_goal_in.", 0) == 0) p.value().normal_(0, 0.5);
+  }
+  VlaOutput before = steer->forward(in);
+  VlaOutput plain_before = pointer->forward(in);
+  {
+    torch::NoGradGuard no_grad;
+    for (Vla* v : {&steer, &pointer})
+      for (auto& p : (*v)->named_parameters())
+        if (p.key() == "head_goal2.bias") p.value().add_(torch::tensor({3.0f, -3.0f, 0.0f}));
+  }
+  VlaOutput after = steer->forward(in), plain_after = pointer->forward(in);
+  EXPECT_GT((after.actions - before.actions).abs().max().item<double>(), 1e-4)
+      << "with goal_to_action the actions must follow the goal head";
+  EXPECT_TRUE(torch::equal(plain_after.actions, plain_before.actions))
+      << "without goal_to_action the goal head must not touch the actions";
+
+  ModelConfig bad = c;
+  bad.goal_head = false;
+  EXPECT_THROW(bad.Validate(), core::Error);
+  bad = c;
+  bad.goal_pointer = true;
+  bad.object_slots = 0;
+  bad.object_tied_keypoints = false;
+  EXPECT_THROW(bad.Validate(), core::Error);
+}
+
 // The auxiliary object head: on, the actions and the memory are bit-identical; each object's
 // keypoint in each image is the explicit softmax-weighted mean of the patch centres, and its
 // place the MLP of the keypoints and the proprio state; perturbing the action placeholders
