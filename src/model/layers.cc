@@ -43,6 +43,10 @@ torch::Tensor RmsNormImpl::forward(const torch::Tensor& x) {
   return y.to(x.scalar_type()) * weight;
 }
 
+torch::Tensor CellCentres(int64_t n, const torch::TensorOptions& options) {
+  return (torch::arange(n, options) + 0.5) / double(n) * 2.0 - 1.0;
+}
+
 torch::Tensor ApplyRope(const torch::Tensor& x, double theta) {
   const int64_t L = x.size(2), dh = x.size(3), half = dh / 2;
   auto opts = torch::TensorOptions().dtype(torch::kFloat32).device(x.device());

@@ -55,6 +55,11 @@ class RmsNormImpl : public torch::nn::Cloneable<RmsNormImpl> {
 };
 TORCH_MODULE(RmsNorm);
 
+// The centres of n equal cells spanning [-1, 1]: cell i at (i + 0.5) / n · 2 − 1. The image
+// coordinate convention of the keypoint soft-argmax, the object head's patch grid and the
+// heatmap loss's targets.
+torch::Tensor CellCentres(int64_t n, const torch::TensorOptions& options);
+
 // RoPE (Llama "rotate half" convention) on x (B, h, L, dh) at positions 0..L-1:
 // out[..., i] = x_i cos θ_{p,i} − x_{i+dh/2} sin θ_{p,i}, out[..., i+dh/2] = x_{i+dh/2} cos + x_i sin,
 // θ_{p,i} = p · theta^(−2i/dh).

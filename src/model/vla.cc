@@ -129,7 +129,7 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
             register_module("head_obj_score", LoraLinear(Lin(D, c.object_slots, 0, a)));
         // patches are row-major: index = row·g + col
         const int64_t g = c.image_size / c.patch_size;
-        torch::Tensor centre = (torch::arange(g, torch::kFloat32) + 0.5) / double(g) * 2.0 - 1.0;
+        torch::Tensor centre = CellCentres(g, torch::kFloat32);
         torch::Tensor u = centre.view({1, g}).expand({g, g});
         torch::Tensor v = centre.view({g, 1}).expand({g, g});
         grid_uv_ = torch::stack({u.reshape({-1}), v.reshape({-1})}, 1);  // a constant, not state
@@ -187,11 +187,8 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images, torch::Tensor* log
   torch::Tensor p = torch::softmax(x.flatten(2), 2).view({B * N, C, h, w});
   *log_probs = torch::log_softmax(x.flatten(2), 2).view({B, N, C, h, w});
   std::vector<torch::Tensor> out;
-  auto centres = [&](int64_t n) {  // pixel centres in [-1, 1]
-    return (torch::arange(n, p.options()) + 0.5) / double(n) * 2.0 - 1.0;
-  };
-  out.push_back((p.sum(2) * centres(w)).sum(-1).unsqueeze(-1));  // x: (B·N, C, 1)
-  out.push_back((p.sum(3) * centres(h)).sum(-1).unsqueeze(-1));  // y
+  out.push_back((p.sum(2) * CellCentres(w, p.options())).sum(-1).unsqueeze(-1));  // x: (B·N, C, 1)
+  out.push_back((p.sum(3) * CellCentres(h, p.options())).sum(-1).unsqueeze(-1));  // y
   if (config_.keypoint_presence) {
     const double log_hw = std::log(double(h * w));
     out.push_back(((torch::log(std::get<0>(p.flatten(2).max(2))) + log_hw) / log_hw).unsqueeze(-1));

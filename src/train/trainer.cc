@@ -152,11 +152,11 @@ torch::Tensor HeatmapLoss(const torch::Tensor& log_probs, const torch::Tensor& u
   const int64_t K = uv.size(1), N = uv.size(2), h = log_probs.size(3), w = log_probs.size(4);
   // (B, K, N, h·w): map k of image n, for k < K and n < N
   torch::Tensor lp = log_probs.slice(1, 0, N).slice(2, 0, K).transpose(1, 2).flatten(3).to(torch::kFloat32);
-  auto centres = [&](int64_t n) {
-    return (torch::arange(n, uv.options()) + 0.5) / double(n) * 2.0 - 1.0;
-  };
-  torch::Tensor dx = centres(w).view({1, 1, 1, 1, w}) - uv.select(3, 0).unsqueeze(-1).unsqueeze(-1);
-  torch::Tensor dy = centres(h).view({1, 1, 1, h, 1}) - uv.select(3, 1).unsqueeze(-1).unsqueeze(-1);
+  // the cells of VlaOutput::keypoint_log_probs, as the soft-argmax reads them
+  torch::Tensor dx = model::CellCentres(w, uv.options()).view({1, 1, 1, 1, w}) -
+                     uv.select(3, 0).unsqueeze(-1).unsqueeze(-1);
+  torch::Tensor dy = model::CellCentres(h, uv.options()).view({1, 1, 1, h, 1}) -
+                     uv.select(3, 1).unsqueeze(-1).unsqueeze(-1);
   torch::Tensor log_q =
       torch::log_softmax((-(dx * dx + dy * dy) / (2.0 * sigma * sigma)).flatten(3), 3);
   torch::Tensor kl = (log_q.exp() * (log_q - lp)).sum(3) * mask;  // (B, K, N)

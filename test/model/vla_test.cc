@@ -34,6 +34,16 @@ ModelConfig Tiny(MaskMode mode, int m = 3) {
   return c;
 }
 
+// Tiny with 4 keypoint maps of 4 channels and a tied object head of 3 slots.
+ModelConfig TiedTiny() {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.keypoints = 4;
+  c.keypoint_channels = 4;
+  c.object_slots = 3;
+  c.object_tied_keypoints = true;
+  return c;
+}
+
 VlaInput RandomInput(Vla& vla, int64_t B, std::vector<int64_t> lens) {
   const ModelConfig& c = vla->config();
   VlaInput in;
@@ -305,11 +315,7 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
 // then the actions depend on the goal head (perturbing head_goal2 changes them), which they
 // never do without it. The config checks.
 TEST(Vla, GoalPointerAndGoalToAction) {
-  ModelConfig c = Tiny(MaskMode::kCustom);
-  c.keypoints = 4;
-  c.keypoint_channels = 4;
-  c.object_slots = 3;
-  c.object_tied_keypoints = true;
+  ModelConfig c = TiedTiny();
   c.goal_head = true;
   c.goal_pointer = true;
   c.Validate();
@@ -563,11 +569,7 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
 // proprio token's state, so map k is told directly where object k is; maps beyond the slots
 // feed the backbone only.
 TEST(Vla, TiedObjectHeadReadsKeypointKForSlotK) {
-  ModelConfig c = Tiny(MaskMode::kCustom);
-  c.keypoints = 4;
-  c.keypoint_channels = 4;
-  c.object_slots = 3;
-  c.object_tied_keypoints = true;
+  ModelConfig c = TiedTiny();
   c.Validate();
   torch::manual_seed(21);
   Vla vla(c);

@@ -48,6 +48,20 @@ TrainConfig TinyTrain(const std::string& out) {
   return t;
 }
 
+// TinyTrain for an auxiliary head alone: no action loss, TBPTT(1), no augmentation, 8 streams,
+// `steps` at `lr` after 10 warm-up steps.
+TrainConfig AuxOnlyTrain(const std::string& out, int steps, float lr) {
+  TrainConfig t = TinyTrain(out);
+  t.steps = steps;
+  t.tbptt_k = 1;
+  t.lr = lr;
+  t.warmup_steps = 10;
+  t.augment = false;
+  t.batch = 8;
+  t.action_loss_weight = 0;
+  return t;
+}
+
 struct Fixture {
   std::shared_ptr<data::EpisodePool> pool;
   data::NormStats stats;
@@ -405,14 +419,7 @@ void TrainObjectHead(model::ModelConfig mc, std::vector<data::Episode> eps, int 
   const model::Tokenizer tok = model::Tokenizer::Build({"find the square"}, 64);
   mc.object_slots = 1;
   const std::string out = TempDir(name);
-  TrainConfig tc = TinyTrain(out);
-  tc.steps = steps;
-  tc.tbptt_k = 1;
-  tc.lr = lr;
-  tc.warmup_steps = 10;
-  tc.augment = false;
-  tc.batch = 8;
-  tc.action_loss_weight = 0;
+  TrainConfig tc = AuxOnlyTrain(out, steps, lr);
   tc.object_loss_weight = 1;
   std::vector<double> losses;
   torch::manual_seed(2);
@@ -469,14 +476,7 @@ TEST(Trainer, HeatmapLossTeachesMapZeroTheSquare) {
   mc.keypoint_channels = 16;
   mc.object_slots = 1;
   const std::string out = TempDir("heatmap");
-  TrainConfig tc = TinyTrain(out);
-  tc.steps = 150;
-  tc.tbptt_k = 1;
-  tc.lr = 1e-3f;
-  tc.warmup_steps = 10;
-  tc.augment = false;
-  tc.batch = 8;
-  tc.action_loss_weight = 0;
+  TrainConfig tc = AuxOnlyTrain(out, 150, 1e-3f);
   tc.heatmap_loss_weight = 1;
   tc.heatmap_sigma = 0.1f;
   std::vector<double> losses;
