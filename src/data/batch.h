@@ -40,6 +40,10 @@ struct StepBatch {
   // where objects_mask is 1 and the point lies in front of the camera and inside the image.
   std::vector<float> object_uv;       // B × K × N_img × 2 (empty without object_pixels)
   std::vector<float> object_uv_mask;  // B × K × N_img
+  // With LoaderOptions::cue_classes = C > 0: the episode's cue class (info.target) at every
+  // step, and mask 1 where it is recorded (0 and mask 0 for episodes without one).
+  std::vector<int32_t> cue;         // B (empty when C = 0)
+  std::vector<float> cue_mask;      // B
 };
 
 }  // namespace muvla::data

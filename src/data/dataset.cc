@@ -80,6 +80,8 @@ class SlotFiller {
       MUVLA_CHECK(pool_->episodes()[e].has_camera_poses(),
                   "loader: object_pixels needs camera poses, but episode '{}' has none (recollect "
                   "it with this build's `muvla collect`)", pool_->paths()[e]);
+    MUVLA_CHECK(options_.cue_classes >= 0, "loader: cue_classes {} must be >= 0",
+                options_.cue_classes);
     MUVLA_CHECK(std::isfinite(options_.onset_weight) && options_.onset_weight >= 0,
                 "loader: onset_weight {} must be finite and >= 0", options_.onset_weight);
     for (const Episode& ep : pool_->episodes()) {
@@ -91,6 +93,14 @@ class SlotFiller {
       g.has_goal = InfoPoint(ep.info, "goal_", &g.goal);
       const auto from = ep.info.find("goal_from");
       if (from != ep.info.end()) g.from = from->second;
+      const auto target = ep.info.find("target");
+      if (options_.cue_classes > 0 && target != ep.info.end()) {
+        const double cue = target->second;
+        MUVLA_CHECK(cue == std::floor(cue) && cue >= 0 && cue < options_.cue_classes,
+                    "loader: episode '{}' has info.target = {}, not a class in [0, {}) "
+                    "(cue_classes)", pool_->paths()[goals_.size()], cue, options_.cue_classes);
+        g.cue = int(cue);
+      }
       for (int k = 0; k < options_.object_slots; ++k) {
         g.objects.emplace_back();
         g.object_known.push_back(InfoPoint(ep.info, "object" + std::to_string(k) + "_", &g.objects.back()));
@@ -131,6 +141,8 @@ class SlotFiller {
     const size_t uv = options_.object_pixels ? size_t(B) * options_.object_slots * num_cameras_ : 0;
     batch->object_uv.resize(uv * 2);
     batch->object_uv_mask.resize(uv);
+    batch->cue.resize(options_.cue_classes > 0 ? size_t(B) : 0);
+    batch->cue_mask.resize(options_.cue_classes > 0 ? size_t(B) : 0);
   }
 
   // Fills slot b with step t of episode e; `rng` drives augmentation (nullptr: eval path).
@@ -174,6 +186,10 @@ class SlotFiller {
       const size_t i = size_t(b) * K + k;
       std::copy(g.objects[k].begin(), g.objects[k].end(), batch->objects.begin() + ptrdiff_t(i) * 3);
       batch->objects_mask[i] = g.object_known[k] && t >= g.from ? 1.0f : 0.0f;
+    }
+    if (options_.cue_classes > 0) {
+      batch->cue[b] = std::max(g.cue, 0);
+      batch->cue_mask[b] = g.cue >= 0 ? 1.0f : 0.0f;
     }
   }
 
@@ -230,7 +246,7 @@ class SlotFiller {
 
   // Per episode, derived once: the onset (first step whose action translates, or -1), the
   // privileged goal of info.goal_* (zeros without one; visible from info.goal_from, else t = 0)
-  // and the object places of info.object<k>_* (visible from the same step).
+  // the object places of info.object<k>_* (visible from the same step) and the cue class.
   struct EpisodeGoal {
     int onset = -1;
     bool has_goal = false;
@@ -238,6 +254,7 @@ class SlotFiller {
     double from = 0;
     std::vector<std::array<float, 3>> objects;  // LoaderOptions::object_slots entries
     std::vector<bool> object_known;
+    int cue = -1;  // info.target with LoaderOptions::cue_classes > 0, else -1
   };
   std::vector<EpisodeGoal> goals_;
 };

@@ -62,6 +62,9 @@ struct LoaderOptions {
   // (the recorded camera poses, the crop of this very sample). Needs object_slots > 0 and
   // episodes with camera poses (Error naming the first without).
   bool object_pixels = false;
+  // C: StepBatch::cue carries info.target, which must lie in [0, C) (Error naming the episode
+  // otherwise); 0 = none.
+  int cue_classes = 0;
 };
 
 class Loader {

@@ -104,6 +104,13 @@ struct ModelConfig {
   // state: Linear(3 + P, A·D) of [goal (dm), proprio] is added to every chunk step's read-out
   // before the MLPResNet, so the head can steer to the goal. Needs goal_head.
   bool goal_to_action = false;
+  // Auxiliary cue head (training aid, not in the paper): C = cue_classes logits from the same
+  // pooled action-placeholder states as the goal head (LayerNorm → Linear(D, D) → GELU →
+  // Linear(D, C)), classifying the episode's cue (info.target, TrainConfig::cue_loss_weight) at
+  // every step, so the action tokens learn to read the cue out of memory through the whole
+  // episode, not only at the few steps that decide it. 0 = no head; with goal_pointer the
+  // pointer's K logits serve as the cue logits instead (object k is candidate k).
+  int cue_classes = 0;
   // How the action head and the goal head normalise what they read: "layer" = LayerNorm over
   // each read-out vector (OpenVLA-OFT's MLPResNet); "batch" = BatchNorm1d over the batch (and
   // chunk steps), with running statistics at evaluation. An experiment, not a remedy: in

@@ -141,6 +141,12 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   if (c.goal_to_action)  // registered last: every other module keeps its initialisation
     head_goal_in_ = register_module(
         "head_goal_in", LoraLinear(Lin(3 + c.proprio_dim, c.action_dim * D, 0, a)));
+  if (c.cue_classes > 0) {  // after goal_to_action, for the same reason
+    head_cue_norm_ =
+        register_module("head_cue_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+    head_cue1_ = register_module("head_cue1", LoraLinear(Lin(D, D, 0, a)));
+    head_cue2_ = register_module("head_cue2", LoraLinear(Lin(D, c.cue_classes, 0, a)));
+  }
   ConfigureTrainable();
 }
 
@@ -332,16 +338,23 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     torch::Tensor feats = torch::cat({uv.reshape({B, K, 2 * N}), self}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
-  if (head_goal1_) {  // after the object head: goal_pointer reads its places
+  torch::Tensor pooled;  // (B, D) the mean action-placeholder state: the goal and cue heads' input
+  if (head_goal1_ || head_cue1_) {
     torch::Tensor act_idx = (action_pos + before_text).unsqueeze(-1).expand({B, HA, D});
-    torch::Tensor pooled = hidden.gather(1, act_idx).mean(1);  // (B, D)
+    pooled = hidden.gather(1, act_idx).mean(1);
+  }
+  if (head_goal1_) {  // after the object head: goal_pointer reads its places
     torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled);
     out.goal = head_goal2_(torch::gelu(head_goal1_(z))).to(torch::kFloat32);
     if (c.goal_pointer) {
+      out.cue_logits = out.goal;
       out.goal_weights = torch::softmax(out.goal, 1);  // (B, K)
       out.goal = (out.goal_weights.unsqueeze(-1) * out.objects.detach()).sum(1);
     }
   }
+  if (head_cue1_)
+    out.cue_logits =
+        head_cue2_(torch::gelu(head_cue1_(head_cue_norm_(pooled)))).to(torch::kFloat32);
   if (head_goal_in_) {  // goal_to_action: the read-out of every chunk step gets [goal, proprio]
     torch::Tensor g = head_goal_in_(torch::cat({out.goal.to(fopts), in.proprio.to(fopts)}, 1));
     feats = feats + g.unsqueeze(1);

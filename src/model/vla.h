@@ -40,6 +40,9 @@ struct VlaOutput {
   torch::Tensor context_length;  // (B) int64 num_context_i (BOS … TEXT)
   torch::Tensor goal;     // (B, 3) the goal head's prediction (config.goal_head), else undefined
   torch::Tensor goal_weights;  // (B, K) config.goal_pointer: the softmax over the objects
+  // (B, C) the cue head's logits (config.cue_classes = C); without a cue head but with
+  // goal_pointer, the pointer's K logits; else undefined
+  torch::Tensor cue_logits;
   torch::Tensor objects;  // (B, K, 3) the object head's positions (config.object_slots = K > 0)
   torch::Tensor object_keypoints;  // (B, K, N_img, 2) its expected grid (u, v) per image
   torch::Tensor keypoints;  // (B, N_img, C, 2) the keypoint encoder's (x, y) (config.keypoints)
@@ -115,6 +118,9 @@ class VlaImpl : public torch::nn::Module {
   torch::nn::BatchNorm1d head_goal_bn_{nullptr};
   LoraLinear head_goal1_{nullptr}, head_goal2_{nullptr};
   LoraLinear head_goal_in_{nullptr};  // config.goal_to_action
+  // cue head (config.cue_classes)
+  torch::nn::LayerNorm head_cue_norm_{nullptr};
+  LoraLinear head_cue1_{nullptr}, head_cue2_{nullptr};
   // object head (config.object_slots)
   torch::nn::LayerNorm head_obj_norm_{nullptr};
   LoraLinear head_obj_score_{nullptr}, head_obj1_{nullptr}, head_obj2_{nullptr};

@@ -44,6 +44,10 @@ struct TrainConfig {
   // and episodes recorded with camera poses (docs/FORMATS.md).
   float heatmap_loss_weight = 0.0f;
   float heatmap_sigma = 0.06f;
+  // cue_loss_weight · CueLoss: the cue logits (model.cue_classes, or the goal pointer's)
+  // classify the episode's cue (info.target) at every step where it is recorded, the empty
+  // phase included: a dense signal that the cue must be read back out of memory.
+  float cue_loss_weight = 0.0f;
   // Weight of the action loss itself: 0 trains only the auxiliary heads (a perception stage
   // whose checkpoint a policy run then starts from with --init).
   float action_loss_weight = 1.0f;

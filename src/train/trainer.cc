@@ -110,6 +110,15 @@ TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& toke
       t.object_uv_mask = model::TensorFromBuffer(b.object_uv_mask, {B, K, N}).to(device);
     }
   }
+  if (!b.cue.empty() || !b.cue_mask.empty()) {
+    MUVLA_CHECK(b.cue.size() == size_t(B) && b.cue_mask.size() == size_t(B),
+                "batch of {}: cue has {} values and cue_mask {} (want {} each)", B, b.cue.size(),
+                b.cue_mask.size(), B);
+    t.cue = torch::from_blob(const_cast<int32_t*>(b.cue.data()), {B}, torch::kInt32)
+                .to(torch::kLong)
+                .to(device);
+    t.cue_mask = model::TensorFromBuffer(b.cue_mask, {B}).to(device);
+  }
   return t;
 }
 
@@ -163,6 +172,20 @@ torch::Tensor HeatmapLoss(const torch::Tensor& log_probs, const torch::Tensor& u
   return kl.sum() / mask.sum().clamp_min(1);
 }
 
+torch::Tensor CueLoss(const torch::Tensor& logits, const torch::Tensor& cue,
+                      const torch::Tensor& mask, torch::Tensor* correct) {
+  MUVLA_CHECK(logits.dim() == 2 && cue.dim() == 1 && mask.dim() == 1 &&
+                  cue.size(0) == logits.size(0) && mask.size(0) == logits.size(0) &&
+                  cue.scalar_type() == torch::kLong,
+              "CueLoss: logits must be (B, C), cue (B) int64 and mask (B), got {}, {} {}, {}",
+              model::Shape(logits), model::Shape(cue), c10::toString(cue.scalar_type()),
+              model::Shape(mask));
+  torch::Tensor lp = torch::log_softmax(logits.to(torch::kFloat32), 1);
+  torch::Tensor nll = -lp.gather(1, cue.unsqueeze(1)).squeeze(1) * mask;
+  if (correct) *correct = ((lp.argmax(1) == cue).to(mask.scalar_type()) * mask).sum().detach();
+  return nll.sum() / mask.sum().clamp_min(1);
+}
+
 RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
                           torch::Tensor& memory) {
   RecurrentStep s;
@@ -202,6 +225,16 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
     s.loss = s.loss + batch.heatmap_loss_weight * hm;
     s.heatmap_loss = hm.detach();
   }
+  if (batch.cue_loss_weight > 0) {
+    MUVLA_CHECK(out.cue_logits.defined(),
+                "train.cue_loss_weight > 0 needs model.cue_classes > 0 or model.goal_pointer");
+    MUVLA_CHECK(batch.cue.defined(), "train.cue_loss_weight > 0: the batch carries no cue "
+                "(LoaderOptions::cue_classes)");
+    torch::Tensor q = CueLoss(out.cue_logits, batch.cue, batch.cue_mask, &s.cue_correct);
+    s.loss = s.loss + batch.cue_loss_weight * q;
+    s.cue_loss = q.detach();
+    s.cue_count = batch.cue_mask.sum();
+  }
   s.actions = out.actions;
   memory = rule.Next(out.memory, s.memory_in);
   return s;
@@ -227,6 +260,7 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     for (const auto& p : model_->named_parameters())  // a base without the auxiliary heads,
                                                       // the vision norm or the keypoints
       if (p.key().rfind("head_goal", 0) == 0 || p.key().rfind("head_obj", 0) == 0 ||
+          p.key().rfind("head_cue", 0) == 0 ||
           p.key().rfind("vision_norm", 0) == 0 || p.key().rfind("kp_", 0) == 0)
         lo.fresh_if_mismatched.push_back(p.key());
     const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
@@ -267,12 +301,19 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     return std::any_of(pool_->episodes().begin(), pool_->episodes().end(),
                        [&](const data::Episode& ep) { return ep.info.count(key) > 0; });
   };
+  // an auxiliary loss `name` > 0 needs some episode of train.data to record info.<key>
+  auto require = [&](const char* name, float weight, const char* key, const char* what) {
+    if (weight <= 0) return;
+    MUVLA_CHECK(records(key), "train.{} = {}: no episode in train.data records {} (info.{}); "
+                "recollect with a task that does (docs/TASKS.md)", name, weight, what, key);
+  };
+  require("object_loss_weight", config_.object_loss_weight, "object0_x", "object places");
+  require("heatmap_loss_weight", config_.heatmap_loss_weight, "object0_x", "object places");
+  require("goal_loss_weight", config_.goal_loss_weight, "goal_x", "a goal");
+  require("cue_loss_weight", config_.cue_loss_weight, "target", "a cue");
   if (config_.object_loss_weight > 0) {
     MUVLA_CHECK(model_config_.object_slots > 0,
                 "train.object_loss_weight = {} needs model.object_slots > 0",
-                config_.object_loss_weight);
-    MUVLA_CHECK(records("object0_x"), "train.object_loss_weight = {}: no episode in train.data records object "
-                "places (info.object0_x); recollect with a task that does (docs/TASKS.md)",
                 config_.object_loss_weight);
     lo.object_slots = model_config_.object_slots;
   }
@@ -281,18 +322,18 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
                 "train.heatmap_loss_weight = {} needs model.object_slots > 0 and model.keypoints >= "
                 "object_slots (map k learns object k), got object_slots {} and keypoints {}",
                 config_.heatmap_loss_weight, model_config_.object_slots, model_config_.keypoints);
-    MUVLA_CHECK(records("object0_x"), "train.heatmap_loss_weight = {}: no episode in train.data records object "
-                "places (info.object0_x); recollect with a task that does (docs/TASKS.md)",
-                config_.heatmap_loss_weight);
     lo.object_slots = model_config_.object_slots;
     lo.object_pixels = true;  // the loader names an episode without camera poses
   }
-  if (config_.goal_loss_weight > 0) {
-    MUVLA_CHECK(model_config_.goal_head,
-                "train.goal_loss_weight = {} needs model.goal_head = true", config_.goal_loss_weight);
-    MUVLA_CHECK(records("goal_x"), "train.goal_loss_weight = {}: no episode in train.data records a goal "
-                "(info.goal_x); recollect with a task that does (docs/TASKS.md)",
-                config_.goal_loss_weight);
+  MUVLA_CHECK(config_.goal_loss_weight <= 0 || model_config_.goal_head,
+              "train.goal_loss_weight = {} needs model.goal_head = true", config_.goal_loss_weight);
+  if (config_.cue_loss_weight > 0) {
+    MUVLA_CHECK(model_config_.cue_classes > 0 || model_config_.goal_pointer,
+                "train.cue_loss_weight = {} needs model.cue_classes > 0 or model.goal_pointer = "
+                "true (the cue logits)", config_.cue_loss_weight);
+    // the loader names an episode whose cue is not one of the classes
+    lo.cue_classes = model_config_.cue_classes > 0 ? model_config_.cue_classes
+                                                   : model_config_.object_slots;
   }
   loader_ = config_.loader == "episodic" ? data::MakeEpisodicStreams(pool_, stats_, lo)
                                          : data::MakeShuffledSteps(pool_, stats_, lo);
@@ -310,6 +351,7 @@ StepMetrics Trainer::TrainStep() {
     static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
 
   double loss_sum = 0, step0_sum = 0, goal_sum = 0, object_sum = 0, heatmap_sum = 0;
+  double cue_sum = 0, cue_correct = 0, cue_count = 0;
   std::map<std::string, std::pair<double, int>> by_phase;
   int batches = 0;
   optimizer_->zero_grad();
@@ -323,6 +365,7 @@ StepMetrics Trainer::TrainStep() {
       batch.object_loss_weight = config_.object_loss_weight;
       batch.heatmap_loss_weight = config_.heatmap_loss_weight;
       batch.heatmap_sigma = config_.heatmap_sigma;
+      batch.cue_loss_weight = config_.cue_loss_weight;
       batch.action_loss_weight = config_.action_loss_weight;
       RecurrentStep r = ForwardStep(*model_, *rule_, batch, memory_);
       acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
@@ -330,6 +373,11 @@ StepMetrics Trainer::TrainStep() {
       if (r.goal_loss.defined()) goal_sum += r.goal_loss.item<double>();
       if (r.object_loss.defined()) object_sum += r.object_loss.item<double>();
       if (r.heatmap_loss.defined()) heatmap_sum += r.heatmap_loss.item<double>();
+      if (r.cue_loss.defined()) {
+        cue_sum += r.cue_loss.item<double>();
+        cue_correct += r.cue_correct.item<double>();
+        cue_count += r.cue_count.item<double>();
+      }
       step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
                             batch.mask.slice(1, 0, 1), nullptr, batch.action_dims)
                        .item<double>();
@@ -368,6 +416,8 @@ StepMetrics Trainer::TrainStep() {
   m.loss_goal = goal_sum / batches;
   m.loss_objects = object_sum / batches;
   m.loss_heatmap = heatmap_sum / batches;
+  m.loss_cue = cue_sum / batches;
+  m.cue_accuracy = cue_count > 0 ? cue_correct / cue_count : 0.0;
   for (const auto& [phase, e] : by_phase) m.loss_by_phase[phase] = e.first / e.second;
   m.lr = lr;
   m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -394,6 +444,10 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
     if (config_.goal_loss_weight > 0) j["loss_goal"] = m.loss_goal;
     if (config_.object_loss_weight > 0) j["loss_objects"] = m.loss_objects;
     if (config_.heatmap_loss_weight > 0) j["loss_heatmap"] = m.loss_heatmap;
+    if (config_.cue_loss_weight > 0) {
+      j["loss_cue"] = m.loss_cue;
+      j["cue_accuracy"] = m.cue_accuracy;
+    }
     j["loss_by_phase"] = m.loss_by_phase;
     j["grad_norm"] = m.grad_norm;
     j["lr"] = m.lr;
@@ -406,6 +460,8 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
       if (config_.goal_loss_weight > 0) phases += fmt::format(" goal {:.3f}", m.loss_goal);
       if (config_.object_loss_weight > 0) phases += fmt::format(" obj {:.3f}", m.loss_objects);
       if (config_.heatmap_loss_weight > 0) phases += fmt::format(" heat {:.3f}", m.loss_heatmap);
+      if (config_.cue_loss_weight > 0)
+        phases += fmt::format(" cue-class {:.3f} ({:.0f}%)", m.loss_cue, 100 * m.cue_accuracy);
       progress.Update(m.step, fmt::format("loss {:.4f} (avg {:.4f}) step0 {:.4f}{} gnorm {:.3f} lr {:.2e}",
                                           m.loss, loss_window / n_window, m.loss_step0, phases,
                                           m.grad_norm, m.lr));

@@ -33,6 +33,8 @@ struct StepMetrics {
   double loss_goal = 0;      // mean goal-head L1 (dm) over the visible-goal samples (0 if off)
   double loss_objects = 0;   // mean object-head L1 (dm) over the visible objects (0 if off)
   double loss_heatmap = 0;   // mean HeatmapLoss (nats) over the in-view objects (0 if off)
+  double loss_cue = 0;       // mean CueLoss (nats) over the samples with a cue (0 if off)
+  double cue_accuracy = 0;   // fraction of those whose top cue logit is the cue (0 if off)
   std::map<std::string, double> loss_by_phase;  // mean per-sample L1 by observation phase
   double grad_norm = 0;
   double lr = 0;
@@ -78,6 +80,9 @@ struct TrainBatch {
   torch::Tensor object_uv_mask;  // (B, K, N_img) 1 where it is in view
   float heatmap_loss_weight = 0;  // TrainConfig::heatmap_loss_weight (needs model.keypoints)
   float heatmap_sigma = 0.06f;
+  torch::Tensor cue;             // (B) int64 the episode's cue class (LoaderOptions::cue_classes)
+  torch::Tensor cue_mask;        // (B) 1 where it is recorded
+  float cue_loss_weight = 0;     // TrainConfig::cue_loss_weight (needs VlaOutput::cue_logits)
   float action_loss_weight = 1;  // TrainConfig::action_loss_weight
 };
 TrainBatch MakeTrainBatch(const data::StepBatch& batch, const model::Tokenizer& tokenizer,
@@ -102,17 +107,26 @@ torch::Tensor ObjectLoss(const torch::Tensor& pred, const torch::Tensor& objects
 torch::Tensor HeatmapLoss(const torch::Tensor& log_probs, const torch::Tensor& uv,
                           const torch::Tensor& mask, double sigma);
 
+// The auxiliary cue loss: the mean over the samples with mask 1 of the cross-entropy (nats) of
+// logits (B, C) against the class cue (B, int64); 0 when no sample is masked in. *correct, when
+// given, gets the number of those samples whose largest logit is the cue (detached).
+torch::Tensor CueLoss(const torch::Tensor& logits, const torch::Tensor& cue,
+                      const torch::Tensor& mask, torch::Tensor* correct = nullptr);
+
 // One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
 // memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
 // loss = action_loss_weight · MaskedActionLoss (each sample's mask × its weight)
 //        + goal_loss_weight · GoalLoss + object_loss_weight · ObjectLoss
-//        + heatmap_loss_weight · HeatmapLoss.
+//        + heatmap_loss_weight · HeatmapLoss + cue_loss_weight · CueLoss.
 struct RecurrentStep {
   torch::Tensor memory_in;   // (B, m, D) what the model read
   torch::Tensor loss;        // scalar: weighted masked L1 (+ the weighted auxiliary losses)
   torch::Tensor goal_loss;   // scalar, detached; undefined when goal_loss_weight = 0
   torch::Tensor object_loss;  // scalar, detached; undefined when object_loss_weight = 0
   torch::Tensor heatmap_loss;  // scalar, detached; undefined when heatmap_loss_weight = 0
+  torch::Tensor cue_loss;      // scalar, detached; undefined when cue_loss_weight = 0
+  torch::Tensor cue_correct;   // scalar: samples whose top cue logit is right (with cue_loss)
+  torch::Tensor cue_count;     // scalar: samples with a cue (with cue_loss)
   torch::Tensor per_sample;  // (B) detached
   torch::Tensor actions;     // (B, H, A)
 };

@@ -230,6 +230,50 @@ TEST(EpisodicStreamsTest, ObjectPlacesByIdentity) {
   EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
 }
 
+// LoaderOptions::cue_classes: info.target at every step of its episode (mask 1), class 0 and
+// mask 0 for an episode without one; a target outside [0, C) or not whole is refused, naming
+// the episode.
+TEST(EpisodicStreamsTest, CueClassAtEveryStep) {
+  std::vector<Episode> eps = {MakeEpisode(0, 7), MakeEpisode(1, 5), MakeEpisode(2, 4)};
+  eps[0].info["target"] = 2;
+  eps[1].info.erase("target");
+  eps[2].info["target"] = 0;
+  auto pool = EpisodePool::FromEpisodes(eps);
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options(2, 4);
+  StepBatch none = MakeEpisodicStreams(pool, stats, opt)->Next();
+  EXPECT_TRUE(none.cue.empty() && none.cue_mask.empty()) << "C = 0 fills no cue";
+  opt.cue_classes = 3;
+  auto loader = MakeEpisodicStreams(pool, stats, opt);
+  int seen[3] = {0, 0, 0};
+  for (int n = 0; n < 40; ++n) {
+    StepBatch b = loader->Next();
+    ASSERT_EQ(b.cue.size(), 2u);
+    ASSERT_EQ(b.cue_mask.size(), 2u);
+    for (int s = 0; s < 2; ++s) {
+      const int64_t e = b.episode[s];
+      const std::string where = "batch " + std::to_string(n) + " slot " + std::to_string(s) +
+                                " episode " + std::to_string(e) + " t " + std::to_string(b.step[s]);
+      EXPECT_EQ(b.cue[s], e == 0 ? 2 : 0) << where;
+      EXPECT_EQ(b.cue_mask[s], e == 1 ? 0.0f : 1.0f) << where;
+      ++seen[e];
+    }
+  }
+  EXPECT_TRUE(seen[0] > 0 && seen[1] > 0 && seen[2] > 0);
+  for (double bad : {3.0, -1.0, 0.5}) {
+    std::vector<Episode> b = eps;
+    b[1].info["target"] = bad;
+    try {
+      MakeEpisodicStreams(EpisodePool::FromEpisodes(b), stats, opt);
+      ADD_FAILURE() << "target " << bad << " was accepted";
+    } catch (const core::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("<episode 1>"), std::string::npos) << e.what();
+    }
+  }
+  opt.cue_classes = -1;
+  EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
+}
+
 // LoaderOptions::object_pixels: each object's place through the step's recorded camera pose.
 // Camera 0 looks straight down from 1 m and slides 1 cm in x per step (fovy 90: u = Δx / depth,
 // v = −Δy / depth); camera 1 looks up, so every object is behind it. Object 0 is in view,

@@ -267,6 +267,31 @@ TEST(Vla, ActionQueriesFillThePlaceholdersOnly) {
   }
 }
 
+// The worst error of `pred` (B, ·) against the explicit MLP head `<head>_norm` (LayerNorm) →
+// `<head>1` → GELU → `<head>2` of the mean action-placeholder final state of each sample
+// (recomputed from out.hidden, with the sample's own text length).
+double PooledHeadError(Vla& vla, const VlaOutput& out, const std::string& head,
+                       const torch::Tensor& pred) {
+  auto param = [&](const std::string& name) {
+    const torch::Tensor* t = vla->named_parameters().find(name);
+    EXPECT_NE(t, nullptr) << name;
+    return t ? t->detach() : torch::Tensor();
+  };
+  const ModelConfig& c = vla->config();
+  const int64_t HA = c.action_tokens();
+  double worst = 0;
+  for (int64_t s = 0; s < pred.size(0); ++s) {
+    const int64_t start = out.context_length[s].item<int64_t>();
+    torch::Tensor pooled = out.hidden[s].slice(0, start, start + HA).mean(0).detach();
+    torch::Tensor z = torch::layer_norm(pooled, {c.width}, param(head + "_norm.weight"),
+                                        param(head + "_norm.bias"));
+    z = torch::gelu(torch::matmul(param(head + "1.weight"), z) + param(head + "1.bias"));
+    z = torch::matmul(param(head + "2.weight"), z) + param(head + "2.bias");
+    worst = std::max(worst, (z - pred[s].detach()).abs().max().item<double>());
+  }
+  return worst;
+}
+
 // The auxiliary goal head: off, nothing is built; on, the actions are bit-identical (the action
 // head never reads it), the goal is the MLP of the mean action-placeholder state (explicit
 // reference), and its gradient reaches the vision stem but not the action head.
@@ -286,22 +311,7 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
   EXPECT_EQ(b.goal.sizes(), (std::vector<int64_t>{2, 3}));
   EXPECT_TRUE(torch::equal(a.actions, b.actions)) << "the goal head changed the actions";
   EXPECT_TRUE(torch::equal(a.memory, b.memory));
-  auto param = [&](const std::string& name) {
-    const torch::Tensor* t = with_goal->named_parameters().find(name);
-    EXPECT_NE(t, nullptr) << name;
-    return t ? t->detach() : torch::Tensor();
-  };
-  const int64_t HA = c.action_tokens();
-  double worst = 0;
-  for (int64_t s = 0; s < 2; ++s) {
-    const int64_t start = b.context_length[s].item<int64_t>();
-    torch::Tensor pooled = b.hidden[s].slice(0, start, start + HA).mean(0).detach();
-    torch::Tensor z = torch::layer_norm(pooled, {c.width}, param("head_goal_norm.weight"),
-                                        param("head_goal_norm.bias"));
-    z = torch::gelu(torch::matmul(param("head_goal1.weight"), z) + param("head_goal1.bias"));
-    z = torch::matmul(param("head_goal2.weight"), z) + param("head_goal2.bias");
-    worst = std::max(worst, (z - b.goal[s].detach()).abs().max().item<double>());
-  }
+  const double worst = PooledHeadError(with_goal, b, "head_goal", b.goal);
   EXPECT_LT(worst, 1e-5) << "goal head against the explicit reference, worst error " << worst;
   b.goal.sum().backward();
   ExpectGradient(with_goal, "vit_patch_embed.weight", true);
@@ -381,6 +391,43 @@ TEST(Vla, GoalPointerAndGoalToAction) {
   bad.goal_pointer = true;
   bad.object_slots = 0;
   bad.object_tied_keypoints = false;
+  EXPECT_THROW(bad.Validate(), core::Error);
+}
+
+// The cue head: its logits are the explicit MLP of the mean action-placeholder state; it leaves
+// the actions and the memory bit-identical; with goal_pointer and no cue head the pointer's
+// logits serve (their softmax is goal_weights).
+TEST(Vla, CueHeadReadsThePooledActionStates) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  torch::manual_seed(41);
+  Vla plain(c);
+  c.cue_classes = 4;
+  c.Validate();
+  torch::manual_seed(41);
+  Vla cue(c);
+  torch::manual_seed(42);
+  VlaInput in = RandomInput(cue, 2, {3, 5});
+  VlaOutput a = plain->forward(in), b = cue->forward(in);
+  EXPECT_FALSE(a.cue_logits.defined());
+  ASSERT_TRUE(b.cue_logits.defined());
+  EXPECT_EQ(b.cue_logits.sizes(), (std::vector<int64_t>{2, 4}));
+  EXPECT_TRUE(torch::equal(a.actions, b.actions) && torch::equal(a.memory, b.memory))
+      << "the cue head changed the actions or the memory";
+  const double worst = PooledHeadError(cue, b, "head_cue", b.cue_logits);
+  EXPECT_LT(worst, 1e-5) << "cue logits against the explicit head, worst error " << worst;
+
+  ModelConfig p = TiedTiny();
+  p.goal_head = true;
+  p.goal_pointer = true;
+  torch::manual_seed(43);
+  Vla pointer(p);
+  VlaOutput o = pointer->forward(RandomInput(pointer, 2, {3, 5}));
+  ASSERT_TRUE(o.cue_logits.defined());
+  EXPECT_LT((torch::softmax(o.cue_logits, 1) - o.goal_weights).abs().max().item<double>(), 1e-6);
+  ModelConfig bad = c;
+  bad.cue_classes = 1;
+  EXPECT_THROW(bad.Validate(), core::Error);
+  bad.cue_classes = -2;
   EXPECT_THROW(bad.Validate(), core::Error);
 }
 

@@ -529,6 +529,187 @@ TEST(Trainer, HeatmapLossTeachesMapZeroTheSquare) {
   EXPECT_THROW(tc.Validate(), core::Error);
 }
 
+// CueLoss against an explicit loop: the masked mean of −log softmax(logits)[cue] and the count
+// of masked samples whose largest logit is the cue; no masked sample gives 0.
+TEST(CueLoss, MatchesExplicitLoop) {
+  torch::manual_seed(7);
+  torch::Tensor logits = torch::randn({5, 4}) * 2;
+  torch::Tensor cue = torch::tensor({0, 3, 1, 1, 2}, torch::kLong);
+  torch::Tensor mask = torch::tensor({1.f, 1.f, 0.f, 1.f, 1.f});
+  double sum = 0, right = 0;
+  for (int64_t b = 0; b < 5; ++b) {
+    if (b == 2) continue;
+    double z = 0, best = -1e30;
+    int64_t arg = 0;
+    for (int64_t c = 0; c < 4; ++c) {
+      const double l = logits[b][c].item<double>();
+      z += std::exp(l);
+      if (l > best) best = l, arg = c;
+    }
+    sum += std::log(z) - logits[b][cue[b].item<int64_t>()].item<double>();
+    right += arg == cue[b].item<int64_t>();
+  }
+  torch::Tensor correct;
+  EXPECT_NEAR(CueLoss(logits, cue, mask, &correct).item<double>(), sum / 4, 1e-5);
+  EXPECT_EQ(correct.item<double>(), right);
+  EXPECT_EQ(CueLoss(logits, cue, torch::zeros({5})).item<double>(), 0.0);
+  EXPECT_THROW(CueLoss(logits, cue.to(torch::kInt), mask), core::Error);
+  EXPECT_THROW(CueLoss(logits, cue.slice(0, 0, 4), mask), core::Error);
+}
+
+// Episodes of `length` steps whose cue (class i mod 3, info.target) is shown once, at t = 0, as
+// proprio[c] = 1; every later step is the same blank observation (black images, zero proprio),
+// so after t = 0 only a memory can tell the episodes apart. Actions are random (the action
+// loss is off where they are used).
+std::vector<data::Episode> ProprioCueEpisodes(int count, uint64_t seed, int length) {
+  core::Rng rng(seed);
+  std::vector<data::Episode> out;
+  for (int i = 0; i < count; ++i) {
+    data::Episode ep;
+    ep.task = "ProprioCue";
+    ep.seed = seed + uint64_t(i);
+    const int cue = i % 3;  // balanced: a constant guess scores 1/3
+    for (int t = 0; t < length; ++t) {
+      core::Observation obs;
+      obs.cameras.emplace_back("base", core::Image(16, 16, 3));
+      obs.cameras.emplace_back("wrist", core::Image(16, 16, 3));
+      obs.proprio = {};
+      if (t == 0) obs.proprio[size_t(cue)] = 1;
+      obs.instruction = "recall the cue";
+      obs.phase = t == 0 ? "cue" : "empty";
+      core::Action a;
+      for (float& v : a) v = float(rng.Uniform(-1, 1));
+      ep.Append(obs, a, 0);
+    }
+    ep.info["target"] = cue;
+    out.push_back(std::move(ep));
+  }
+  return out;
+}
+
+// The cue head (action loss off, TBPTT(2), constant lr) trained on ProprioCueEpisodes of 2
+// steps; returns its accuracy at the empty steps (t = 1 … 3) of other, 4-step episodes (chance
+// 1/3: a memoryless model sees the same input at all of them), so the memory must also hold
+// the cue longer than it was trained to. *first_loss and *last_loss get the mean cue loss of
+// the first and last 10 training steps. With 5-step training episodes the cue steps are too
+// rare and the cue head sits at chance for 300 steps (Adam's step shrinks under the other
+// steps' noise); 1 in 2 learns it in ~150.
+double EmptyStepCueAccuracy(int memory_tokens, const std::string& name, double* first_loss,
+                            double* last_loss, double* majority) {
+  auto pool = data::EpisodePool::FromEpisodes(ProprioCueEpisodes(63, 1, 2));
+  auto held_out = data::EpisodePool::FromEpisodes(ProprioCueEpisodes(30, 2, 4));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  const model::Tokenizer tok = model::Tokenizer::Build({"recall the cue"}, 64);
+  model::ModelConfig mc = TinyModel();
+  mc.memory_tokens = memory_tokens;
+  mc.cue_classes = 3;
+  const std::string out = TempDir(name);
+  TrainConfig tc = AuxOnlyTrain(out, 300, 1e-3f);
+  tc.tbptt_k = 2;
+  tc.cue_loss_weight = 1;
+  tc.schedule = "constant";
+  std::vector<double> losses;
+  torch::manual_seed(3);
+  Trainer t(mc, tc, pool, stats, tok);
+  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_cue); });
+  fs::remove_all(out);
+  auto mean = [&](size_t from, size_t to) {
+    double v = 0;
+    for (size_t i = from; i < to; ++i) v += losses[i];
+    return v / double(to - from);
+  };
+  *first_loss = mean(0, 10);
+  *last_loss = mean(losses.size() - 10, losses.size());
+  data::LoaderOptions lo;
+  lo.batch = 8;
+  lo.chunk = mc.chunk;
+  lo.image.out_size = mc.image_size;
+  lo.augment = false;
+  lo.cue_classes = 3;
+  auto loader = data::MakeEpisodicStreams(held_out, stats, lo);
+  torch::NoGradGuard no_grad;
+  t.model()->eval();
+  torch::Tensor memory = t.model()->InitialMemory(8);
+  int right = 0, n = 0, count[3] = {0, 0, 0};
+  for (int i = 0; i < 40; ++i) {  // 10 episodes per stream: 30 empty steps
+    TrainBatch b = MakeTrainBatch(loader->Next(), tok, mc, torch::kCPU);
+    model::VlaInput in = b.input;
+    in.memory = model::ApplyReset(memory, b.is_first, t.model()->InitialMemory(8));
+    model::VlaOutput o = t.model()->forward(in);
+    memory = o.memory;
+    torch::Tensor guess = o.cue_logits.argmax(1);
+    for (int64_t s = 0; s < 8; ++s) {
+      if (b.phases[size_t(s)] != "empty") continue;
+      right += guess[s].item<int64_t>() == b.cue[s].item<int64_t>();
+      ++count[b.cue[s].item<int64_t>()];
+      ++n;
+    }
+  }
+  EXPECT_EQ(n, 8 * 30);
+  *majority = double(std::max({count[0], count[1], count[2]})) / std::max(n, 1);
+  return double(right) / std::max(n, 1);
+}
+
+// The dense cue loss reads the cue out of memory: with m = 2 the cue head names the cue at the
+// empty steps; the memoryless model (same data, same budget) stays near chance there. Also the
+// loss in the step and the refusals.
+TEST(Trainer, CueLossReadsTheCueOutOfMemory) {
+  double first = 0, last = 0, first0 = 0, last0 = 0, majority = 0;
+  const double with_memory = EmptyStepCueAccuracy(2, "cue_m2", &first, &last, &majority);
+  const double without = EmptyStepCueAccuracy(0, "cue_m0", &first0, &last0, &majority);
+  std::printf("cue loss: m = 2 %.3f -> %.3f nats, empty-step accuracy %.3f; m = 0 %.3f -> %.3f, "
+              "accuracy %.3f (the most frequent cue's share %.3f)\n", first, last, with_memory,
+              first0, last0, without, majority);
+  EXPECT_GT(with_memory, 0.85);
+  EXPECT_LT(last, 0.1);
+  EXPECT_LT(without, majority + 0.05) << "a memoryless model can only guess a constant";
+
+  // in the step: loss = action loss + λ·CueLoss
+  auto pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(4, 100));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  const model::Tokenizer tok = model::Tokenizer::Build({pool->episodes()[0].instruction}, 64);
+  model::ModelConfig mc = TinyModel();
+  mc.cue_classes = 3;
+  torch::manual_seed(1);
+  model::Vla vla(mc);
+  data::LoaderOptions lo;
+  lo.batch = 4;
+  lo.chunk = mc.chunk;
+  lo.image.out_size = mc.image_size;
+  lo.augment = false;
+  lo.cue_classes = 3;
+  TrainBatch batch = MakeTrainBatch(data::MakeEpisodicStreams(pool, stats, lo)->Next(), tok, mc,
+                                    torch::kCPU);
+  ASSERT_EQ(batch.cue_mask.sum().item<float>(), 4.0f);
+  TbpttRule rule(2);
+  auto step = [&](float weight) {
+    TrainBatch b = batch;
+    b.cue_loss_weight = weight;
+    torch::Tensor memory = vla->InitialMemory(4).detach();
+    return ForwardStep(*vla, rule, b, memory);
+  };
+  RecurrentStep plain = step(0), with_cue = step(0.5f);
+  EXPECT_FALSE(plain.cue_loss.defined());
+  ASSERT_TRUE(with_cue.cue_loss.defined());
+  EXPECT_NEAR(with_cue.loss.item<double>() - plain.loss.item<double>(),
+              0.5 * with_cue.cue_loss.item<double>(), 1e-5);
+  EXPECT_EQ(with_cue.cue_count.item<double>(), 4.0);
+
+  const std::string out = TempDir("cue");
+  TrainConfig tc = TinyTrain(out);
+  tc.cue_loss_weight = 1;
+  EXPECT_THROW(Trainer(TinyModel(), tc, pool, stats, tok), core::Error);  // no cue logits
+  std::vector<data::Episode> eps = pool->episodes();
+  eps[1].info["target"] = 3;  // not one of the 3 classes
+  EXPECT_THROW(Trainer(mc, tc, data::EpisodePool::FromEpisodes(eps), stats, tok), core::Error);
+  for (auto& e : eps) e.info.erase("target");
+  EXPECT_THROW(Trainer(mc, tc, data::EpisodePool::FromEpisodes(std::move(eps)), stats, tok),
+               core::Error);  // no cue recorded
+  fs::remove_all(out);
+  tc.cue_loss_weight = -1;
+  EXPECT_THROW(tc.Validate(), core::Error);
+}
+
 TEST(Trainer, ResumeContinuesExactly) {
   Fixture f = MakeFixture();
   const std::string a = TempDir("resume_a"), b = TempDir("resume_b");

@@ -122,6 +122,7 @@ class DelayedCueTask final : public Task {
     return {{"cue_steps", cue_steps_},
             {"empty_steps", empty_steps_},
             {"target_colour", target_colour_},
+            {"target", target_colour_},  // the cue's class, as the Remember* families record it
             {"target_slot", target_slot_}};
   }
 
