@@ -591,9 +591,10 @@ std::vector<data::Episode> ProprioCueEpisodes(int count, uint64_t seed, int leng
 // steps; returns its accuracy at the empty steps (t = 1 … 3) of other, 4-step episodes (chance
 // 1/3: a memoryless model sees the same input at all of them), so the memory must also hold
 // the cue longer than it was trained to. *first_loss and *last_loss get the mean cue loss of
-// the first and last 10 training steps. With 5-step training episodes the cue steps are too
-// rare and the cue head sits at chance for 300 steps (Adam's step shrinks under the other
-// steps' noise); 1 in 2 learns it in ~150.
+// the first and last 10 training steps, *majority the most frequent cue's share of the scored
+// steps (what a constant guess gets). With 5-step training episodes the cue steps are too rare
+// and the cue head sat at chance for 300 steps (measured; not explained yet); at 1 cue step in
+// 2 it learns in ~150.
 double EmptyStepCueAccuracy(int memory_tokens, const std::string& name, double* first_loss,
                             double* last_loss, double* majority) {
   auto pool = data::EpisodePool::FromEpisodes(ProprioCueEpisodes(63, 1, 2));
