@@ -84,6 +84,17 @@ std::string TempDir(const std::string& name) {
   return d;
 }
 
+// The loader options of the eval path (no augmentation) for `mc`: `batch` streams, its chunk
+// and image size.
+data::LoaderOptions EvalLoaderOptions(const model::ModelConfig& mc, int batch) {
+  data::LoaderOptions lo;
+  lo.batch = batch;
+  lo.chunk = mc.chunk;
+  lo.image.out_size = mc.image_size;
+  lo.augment = false;
+  return lo;
+}
+
 // MaskedL1 against explicit loops: the mean over unmasked chunk steps and the selected dims.
 TEST(MaskedL1, MatchesExplicitLoopsWithStepAndDimMasks) {
   torch::manual_seed(3);
@@ -170,11 +181,7 @@ TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
   mc.goal_head = true;
   torch::manual_seed(1);
   model::Vla vla(mc);
-  data::LoaderOptions lo;
-  lo.batch = 4;
-  lo.chunk = mc.chunk;
-  lo.image.out_size = mc.image_size;
-  lo.augment = false;
+  data::LoaderOptions lo = EvalLoaderOptions(mc, 4);
   auto loader = data::MakeEpisodicStreams(pool, stats, lo);
   loader->Next();  // step 1 of every stream: the goal is visible
   TrainBatch batch = MakeTrainBatch(loader->Next(), tok, mc, torch::kCPU);
@@ -259,11 +266,7 @@ TEST(Trainer, ObjectLossInTheStep) {
   mc.object_slots = 2;
   torch::manual_seed(1);
   model::Vla vla(mc);
-  data::LoaderOptions lo;
-  lo.batch = 4;
-  lo.chunk = mc.chunk;
-  lo.image.out_size = mc.image_size;
-  lo.augment = false;
+  data::LoaderOptions lo = EvalLoaderOptions(mc, 4);
   lo.object_slots = 2;
   auto loader = data::MakeEpisodicStreams(pool, stats, lo);
   loader->Next();  // step 1 of every stream: the objects are visible
@@ -486,11 +489,7 @@ TEST(Trainer, HeatmapLossTeachesMapZeroTheSquare) {
   fs::remove_all(out);
   ASSERT_EQ(losses.size(), 150u);
   // map 0's (x, y) on fresh batches of the eval path against the square's projected centre
-  data::LoaderOptions lo;
-  lo.batch = 8;
-  lo.chunk = mc.chunk;
-  lo.image.out_size = mc.image_size;
-  lo.augment = false;
+  data::LoaderOptions lo = EvalLoaderOptions(mc, 8);
   lo.object_slots = 1;
   lo.object_pixels = true;
   auto loader = data::MakeEpisodicStreams(pool, stats, lo);
@@ -621,11 +620,7 @@ double EmptyStepCueAccuracy(int memory_tokens, const std::string& name, double* 
   };
   *first_loss = mean(0, 10);
   *last_loss = mean(losses.size() - 10, losses.size());
-  data::LoaderOptions lo;
-  lo.batch = 8;
-  lo.chunk = mc.chunk;
-  lo.image.out_size = mc.image_size;
-  lo.augment = false;
+  data::LoaderOptions lo = EvalLoaderOptions(mc, 8);
   lo.cue_classes = 3;
   auto loader = data::MakeEpisodicStreams(held_out, stats, lo);
   torch::NoGradGuard no_grad;
@@ -673,11 +668,7 @@ TEST(Trainer, CueLossReadsTheCueOutOfMemory) {
   mc.cue_classes = 3;
   torch::manual_seed(1);
   model::Vla vla(mc);
-  data::LoaderOptions lo;
-  lo.batch = 4;
-  lo.chunk = mc.chunk;
-  lo.image.out_size = mc.image_size;
-  lo.augment = false;
+  data::LoaderOptions lo = EvalLoaderOptions(mc, 4);
   lo.cue_classes = 3;
   TrainBatch batch = MakeTrainBatch(data::MakeEpisodicStreams(pool, stats, lo)->Next(), tok, mc,
                                     torch::kCPU);
