@@ -12,6 +12,10 @@ add_executable(probe_memory probe_memory.cc)
 target_link_libraries(probe_memory PRIVATE muvla::core muvla::sim muvla::data muvla::model
                       muvla::train muvla::eval muvla_warnings ${CMAKE_DL_LIBS})
 
+# Replays an eval trace's actions (optionally without rotation) to test why an arm is not static.
+add_executable(replay_trace replay_trace.cc)
+target_link_libraries(replay_trace PRIVATE muvla::core muvla::sim muvla_warnings ${CMAKE_DL_LIBS})
+
 # Two-step recall through the real Vla: does an optimizer setting learn at all (docs/RESULTS.md).
 add_executable(memory_toy memory_toy.cc)
 target_link_libraries(memory_toy PRIVATE muvla_cli muvla::core muvla::model muvla::train

@@ -42,6 +42,9 @@ void AddCollectCommand(CLI::App& app) {
   cmd->add_option("--noise", c.noise,
                   "DART: σ of Gaussian noise on the executed translation (labels stay clean)")
       ->capture_default_str();
+  cmd->add_option("--hold", c.hold,
+                  "Keep this many steps after the first success (the expert at rest; upstream: 0)")
+      ->capture_default_str();
   cmd->add_option("--param", args->params, "Task parameter override key=value (repeatable)");
   cmd->callback([args] { RunCollect(*args); });
 }

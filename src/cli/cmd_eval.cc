@@ -1,5 +1,5 @@
 // muvla eval --policy expert|random|zero --tasks train|matched|novel|all|NAME,NAME... --episodes N
-//            [--out FILE]
+//            [--out FILE] [--trace STEPS.csv]
 // muvla eval --checkpoint RUN_OR_CKPT [--chunk N] --tasks ...: a trained VLA (receding horizon by
 // default; --chunk N executes N actions open-loop per query).
 // Success rates under the benchmark protocol (episode i seeded 4242424242 + i, success_once).
@@ -8,6 +8,8 @@
 // With --out the results JSON is written after every episode and an interrupted run resumes
 // (refused when the checkpoint's weights, the eval mode, the policy or the episode count differ).
 #include <cstdio>
+
+#include <fmt/format.h>
 
 #include "cli/commands.h"
 #include "core/error.h"
@@ -27,6 +29,7 @@ struct EvalArgs {
   std::vector<std::string> task_list;  // --task (repeatable)
   int episodes = 50;
   std::string out;
+  std::string trace;
   int num_envs = 1;
   int env_threads = 0;
   uint64_t policy_seed = 0;
@@ -46,6 +49,7 @@ void RunEval(const EvalArgs& args) {
   config.tasks = eval::ResolveTaskList(task_args);
   config.episodes = args.episodes;
   config.out_path = args.out;
+  config.trace_path = args.trace;
   config.num_envs = args.num_envs;
   config.env_threads = args.env_threads;
   config.params = sim::ParseTaskParams(args.params);
@@ -82,6 +86,12 @@ void RunEval(const EvalArgs& args) {
     const nlohmann::json& t = doc["tasks"][name];
     std::printf("%-34s %8d %8.3f %10.1f\n", name.c_str(), t["episodes_done"].get<int>(),
                 t["success_rate"].get<double>(), t["mean_length"].get<double>());
+    if (t.contains("outcome_means")) {  // e.g. how often a cue-recall policy chose the target
+      std::string line;
+      for (const auto& [key, mean] : t["outcome_means"].items())
+        line += fmt::format("  {} {:.3f}", key, mean.get<double>());
+      std::printf("%-34s%s\n", "  outcome (mean)", line.c_str());
+    }
   }
   std::printf("mean success rate (%s): %.3f\n", policy_name.c_str(),
               doc["mean_success_rate"].get<double>());
@@ -99,6 +109,8 @@ void AddEvalCommand(CLI::App& app) {
   CLI::Option* task = cmd->add_option("--task", args->task_list, "Task id (repeatable)");
   cmd->add_option("--episodes", args->episodes, "Episodes per task")->capture_default_str();
   cmd->add_option("--out", args->out, "Results JSON (written incrementally, resumable)");
+  cmd->add_option("--trace", args->trace,
+                  "Per-step CSV (proprio, executed action, reward, success) of the episodes run");
   cmd->add_option("--num-envs", args->num_envs, "Environments answered per policy call")
       ->capture_default_str();
   cmd->add_option("--env-threads", args->env_threads,

@@ -96,7 +96,7 @@ void RunRender(const RenderArgs& args) {
                                         : " | expert action[7] in the same state");
   core::Observation last;
   eval::RunEpisodes(rc, policy.get(), {args.seed},
-                    [&](int, const core::Observation& obs, const core::Action& a,
+                    [&](int, int, const core::Observation& obs, const core::Action& a,
                         const sim::StepResult& r) {
                       frames.push_back(obs);
                       listing += fmt::format("{:3d} {:6s} {:d} {:.3f} {:+.3f}", obs.step,

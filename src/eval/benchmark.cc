@@ -1,5 +1,10 @@
 #include "eval/benchmark.h"
 
+#include <map>
+#include <utility>
+
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <mujoco/mujoco.h>
 
 #include "core/error.h"
@@ -24,14 +29,25 @@ void Summarise(nlohmann::json* doc) {
     const auto& eps = t["episodes"];
     int success = 0;
     double length = 0;
+    std::map<std::string, std::pair<double, int>> outcome;  // key -> (sum, episodes with it)
     for (const auto& e : eps) {
       success += e["success_once"].get<bool>() ? 1 : 0;
       length += e["length"].get<int>();
+      if (!e.contains("outcome")) continue;
+      for (const auto& [key, value] : e["outcome"].items()) {
+        outcome[key].first += value.get<double>();
+        ++outcome[key].second;
+      }
     }
     const int n = int(eps.size());
     t["episodes_done"] = n;
     t["success_rate"] = n ? double(success) / n : 0.0;
     t["mean_length"] = n ? length / n : 0.0;
+    if (!outcome.empty()) {
+      nlohmann::json means = nlohmann::json::object();
+      for (const auto& [key, sum_count] : outcome) means[key] = sum_count.first / sum_count.second;
+      t["outcome_means"] = means;
+    }
     sum += t["success_rate"].get<double>();
     ++tasks;
   }
@@ -129,6 +145,9 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
   const std::vector<uint64_t> all_seeds = BenchmarkSeeds(config.episodes);
   int64_t total = int64_t(config.tasks.size()) * config.episodes, done = 0;
   core::Progress progress("eval " + policy->name(), total);
+  std::string trace =
+      "task,i,seed,t,phase,tcp_x,tcp_y,tcp_z,roll,pitch,yaw,gripper,a0,a1,a2,a3,a4,a5,a6,"
+      "reward,success\n";
   for (const std::string& task_arg : config.tasks) {
     const std::string task = sim::FindTask(task_arg).name;  // canonical id
     nlohmann::json& t = doc["tasks"][task];
@@ -150,7 +169,16 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
     }
     RolloutConfig rc{task, config.params, config.num_envs, config.env_threads};
     int successes = 0, finished = 0;
-    RunEpisodes(rc, policy, seeds, {}, [&](const EpisodeRecord& r) {
+    StepObserver on_step;
+    if (!config.trace_path.empty()) {
+      on_step = [&](int, int episode, const core::Observation& obs, const core::Action& a,
+                    const sim::StepResult& r) {
+        trace += fmt::format("{},{},{},{},{},{:.6f},{:.6f},{},{:d}\n", task, index[episode],
+                             seeds[episode], obs.step, obs.phase, fmt::join(obs.proprio, ","),
+                             fmt::join(a, ","), r.reward, int(r.success));
+      };
+    }
+    RunEpisodes(rc, policy, seeds, on_step, [&](const EpisodeRecord& r) {
       nlohmann::json e;
       e["i"] = index[r.index];
       e["seed"] = r.seed;
@@ -159,6 +187,7 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
       e["first_success"] = r.first_success;
       e["return"] = r.episode_return;
       e["info"] = ParamsJson(r.info);
+      if (!r.outcome.empty()) e["outcome"] = ParamsJson(r.outcome);
       t["episodes"].push_back(e);
       successes += r.success_once ? 1 : 0;
       ++finished;
@@ -172,6 +201,7 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
     // keep episodes ordered by index in the file
     std::sort(t["episodes"].begin(), t["episodes"].end(),
               [](const nlohmann::json& a, const nlohmann::json& b) { return a["i"] < b["i"]; });
+    if (!config.trace_path.empty()) core::WriteFileAtomic(config.trace_path, trace);
   }
   Summarise(&doc);
   if (!config.out_path.empty()) core::WriteFileAtomic(config.out_path, doc.dump(2) + "\n");

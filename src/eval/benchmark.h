@@ -11,8 +11,11 @@
 //     "training_cost": {...the run directory's cost.json...}   (absent when unknown)
 //     "seed_base": 4242424242, "episodes_per_task": N, "params": {...},
 //     "tasks": { "<task>": { "success_rate": x, "episodes_done": n, "mean_length": l,
+//                             "outcome_means": {...},   (per key of Task::episode_outcome(),
+//                                                        over the episodes that record it)
 //                             "episodes": [ {"i", "seed", "success_once", "length",
-//                                            "first_success", "return", "info": {...}} ] } },
+//                                            "first_success", "return", "info": {...},
+//                                            "outcome": {...}} ] } },
 //     "mean_success_rate": x }
 // Resuming with another checkpoint (weights SHA-256), eval mode, policy, episode count or
 // parameters is an Error naming the mismatch. Tasks may be added to an existing file.
@@ -41,6 +44,10 @@ struct BenchmarkConfig {
   int num_envs = 1;
   int env_threads = 0;             // threads stepping the environments (0 = min(num_envs, cores))
   std::string out_path;            // empty: no file, no resume
+  // Per-step CSV of the episodes this call runs (episodes kept from a resumed file are not in
+  // it): task,i,seed,t,phase, the proprio o_t (tcp_x…gripper), the executed action a0…a6,
+  // reward and success of the step. Written atomically after every task. Empty: none.
+  std::string trace_path;
   bool progress = true;            // progress line on stderr
   bool allow_more_episodes = false;  // resume a file with fewer episodes_per_task (extends it)
   // recorded in the file; checkpoint.weights_sha256, eval_mode and chunk are checked on resume

@@ -29,10 +29,12 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
   core::MakeDirs(dir);
   // What the files in `dir` were collected with: resuming under other settings would mix two
   // kinds of demonstration under one seed range, so it is refused.
-  const nlohmann::json manifest = {{"format", "muvla-collect"},
+  nlohmann::json manifest = {{"format", "muvla-collect"},
                                    {"task", task_name},
                                    {"noise", config.noise},
                                    {"params", config.params}};
+  MUVLA_CHECK(config.hold >= 0, "collect: --hold {} < 0", config.hold);
+  if (config.hold > 0) manifest["hold"] = config.hold;  // absent = 0, as before the option
   const std::string manifest_path = dir + "/collect.json";
   if (core::FileExists(manifest_path)) {
     nlohmann::json have;
@@ -74,18 +76,20 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
     expert.SeedEpisode(0, seed);
     RunEpisodes(
         rc, &expert, {seed},
-        [&](int, const core::Observation& obs, const core::Action& /*executed*/,
+        [&](int, int, const core::Observation& obs, const core::Action& /*executed*/,
             const sim::StepResult& r) {
-          if (first_success >= 0) return;          // cut at the first success
+          // cut at the first success, or `hold` steps after it
+          if (first_success >= 0 && ep.length() >= first_success + config.hold) return;
           core::Action clipped = expert.clean(0);  // the label, not the executed action
           for (float& v : clipped) v = std::min(1.0f, std::max(-1.0f, v));
           ep.Append(obs, clipped, r.reward);
-          if (r.success) first_success = ep.length();
+          if (r.success && first_success < 0) first_success = ep.length();
         },
         [&](const EpisodeRecord& r) {
           ep.success_once = r.success_once;
           ep.info = r.info;
           if (config.noise > 0) ep.info["expert_noise"] = config.noise;
+          if (config.hold > 0) ep.info["expert_hold"] = config.hold;
         });
     if (first_success < 0) {
       ++stats.failed;

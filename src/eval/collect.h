@@ -19,6 +19,10 @@
 // read from the images. The noise stream restarts from the episode seed
 // (NoisyExpertPolicy::SeedEpisode), so the same seed gives the same episode. Episodes record
 // the sigma as info.expert_noise.
+//
+// Hold (`hold` > 0, a muvla option; upstream cuts at the first success): each kept episode goes
+// on for `hold` steps after its first success, so the demonstrations end with the expert at
+// rest. Recorded as info.expert_hold and in collect.json.
 #pragma once
 
 #include <cstdint>
@@ -37,6 +41,10 @@ struct CollectConfig {
   int max_attempts = 0;  // 0 = 4 × episodes + 100
   sim::TaskParams params;
   double noise = 0;  // σ of the executed-action noise (translation dims), 0 = none
+  // Steps kept after the first success (the expert settling at its goal; fewer when the episode
+  // ends first). 0 is the upstream rule. A policy cloned from demonstrations cut at the first
+  // success never sees the expert come to rest, and success needs a static arm.
+  int hold = 0;
   bool progress = true;
 };
 

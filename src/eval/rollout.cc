@@ -180,7 +180,7 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
     for (int env : stepping) {
       Slot& s = slots[env];
       sim::StepResult& r = s.result;
-      if (on_step) on_step(env, s.obs, *action_of[env], r);
+      if (on_step) on_step(env, s.record.index, s.obs, *action_of[env], r);
       s.record.length = s.task->elapsed_steps();
       s.record.episode_return += r.reward;
       if (r.success && s.record.first_success < 0) s.record.first_success = s.record.length;
@@ -188,6 +188,7 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
       if (s.task->done()) {
         s.record.success_once = s.task->success_once();
         s.record.info = s.task->episode_info();
+        s.record.outcome = s.task->episode_outcome();
         records.push_back(s.record);
         if (on_episode) on_episode(s.record);
         finished.push_back(env);

@@ -33,10 +33,12 @@ struct EpisodeRecord {
   int first_success = -1;    // env steps after which success first held (-1: never)
   double episode_return = 0;
   std::map<std::string, double> info;  // Task::episode_info()
+  std::map<std::string, double> outcome;  // Task::episode_outcome() at the episode's end
 };
 
-// Called for every transition (env slot, o_t, a_t, result of the step).
-using StepObserver = std::function<void(int env, const core::Observation& obs,
+// Called for every transition (env slot, the episode's position in the seed list, o_t, a_t,
+// result of the step).
+using StepObserver = std::function<void(int env, int episode, const core::Observation& obs,
                                         const core::Action& action, const sim::StepResult& r)>;
 using EpisodeObserver = std::function<void(const EpisodeRecord& record)>;
 

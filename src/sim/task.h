@@ -66,6 +66,11 @@ class Task {
   // "goal_y", "goal_z" (world frame, m) and "goal_from" (the first step at which the goal can
   // be seen); training's auxiliary goal loss reads them (TrainConfig::goal_loss_weight).
   virtual std::map<std::string, double> episode_info() const = 0;
+  // What the policy did in the episode so far, for evaluation to record next to success and
+  // average per task, so only values whose mean reads (rates, distances): e.g. the cue-recall
+  // tasks' "chosen_correct", whether the candidate the arm came closest to is the target. Not
+  // training data: datasets record episode_info() only. Empty for a task that defines none.
+  virtual std::map<std::string, double> episode_outcome() const { return {}; }
 };
 
 // Overrides of task parameters by name (e.g. {"cue_steps", 10}); unknown names -> Error.

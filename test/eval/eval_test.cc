@@ -6,6 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -82,7 +85,7 @@ TEST(RolloutTest, ZeroAndRandomPoliciesRarelySucceed) {
 }
 
 TEST(BenchmarkTest, WritesIncrementallyAndResumes) {
-  const std::string out = TempDir("bench") + "/results.json";
+  const std::string dir = TempDir("bench"), out = dir + "/results.json";
   ExpertPolicy expert;
   BenchmarkConfig config;
   config.tasks = {"remembercolor3-vla-v0"};  // case-insensitive, stored under the canonical id
@@ -100,13 +103,39 @@ TEST(BenchmarkTest, WritesIncrementallyAndResumes) {
   edited["tasks"][kTask]["episodes"][0]["length"] = 999;  // marker: must survive the resume
   core::WriteFileAtomic(out, edited.dump());
   config.episodes = 3;
+  config.trace_path = dir + "/steps.csv";
   const nlohmann::json second = RunBenchmark(config, &expert);
   const auto& eps = second["tasks"][kTask]["episodes"];
   ASSERT_EQ(eps.size(), 3u);
+  // the trace holds one row per step of the episode this call ran (i = 2), in step order, and
+  // the step that succeeded first is marked
+  std::vector<std::string> rows;
+  {
+    std::istringstream in(core::ReadFile(config.trace_path));
+    for (std::string line; std::getline(in, line);) rows.push_back(line);
+  }
+  ASSERT_EQ(int(rows.size()), 1 + eps[2]["length"].get<int>());
+  EXPECT_EQ(rows[0].rfind("task,i,seed,t,phase,tcp_x,", 0), 0u) << rows[0];
+  int first_success = -1;
+  for (size_t r = 1; r < rows.size(); ++r) {
+    const std::string prefix = std::string(kTask) + ",2,4242424244," + std::to_string(r - 1) + ",";
+    EXPECT_EQ(rows[r].rfind(prefix, 0), 0u) << rows[r];
+    if (first_success < 0 && rows[r].substr(rows[r].size() - 2) == ",1") first_success = int(r);
+  }
+  EXPECT_EQ(first_success, eps[2]["first_success"].get<int>());
   EXPECT_EQ(eps[0]["length"].get<int>(), 999);
   EXPECT_EQ(eps[2]["i"].get<int>(), 2);
   EXPECT_EQ(eps[2]["seed"].get<uint64_t>(), 4242424244ULL);
   EXPECT_DOUBLE_EQ(second["tasks"][kTask]["success_rate"].get<double>(), 1.0);
+  // each episode records the task's outcome; the task's means average the file's episodes, the
+  // kept ones included: the expert always goes to the target
+  for (const auto& e : eps) {
+    ASSERT_TRUE(e.contains("outcome")) << e.dump();
+    EXPECT_EQ(e["outcome"]["chosen_correct"].get<double>(), 1.0);
+  }
+  edited = nlohmann::json::parse(core::ReadFile(out));
+  EXPECT_EQ(edited["tasks"][kTask]["outcome_means"]["chosen_correct"].get<double>(), 1.0);
+  EXPECT_LE(edited["tasks"][kTask]["outcome_means"]["target_min_distance"].get<double>(), 0.05);
   // resuming with another policy is refused
   ZeroPolicy zero;
   EXPECT_THROW(RunBenchmark(config, &zero), core::Error);
@@ -198,6 +227,43 @@ TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
   EXPECT_THROW(CollectDemonstrations(config), core::Error);
 }
 
+// --hold N keeps N steps past the first success: the same episode as the cut one, continued
+// while the expert comes to rest; another hold in the same directory is refused.
+TEST(CollectTest, HoldKeepsTheExpertSettlingAfterTheFirstSuccess) {
+  CollectConfig config;
+  config.task = kTask;
+  config.episodes = 1;
+  config.seed = 100;
+  config.progress = false;
+  const std::string cut_dir = TempDir("collect_cut"), hold_dir = TempDir("collect_hold");
+  config.out_dir = cut_dir;
+  CollectDemonstrations(config);
+  config.hold = 3;
+  config.out_dir = hold_dir;
+  CollectDemonstrations(config);
+  const std::string file = std::string("/") + kTask + "/ep_100.safetensors";
+  const data::Episode cut = data::ReadEpisode(cut_dir + file), held = data::ReadEpisode(hold_dir + file);
+  ASSERT_LE(cut.length() + 3, 25) << "the horizon would cut the hold short";
+  ASSERT_EQ(held.length(), cut.length() + 3);
+  for (int t = 0; t < cut.length(); ++t) {
+    EXPECT_EQ(held.actions[size_t(t)], cut.actions[size_t(t)]) << "step " << t;
+  }
+  EXPECT_EQ(held.info.at("expert_hold"), 3);
+  EXPECT_EQ(cut.info.count("expert_hold"), 0u);
+  const auto norm = [](const core::Action& a) {
+    double s = 0;
+    for (float v : a) s += double(v) * v;
+    return std::sqrt(s);
+  };
+  const double at_success = norm(cut.actions.back()), at_end = norm(held.actions.back());
+  EXPECT_LT(at_end, 0.7 * at_success) << "the expert should be settling: |a| " << at_success
+                                      << " at the first success, " << at_end << " at the end";
+  for (int t = cut.length(); t < held.length(); ++t)
+    EXPECT_FLOAT_EQ(held.rewards[size_t(t)], 1.0f) << "step " << t << " should still succeed";
+  config.hold = 0;
+  EXPECT_THROW(CollectDemonstrations(config), core::Error);  // another hold, same directory
+}
+
 TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
   // the policy: Act returns the expert's action plus noise, clean() the expert's own action
   auto task = sim::MakeTask(kTask);
@@ -233,7 +299,8 @@ TEST(CollectTest, NoisyExpertExecutesNoiseButRecordsTheCleanLabel) {
   std::vector<core::Proprio> rolled;
   noisy.SeedEpisode(0, 7);
   RunEpisodes({kTask, {}, 1}, &noisy, {7},
-              [&](int, const core::Observation& o, const core::Action&, const sim::StepResult&) {
+              [&](int, int, const core::Observation& o, const core::Action&,
+                  const sim::StepResult&) {
                 rolled.push_back(o.proprio);
               });
   EXPECT_EQ(rolled, by_hand) << "the rollout did not use the episode's noise stream";

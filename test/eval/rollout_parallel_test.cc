@@ -47,23 +47,13 @@ Trace RunTrace(const std::string& task, const sim::TaskParams& params, Policy* p
   Trace t;
   t.actions.resize(seeds.size());
   t.frames.resize(seeds.size());
-  std::vector<std::vector<core::Action>> cur_actions(static_cast<size_t>(num_envs));
-  std::vector<std::vector<size_t>> cur_frames(static_cast<size_t>(num_envs));
-  int last_env = -1;
   RolloutConfig rc{task, params, num_envs, env_threads};
-  t.records = RunEpisodes(
-      rc, policy, seeds,
-      [&](int env, const core::Observation& obs, const core::Action& a, const sim::StepResult&) {
-        cur_actions[size_t(env)].push_back(a);
-        cur_frames[size_t(env)].push_back(HashObservation(obs));
-        last_env = env;
-      },
-      [&](const EpisodeRecord& r) {  // called right after the episode's last step
-        t.actions[size_t(r.index)] = std::move(cur_actions[size_t(last_env)]);
-        t.frames[size_t(r.index)] = std::move(cur_frames[size_t(last_env)]);
-        cur_actions[size_t(last_env)].clear();
-        cur_frames[size_t(last_env)].clear();
-      });
+  t.records = RunEpisodes(rc, policy, seeds,
+                          [&](int, int episode, const core::Observation& obs, const core::Action& a,
+                              const sim::StepResult&) {
+                            t.actions[size_t(episode)].push_back(a);
+                            t.frames[size_t(episode)].push_back(HashObservation(obs));
+                          });
   return t;
 }
 

@@ -182,6 +182,33 @@ TEST_P(RememberPhases, GoalIsWhereTheExpertSucceeds) {
   }
 }
 
+// The outcome names the candidate the arm went to. The counterfactual episode has the same
+// layout and another target, so driving it with the first episode's expert actions goes to
+// the wrong candidate: chosen_correct is 0 there, and 1 in the first.
+TEST_P(RememberPhases, OutcomeSaysWhetherTheArmWentToTheTarget) {
+  auto task = MakeTask(GetParam(), {{"render", 0}});
+  auto other = MakeTask(GetParam(), {{"render", 0}});
+  for (uint64_t seed : {6u, 7u}) {
+    task->Reset(seed);
+    const int target = int(task->episode_info().at("target"));
+    other->ResetCounterfactual(seed, target + 1);
+    ASSERT_NE(int(other->episode_info().at("target")), target);
+    EXPECT_TRUE(task->episode_outcome().empty()) << "no outcome before the act phase";
+    while (!task->done()) {
+      const core::Action a = task->ExpertAction();
+      task->Step(a);
+      other->Step(a);
+    }
+    const auto right = task->episode_outcome(), wrong = other->episode_outcome();
+    ASSERT_EQ(right.size(), 3u);
+    EXPECT_EQ(right.at("chosen_correct"), 1.0) << "seed " << seed;
+    EXPECT_LE(right.at("target_min_distance"), 0.05) << "seed " << seed;
+    EXPECT_EQ(right.at("chosen_min_distance"), right.at("target_min_distance"));
+    EXPECT_EQ(wrong.at("chosen_correct"), 0.0) << "seed " << seed;
+    EXPECT_LE(wrong.at("chosen_min_distance"), 0.05) << "seed " << seed;
+    EXPECT_GT(wrong.at("target_min_distance"), 0.05) << "seed " << seed;
+  }
+}
 
 INSTANTIATE_TEST_SUITE_P(Remember, RememberPhases, ::testing::ValuesIn(RememberTaskNames()),
                          [](const auto& info) { return TestName(info.param); });

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "core/error.h"
 
@@ -196,6 +197,14 @@ std::map<std::string, double> CueRecallTask::episode_info() const {
   return info;
 }
 
+std::map<std::string, double> CueRecallTask::episode_outcome() const {
+  if (closest_.empty() || t_ <= cue_steps_ + empty_steps_) return {};
+  const int chosen = int(std::min_element(closest_.begin(), closest_.end()) - closest_.begin());
+  return {{"chosen_correct", chosen == target_ ? 1.0 : 0.0},
+          {"chosen_min_distance", closest_[chosen]},
+          {"target_min_distance", closest_[target_]}};
+}
+
 int CueRecallTask::mujoco_warnings() const {
   int count = 0;
   for (int i = 0; i < mjNWARNING; ++i) count += data_->warning[i].number;
@@ -235,6 +244,7 @@ core::Observation CueRecallTask::ResetWithTarget(uint64_t seed, int forced_targe
   core::Rng layout_rng(core::DeriveSeed(seed, kStreamLayout));
   Layout(&layout_rng);
 
+  closest_.assign(n, std::numeric_limits<double>::infinity());
   frozen_.assign(n, true);
   frozen_pose_.resize(n);
   for (int k = 0; k < n; ++k) frozen_pose_[k] = ParkingPosition(k);
@@ -329,7 +339,10 @@ StepResult CueRecallTask::Step(const core::Action& action) {
   mj_forward(m, d);
 
   StepResult result;
-  const double dist = TargetDistance();
+  const double dist = TcpDistance(target_);
+  if (phase() == "act") {
+    for (size_t k = 0; k < closest_.size(); ++k) closest_[k] = std::min(closest_[k], TcpDistance(int(k)));
+  }
   const double qvel = ArmMaxQvel(d, panda_);
   const bool placed = phase() == "act" && dist <= kSuccessDistance;
   const bool is_static = qvel <= kStaticQvel;
@@ -360,9 +373,9 @@ StepResult CueRecallTask::Step(const core::Action& action) {
   return result;
 }
 
-double CueRecallTask::TargetDistance() const {
+double CueRecallTask::TcpDistance(int k) const {
   const mjData* d = data_.get();
-  const mjtNum* c = d->xpos + 3 * body_id_[target_];
+  const mjtNum* c = d->xpos + 3 * body_id_[k];
   const mjtNum* p = d->site_xpos + 3 * panda_.tcp_site;
   return std::sqrt((c[0] - p[0]) * (c[0] - p[0]) + (c[1] - p[1]) * (c[1] - p[1]) +
                    (c[2] - p[2]) * (c[2] - p[2]));

@@ -89,6 +89,12 @@ class CueRecallTask : public Task {
   std::string phase() const override;
   std::string instruction() const override { return variant_.instruction; }
   std::map<std::string, double> episode_info() const override;
+  // After the reveal, with "chosen" the candidate whose centre the TCP came closest to in the act
+  // phase: "chosen_correct" (1 when that is the target), "chosen_min_distance" and
+  // "target_min_distance" (the TCP's closest approach to each, m; success needs <= 0.05 and a
+  // static arm). So a failure reads as a wrong choice or as a right choice not completed.
+  // Empty before the first act step.
+  std::map<std::string, double> episode_outcome() const override;
 
   // --- for tests, benchmarks and tools (not part of the Task contract)
   const mjModel* model() const { return model_.get(); }
@@ -108,7 +114,7 @@ class CueRecallTask : public Task {
   void SetBodyPose(int k, const std::array<double, 3>& pos);
   void UpdatePhase();
   core::Observation Observe();
-  double TargetDistance() const;
+  double TcpDistance(int k) const;  // TCP to object k's centre (m)
 
   CueRecallVariant variant_;
   TaskSpec spec_;
@@ -131,6 +137,7 @@ class CueRecallTask : public Task {
   std::vector<std::array<double, 3>> candidates_;  // candidate position of object k
   std::vector<bool> frozen_;                        // object k held at frozen_pose_[k]
   std::vector<std::array<double, 3>> frozen_pose_;
+  std::vector<double> closest_;  // TCP's closest approach to object k in the act phase (m)
   core::Action prev_action_{};
   bool have_expert_ref_ = false;
   std::array<double, 4> expert_ref_quat_{1, 0, 0, 0};
