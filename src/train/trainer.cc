@@ -173,7 +173,7 @@ torch::Tensor HeatmapLoss(const torch::Tensor& log_probs, const torch::Tensor& u
 }
 
 torch::Tensor CueLoss(const torch::Tensor& logits, const torch::Tensor& cue,
-                      const torch::Tensor& mask, torch::Tensor* correct) {
+                      const torch::Tensor& mask, torch::Tensor* hits) {
   MUVLA_CHECK(logits.dim() == 2 && cue.dim() == 1 && mask.dim() == 1 &&
                   cue.size(0) == logits.size(0) && mask.size(0) == logits.size(0) &&
                   cue.scalar_type() == torch::kLong,
@@ -182,7 +182,7 @@ torch::Tensor CueLoss(const torch::Tensor& logits, const torch::Tensor& cue,
               model::Shape(mask));
   torch::Tensor lp = torch::log_softmax(logits.to(torch::kFloat32), 1);
   torch::Tensor nll = -lp.gather(1, cue.unsqueeze(1)).squeeze(1) * mask;
-  if (correct) *correct = ((lp.argmax(1) == cue).to(mask.scalar_type()) * mask).sum().detach();
+  if (hits) *hits = ((lp.argmax(1) == cue).to(mask.scalar_type()) * mask).detach();
   return nll.sum() / mask.sum().clamp_min(1);
 }
 
@@ -230,10 +230,9 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
                 "train.cue_loss_weight > 0 needs model.cue_classes > 0 or model.goal_pointer");
     MUVLA_CHECK(batch.cue.defined(), "train.cue_loss_weight > 0: the batch carries no cue "
                 "(LoaderOptions::cue_classes)");
-    torch::Tensor q = CueLoss(out.cue_logits, batch.cue, batch.cue_mask, &s.cue_correct);
+    torch::Tensor q = CueLoss(out.cue_logits, batch.cue, batch.cue_mask, &s.cue_hits);
     s.loss = s.loss + batch.cue_loss_weight * q;
     s.cue_loss = q.detach();
-    s.cue_count = batch.cue_mask.sum();
   }
   s.actions = out.actions;
   memory = rule.Next(out.memory, s.memory_in);
@@ -351,7 +350,8 @@ StepMetrics Trainer::TrainStep() {
     static_cast<torch::optim::AdamWOptions&>(group.options()).lr(lr);
 
   double loss_sum = 0, step0_sum = 0, goal_sum = 0, object_sum = 0, heatmap_sum = 0;
-  double cue_sum = 0, cue_correct = 0, cue_count = 0;
+  double cue_sum = 0;
+  double cue_hits[2] = {0, 0}, cue_count[2] = {0, 0};  // [0]: cue on screen, [1]: not
   std::map<std::string, std::pair<double, int>> by_phase;
   int batches = 0;
   optimizer_->zero_grad();
@@ -375,8 +375,12 @@ StepMetrics Trainer::TrainStep() {
       if (r.heatmap_loss.defined()) heatmap_sum += r.heatmap_loss.item<double>();
       if (r.cue_loss.defined()) {
         cue_sum += r.cue_loss.item<double>();
-        cue_correct += r.cue_correct.item<double>();
-        cue_count += r.cue_count.item<double>();
+        const torch::Tensor hits = r.cue_hits.to(torch::kCPU), mask = batch.cue_mask.to(torch::kCPU);
+        for (size_t b = 0; b < batch.phases.size(); ++b) {
+          const int unseen = batch.phases[b] == "cue" ? 0 : 1;
+          cue_hits[unseen] += hits[int64_t(b)].item<double>();
+          cue_count[unseen] += mask[int64_t(b)].item<double>();
+        }
       }
       step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
                             batch.mask.slice(1, 0, 1), nullptr, batch.action_dims)
@@ -417,7 +421,9 @@ StepMetrics Trainer::TrainStep() {
   m.loss_objects = object_sum / batches;
   m.loss_heatmap = heatmap_sum / batches;
   m.loss_cue = cue_sum / batches;
-  m.cue_accuracy = cue_count > 0 ? cue_correct / cue_count : 0.0;
+  const double all_hits = cue_hits[0] + cue_hits[1], all_count = cue_count[0] + cue_count[1];
+  m.cue_accuracy = all_count > 0 ? all_hits / all_count : 0.0;
+  m.cue_accuracy_unseen = cue_count[1] > 0 ? cue_hits[1] / cue_count[1] : 0.0;
   for (const auto& [phase, e] : by_phase) m.loss_by_phase[phase] = e.first / e.second;
   m.lr = lr;
   m.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -447,6 +453,7 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
     if (config_.cue_loss_weight > 0) {
       j["loss_cue"] = m.loss_cue;
       j["cue_accuracy"] = m.cue_accuracy;
+      j["cue_accuracy_unseen"] = m.cue_accuracy_unseen;
     }
     j["loss_by_phase"] = m.loss_by_phase;
     j["grad_norm"] = m.grad_norm;
@@ -461,7 +468,8 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
       if (config_.object_loss_weight > 0) phases += fmt::format(" obj {:.3f}", m.loss_objects);
       if (config_.heatmap_loss_weight > 0) phases += fmt::format(" heat {:.3f}", m.loss_heatmap);
       if (config_.cue_loss_weight > 0)
-        phases += fmt::format(" cue-class {:.3f} ({:.0f}%)", m.loss_cue, 100 * m.cue_accuracy);
+        phases += fmt::format(" cue-class {:.3f} ({:.0f}%, {:.0f}% unseen)", m.loss_cue,
+                              100 * m.cue_accuracy, 100 * m.cue_accuracy_unseen);
       progress.Update(m.step, fmt::format("loss {:.4f} (avg {:.4f}) step0 {:.4f}{} gnorm {:.3f} lr {:.2e}",
                                           m.loss, loss_window / n_window, m.loss_step0, phases,
                                           m.grad_norm, m.lr));

@@ -35,6 +35,9 @@ struct StepMetrics {
   double loss_heatmap = 0;   // mean HeatmapLoss (nats) over the in-view objects (0 if off)
   double loss_cue = 0;       // mean CueLoss (nats) over the samples with a cue (0 if off)
   double cue_accuracy = 0;   // fraction of those whose top cue logit is the cue (0 if off)
+  // the same over the samples whose phase is not "cue": the cue is off screen, so a right
+  // answer comes from memory (the cue phase's own samples can read it from the images)
+  double cue_accuracy_unseen = 0;
   std::map<std::string, double> loss_by_phase;  // mean per-sample L1 by observation phase
   double grad_norm = 0;
   double lr = 0;
@@ -108,10 +111,11 @@ torch::Tensor HeatmapLoss(const torch::Tensor& log_probs, const torch::Tensor& u
                           const torch::Tensor& mask, double sigma);
 
 // The auxiliary cue loss: the mean over the samples with mask 1 of the cross-entropy (nats) of
-// logits (B, C) against the class cue (B, int64); 0 when no sample is masked in. *correct, when
-// given, gets the number of those samples whose largest logit is the cue (detached).
+// logits (B, C) against the class cue (B, int64); 0 when no sample is masked in. *hits, when
+// given, gets per sample (B, detached) 1 where the sample is masked in and its largest logit is
+// the cue, else 0.
 torch::Tensor CueLoss(const torch::Tensor& logits, const torch::Tensor& cue,
-                      const torch::Tensor& mask, torch::Tensor* correct = nullptr);
+                      const torch::Tensor& mask, torch::Tensor* hits = nullptr);
 
 // One step of the recurrent loop: M_in = ApplyReset(memory, is_first, M_init); forward; loss;
 // memory <- rule.Next(M', M_in) (not detached: the caller cuts the graph at window ends).
@@ -125,8 +129,7 @@ struct RecurrentStep {
   torch::Tensor object_loss;  // scalar, detached; undefined when object_loss_weight = 0
   torch::Tensor heatmap_loss;  // scalar, detached; undefined when heatmap_loss_weight = 0
   torch::Tensor cue_loss;      // scalar, detached; undefined when cue_loss_weight = 0
-  torch::Tensor cue_correct;   // scalar: samples whose top cue logit is right (with cue_loss)
-  torch::Tensor cue_count;     // scalar: samples with a cue (with cue_loss)
+  torch::Tensor cue_hits;      // (B): 1 where the top cue logit is the cue (with cue_loss)
   torch::Tensor per_sample;  // (B) detached
   torch::Tensor actions;     // (B, H, A)
 };

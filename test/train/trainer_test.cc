@@ -548,9 +548,11 @@ TEST(CueLoss, MatchesExplicitLoop) {
     sum += std::log(z) - logits[b][cue[b].item<int64_t>()].item<double>();
     right += arg == cue[b].item<int64_t>();
   }
-  torch::Tensor correct;
-  EXPECT_NEAR(CueLoss(logits, cue, mask, &correct).item<double>(), sum / 4, 1e-5);
-  EXPECT_EQ(correct.item<double>(), right);
+  torch::Tensor hits;
+  EXPECT_NEAR(CueLoss(logits, cue, mask, &hits).item<double>(), sum / 4, 1e-5);
+  ASSERT_EQ(hits.sizes(), torch::IntArrayRef({5}));
+  EXPECT_EQ(hits.sum().item<double>(), right);
+  EXPECT_EQ(hits[2].item<double>(), 0.0) << "a masked-out sample is no hit";
   EXPECT_EQ(CueLoss(logits, cue, torch::zeros({5})).item<double>(), 0.0);
   EXPECT_THROW(CueLoss(logits, cue.to(torch::kInt), mask), core::Error);
   EXPECT_THROW(CueLoss(logits, cue.slice(0, 0, 4), mask), core::Error);
@@ -593,9 +595,10 @@ std::vector<data::Episode> ProprioCueEpisodes(int count, uint64_t seed, int leng
 // the first and last 10 training steps, *majority the most frequent cue's share of the scored
 // steps (what a constant guess gets). With 5-step training episodes the cue steps are too rare
 // and the cue head sat at chance for 300 steps (measured; not explained yet); at 1 cue step in
-// 2 it learns in ~150.
+// 2 it learns in ~150. *pooled and *unseen get the training log's cue accuracy over the last
+// 10 steps, at all steps and at the empty steps only (StepMetrics::cue_accuracy_unseen).
 double EmptyStepCueAccuracy(int memory_tokens, const std::string& name, double* first_loss,
-                            double* last_loss, double* majority) {
+                            double* last_loss, double* majority, double* pooled, double* unseen) {
   auto pool = data::EpisodePool::FromEpisodes(ProprioCueEpisodes(63, 1, 2));
   auto held_out = data::EpisodePool::FromEpisodes(ProprioCueEpisodes(30, 2, 4));
   const data::NormStats stats = pool->ComputeStats(false, "test");
@@ -608,18 +611,25 @@ double EmptyStepCueAccuracy(int memory_tokens, const std::string& name, double* 
   tc.tbptt_k = 2;
   tc.cue_loss_weight = 1;
   tc.schedule = "constant";
-  std::vector<double> losses;
+  std::vector<double> losses, all, unseen_log;
   torch::manual_seed(3);
   Trainer t(mc, tc, pool, stats, tok);
-  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_cue); });
+  t.Run(0, [&](const StepMetrics& m) {
+    losses.push_back(m.loss_cue);
+    all.push_back(m.cue_accuracy);
+    unseen_log.push_back(m.cue_accuracy_unseen);
+  });
   fs::remove_all(out);
-  auto mean = [&](size_t from, size_t to) {
-    double v = 0;
-    for (size_t i = from; i < to; ++i) v += losses[i];
-    return v / double(to - from);
+  auto mean = [](const std::vector<double>& v, size_t from, size_t to) {
+    double sum = 0;
+    for (size_t i = from; i < to; ++i) sum += v[i];
+    return sum / double(to - from);
   };
-  *first_loss = mean(0, 10);
-  *last_loss = mean(losses.size() - 10, losses.size());
+  const size_t n_log = losses.size();
+  *first_loss = mean(losses, 0, 10);
+  *last_loss = mean(losses, n_log - 10, n_log);
+  *unseen = mean(unseen_log, n_log - 10, n_log);
+  *pooled = mean(all, n_log - 10, n_log);
   data::LoaderOptions lo = EvalLoaderOptions(mc, 8);
   lo.cue_classes = 3;
   auto loader = data::MakeEpisodicStreams(held_out, stats, lo);
@@ -651,14 +661,22 @@ double EmptyStepCueAccuracy(int memory_tokens, const std::string& name, double* 
 // loss in the step and the refusals.
 TEST(Trainer, CueLossReadsTheCueOutOfMemory) {
   double first = 0, last = 0, first0 = 0, last0 = 0, majority = 0;
-  const double with_memory = EmptyStepCueAccuracy(2, "cue_m2", &first, &last, &majority);
-  const double without = EmptyStepCueAccuracy(0, "cue_m0", &first0, &last0, &majority);
+  double pooled = 0, unseen = 0, pooled0 = 0, unseen0 = 0;
+  const double with_memory =
+      EmptyStepCueAccuracy(2, "cue_m2", &first, &last, &majority, &pooled, &unseen);
+  const double without =
+      EmptyStepCueAccuracy(0, "cue_m0", &first0, &last0, &majority, &pooled0, &unseen0);
   std::printf("cue loss: m = 2 %.3f -> %.3f nats, empty-step accuracy %.3f; m = 0 %.3f -> %.3f, "
-              "accuracy %.3f (the most frequent cue's share %.3f)\n", first, last, with_memory,
-              first0, last0, without, majority);
+              "accuracy %.3f (the most frequent cue's share %.3f); training log, all steps / "
+              "cue off screen: m = 2 %.2f / %.2f, m = 0 %.2f / %.2f\n", first, last, with_memory,
+              first0, last0, without, majority, pooled, unseen, pooled0, unseen0);
   EXPECT_GT(with_memory, 0.85);
   EXPECT_LT(last, 0.1);
   EXPECT_LT(without, majority + 0.05) << "a memoryless model can only guess a constant";
+  // the log's off-screen accuracy tells the two apart; the pooled one does not
+  EXPECT_GT(unseen, 0.85);
+  EXPECT_LT(unseen0, 0.7);
+  EXPECT_GT(pooled0, unseen0 + 0.15) << "the cue steps, where the cue is on screen, need no memory";
 
   // in the step: loss = action loss + λ·CueLoss
   auto pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(4, 100));
@@ -685,7 +703,7 @@ TEST(Trainer, CueLossReadsTheCueOutOfMemory) {
   ASSERT_TRUE(with_cue.cue_loss.defined());
   EXPECT_NEAR(with_cue.loss.item<double>() - plain.loss.item<double>(),
               0.5 * with_cue.cue_loss.item<double>(), 1e-5);
-  EXPECT_EQ(with_cue.cue_count.item<double>(), 4.0);
+  EXPECT_EQ(with_cue.cue_hits.size(0), 4);
 
   const std::string out = TempDir("cue");
   TrainConfig tc = TinyTrain(out);
