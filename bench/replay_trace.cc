@@ -34,7 +34,8 @@ struct Row {
 
 int main(int argc, char** argv) {
   if (argc < 2) {
-    std::fprintf(stderr, "usage: replay_trace STEPS.csv [--zero-rotation] [--zero-after-close D]\n");
+    std::fprintf(stderr,
+                 "usage: replay_trace STEPS.csv [--zero-rotation] [--zero-after-close D]\n");
     return 2;
   }
   bool zero_rot = false;

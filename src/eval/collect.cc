@@ -30,9 +30,9 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
   // What the files in `dir` were collected with: resuming under other settings would mix two
   // kinds of demonstration under one seed range, so it is refused.
   nlohmann::json manifest = {{"format", "muvla-collect"},
-                                   {"task", task_name},
-                                   {"noise", config.noise},
-                                   {"params", config.params}};
+                             {"task", task_name},
+                             {"noise", config.noise},
+                             {"params", config.params}};
   MUVLA_CHECK(config.hold >= 0, "collect: --hold {} < 0", config.hold);
   if (config.hold > 0) manifest["hold"] = config.hold;  // absent = 0, as before the option
   const std::string manifest_path = dir + "/collect.json";

@@ -242,7 +242,8 @@ TEST(CollectTest, HoldKeepsTheExpertSettlingAfterTheFirstSuccess) {
   config.out_dir = hold_dir;
   CollectDemonstrations(config);
   const std::string file = std::string("/") + kTask + "/ep_100.safetensors";
-  const data::Episode cut = data::ReadEpisode(cut_dir + file), held = data::ReadEpisode(hold_dir + file);
+  const data::Episode cut = data::ReadEpisode(cut_dir + file);
+  const data::Episode held = data::ReadEpisode(hold_dir + file);
   ASSERT_LE(cut.length() + 3, 25) << "the horizon would cut the hold short";
   ASSERT_EQ(held.length(), cut.length() + 3);
   for (int t = 0; t < cut.length(); ++t) {
