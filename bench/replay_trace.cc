@@ -27,7 +27,6 @@
 using namespace muvla;
 
 struct Row {
-  int t = 0;
   core::Action a{};
   int success = 0;
 };
@@ -59,7 +58,6 @@ int main(int argc, char** argv) {
     if (f.size() != 21) { std::fprintf(stderr, "bad row: %s\n", line.c_str()); return 1; }
     task_name = f[0];
     Row r;
-    r.t = std::stoi(f[3]);
     for (int k = 0; k < 7; ++k) r.a[k] = std::stof(f[12 + k]);
     r.success = std::stoi(f[20]);
     episodes[{std::stoi(f[1]), std::stoull(f[2])}].push_back(r);

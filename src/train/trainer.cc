@@ -373,23 +373,24 @@ StepMetrics Trainer::TrainStep() {
       if (r.goal_loss.defined()) goal_sum += r.goal_loss.item<double>();
       if (r.object_loss.defined()) object_sum += r.object_loss.item<double>();
       if (r.heatmap_loss.defined()) heatmap_sum += r.heatmap_loss.item<double>();
-      if (r.cue_loss.defined()) {
-        cue_sum += r.cue_loss.item<double>();
-        const torch::Tensor hits = r.cue_hits.to(torch::kCPU), mask = batch.cue_mask.to(torch::kCPU);
-        for (size_t b = 0; b < batch.phases.size(); ++b) {
-          const int unseen = batch.phases[b] == "cue" ? 0 : 1;
-          cue_hits[unseen] += hits[int64_t(b)].item<double>();
-          cue_count[unseen] += mask[int64_t(b)].item<double>();
-        }
-      }
+      if (r.cue_loss.defined()) cue_sum += r.cue_loss.item<double>();
       step0_sum += MaskedL1(r.actions.slice(1, 0, 1), batch.target.slice(1, 0, 1),
                             batch.mask.slice(1, 0, 1), nullptr, batch.action_dims)
                        .item<double>();
       auto ps = r.per_sample.to(torch::kCPU);
+      torch::Tensor hits, cue_mask;
+      if (r.cue_loss.defined()) {
+        hits = r.cue_hits.to(torch::kCPU);
+        cue_mask = batch.cue_mask.to(torch::kCPU);
+      }
       for (size_t b = 0; b < batch.phases.size(); ++b) {
         auto& e = by_phase[batch.phases[b]];
         e.first += ps[int64_t(b)].item<double>();
         e.second += 1;
+        if (!hits.defined()) continue;
+        const int unseen = batch.phases[b] == "cue" ? 0 : 1;
+        cue_hits[unseen] += hits[int64_t(b)].item<double>();
+        cue_count[unseen] += cue_mask[int64_t(b)].item<double>();
       }
       ++batches;
     }

@@ -340,11 +340,12 @@ StepResult CueRecallTask::Step(const core::Action& action) {
 
   StepResult result;
   const double dist = TcpDistance(target_);
-  if (phase() == "act") {
+  const bool acting = phase() == "act";
+  if (acting) {
     for (size_t k = 0; k < closest_.size(); ++k) closest_[k] = std::min(closest_[k], TcpDistance(int(k)));
   }
   const double qvel = ArmMaxQvel(d, panda_);
-  const bool placed = phase() == "act" && dist <= kSuccessDistance;
+  const bool placed = acting && dist <= kSuccessDistance;
   const bool is_static = qvel <= kStaticQvel;
   result.success = placed && is_static;
   success_once_ = success_once_ || result.success;
