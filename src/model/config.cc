@@ -13,7 +13,7 @@ namespace muvla::model {
 #define MUVLA_MODEL_FIELDS(X)                                                               \
   X(image_size) X(patch_size) X(num_cameras) X(first_frame) X(vit_width) X(vit_layers)       \
   X(vit_heads) X(vit_mlp) X(vit_stem) X(vision_norm) X(keypoints) X(keypoint_channels)        \
-  X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)                          \
+  X(keypoint_stride) X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)        \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
   X(action_queries) X(goal_head) X(goal_pointer) X(goal_to_action) X(cue_classes) X(readout_norm) X(object_slots) X(object_tied_keypoints)    \
@@ -61,9 +61,11 @@ void ModelConfig::Validate() const {
               "keypoints must be >= 0");
   MUVLA_CHECK(keypoint_temperature > 0, "model config: keypoint_temperature must be > 0, got {}",
               keypoint_temperature);
-  MUVLA_CHECK(keypoints == 0 || (keypoint_channels > 0 && image_size % 2 == 0),
-              "model config: keypoints need keypoint_channels > 0 (got {}) and an even image_size "
-              "(got {})", keypoint_channels, image_size);
+  MUVLA_CHECK(keypoints == 0 || (keypoint_channels > 0 && keypoint_stride >= 1 &&
+                                  keypoint_stride <= 5 && image_size % keypoint_stride == 0),
+              "model config: keypoints need keypoint_channels > 0 (got {}) and a keypoint_stride "
+              "in 1…5 that divides image_size (got {} and {})", keypoint_channels, keypoint_stride,
+              image_size);
   MUVLA_CHECK(!object_tied_keypoints || (object_slots > 0 && keypoints >= object_slots),
               "model config: object_tied_keypoints needs object_slots > 0 and keypoints >= "
               "object_slots (got object_slots {}, keypoints {})", object_slots, keypoints);
@@ -196,8 +198,8 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   }
   vit += c.vit_layers * (np * (4 * W * W + 2 * W * c.vit_mlp) + 2 * np * np * W);
   vit += np * (W * 4 * W + 4 * W * D + D * D);
-  if (c.keypoints > 0) {  // conv net at half resolution, then the token MLP per keypoint
-    const double side = c.image_size / 2.0, ch = c.keypoint_channels;
+  if (c.keypoints > 0) {  // conv net at 1/stride resolution, then the token MLP per keypoint
+    const double side = double(c.image_size) / c.keypoint_stride, ch = c.keypoint_channels;
     vit += side * side * (3 * ch * 25 + ch * ch * 9 + ch * c.keypoints * 9);
     if (c.keypoint_features) vit += side * side * c.keypoints * ch;  // the pooled features
     vit += c.keypoints * (c.keypoint_inputs() * D + D * D);

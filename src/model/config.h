@@ -36,9 +36,9 @@ struct ModelConfig {
   // LLM's embeddings instead.
   bool vision_norm = false;
   // Keypoint tokens (not in the paper; the from-scratch remedy of Levine et al. 2016, "End-to-End
-  // Training of Deep Visuomotor Policies"): per image, a small convolutional net (5×5 stride 2,
-  // 3×3, 3×3; ReLU; keypoint_channels wide, shared by every image) maps the frame to C =
-  // keypoints feature maps at half resolution; a spatial softmax per map gives its expected
+  // Training of Deep Visuomotor Policies"): per image, a small convolutional net (5×5 with
+  // stride keypoint_stride, 3×3, 3×3; ReLU; keypoint_channels wide, shared by every image) maps
+  // the frame to C = keypoints feature maps; a spatial softmax per map gives its expected
   // image coordinates (x, y) ∈ [-1, 1]², and each becomes one token, Linear(2, D) → GELU →
   // Linear(D, D) plus a learned identity embedding per (image, map), RMS-normalised, placed after
   // the vision tokens. This ViT at our scale does not learn where a small object is, while these
@@ -46,6 +46,11 @@ struct ModelConfig {
   // object_slots > 0 the object head reads these keypoints. 0 = off.
   int keypoints = 0;
   int keypoint_channels = 32;
+  // The first conv's stride: the maps are image_size / keypoint_stride per side. 4 at 128 px
+  // costs about what 2 costs at 64 px, while the first layer sees the frame at full resolution
+  // (small shapes that a 64 px frame blurs into a few pixels). 1…5, so the 5×5 kernel covers
+  // every pixel; it must divide image_size.
+  int keypoint_stride = 2;
   // The spatial softmax multiplies each map by a learned per-map inverse temperature, initially
   // this value (Levine et al.'s α). A large one makes the untrained keypoints sit on the most
   // salient spots (high-contrast objects) instead of the image centre.

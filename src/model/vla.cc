@@ -59,7 +59,8 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   if (c.keypoints > 0) {  // conv net (trained fully, no adapter), then the token MLP
     const int64_t ch = c.keypoint_channels;
     using torch::nn::Conv2dOptions;
-    kp_conv1_ = register_module("kp_conv1", torch::nn::Conv2d(Conv2dOptions(3, ch, 5).stride(2).padding(2)));
+    kp_conv1_ = register_module(
+        "kp_conv1", torch::nn::Conv2d(Conv2dOptions(3, ch, 5).stride(c.keypoint_stride).padding(2)));
     kp_conv2_ = register_module("kp_conv2", torch::nn::Conv2d(Conv2dOptions(ch, ch, 3).padding(1)));
     kp_conv3_ = register_module("kp_conv3", torch::nn::Conv2d(Conv2dOptions(ch, c.keypoints, 3).padding(1)));
     kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(c.keypoint_inputs(), D, 0, a)));
@@ -186,8 +187,8 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images, torch::Tensor* log
   const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
                 C = config_.keypoints;
   torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
-  torch::Tensor hid = torch::relu(kp_conv2_(torch::relu(kp_conv1_(x))));  // (B·N, ch, S/2, S/2)
-  x = kp_conv3_(hid);                                                     // (B·N, C, S/2, S/2)
+  torch::Tensor hid = torch::relu(kp_conv2_(torch::relu(kp_conv1_(x))));  // (B·N, ch, S/s, S/s)
+  x = kp_conv3_(hid);                                                     // (B·N, C, S/s, S/s)
   const int64_t h = x.size(2), w = x.size(3);
   x = x * kp_log_temp_.exp().view({1, C, 1, 1});
   torch::Tensor p = torch::softmax(x.flatten(2), 2).view({B * N, C, h, w});

@@ -507,11 +507,15 @@ TEST(Vla, ObjectHeadIsASoftArgmaxOverEachImageAndLeavesActionsAlone) {
 // tokens, the object head then reads the keypoints, and none of it sees the action
 // placeholders. Under LoRA the keypoint encoder trains fully.
 TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
-  for (auto [presence, pooled] : {std::pair{false, false}, {true, false}, {false, true}, {true, true}}) {
-  SCOPED_TRACE(fmt::format("keypoint_presence {}, keypoint_features {}", presence, pooled));
+  struct Case { bool presence, pooled; int stride; };
+  for (auto [presence, pooled, stride] :
+       {Case{false, false, 2}, {true, false, 4}, {false, true, 2}, {true, true, 4}}) {
+  SCOPED_TRACE(fmt::format("keypoint_presence {}, keypoint_features {}, keypoint_stride {}",
+                           presence, pooled, stride));
   ModelConfig c = Tiny(MaskMode::kCustom);
   c.keypoint_presence = presence;
   c.keypoint_features = pooled;
+  c.keypoint_stride = stride;
   c.keypoints = 3;
   c.keypoint_channels = 4;
   c.keypoint_temperature = 3;
@@ -538,10 +542,11 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
   for (int64_t s = 0; s < 2; ++s)
     for (int64_t img = 0; img < N; ++img) {
       torch::Tensor x = (in.images[s][img].unsqueeze(0) - 0.5) / 0.5;
-      const torch::Tensor hid = torch::relu(conv(torch::relu(conv(x, "kp_conv1", 2, 2)), "kp_conv2", 1, 1))[0];
+      const torch::Tensor hid =
+          torch::relu(conv(torch::relu(conv(x, "kp_conv1", stride, 2)), "kp_conv2", 1, 1))[0];
       x = conv(hid.unsqueeze(0), "kp_conv3", 1, 1)[0];
       const int64_t h = x.size(1), w = x.size(2);
-      ASSERT_EQ(h, c.image_size / 2);
+      ASSERT_EQ(h, c.image_size / stride);
       x = x * 3.0;  // the initial inverse temperature
       for (int64_t k = 0; k < C; ++k) {
         double top = -1e30, total = 0, kx = 0, ky = 0, peak = 0;
@@ -609,6 +614,11 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
     if (q.key().rfind("kp_", 0) == 0) EXPECT_TRUE(q.value().requires_grad()) << q.key();
   c.keypoints = -1;
   EXPECT_THROW(c.Validate(), core::Error);
+  c.keypoints = 3;
+  for (int bad : {0, 3, 8}) {  // 3 does not divide 8; 8 would skip pixels under the 5×5 kernel
+    c.keypoint_stride = bad;
+    EXPECT_THROW(c.Validate(), core::Error) << "keypoint_stride " << bad;
+  }
   }
 }
 
