@@ -15,6 +15,7 @@
 //
 // Preset file (configs/presets/<name>.toml; paths relative to the preset file):
 //   [collect] tasks = ["train"]  episodes = 24  seed = 0  min_length = 10  noise = 0.0 (DART)
+//             hold = 0  (steps kept after the first success, `muvla collect --hold`)
 //   [collect.episodes_per_task] "RememberColor5-VLA-v0" = 40       (optional, per task)
 //   [train]   conditions = [...]  config_dir = ".."  set = ["train.steps=300", ...]  threads = 2
 //             parallel = 2  (conditions trained at once, each a `muvla train` child process with
@@ -89,6 +90,7 @@ struct Preset {
   uint64_t collect_seed = 0;
   int collect_min_length = 10;
   double collect_noise = 0;     // DART noise of the expert's executed actions (collect --noise)
+  int collect_hold = 0;         // steps kept after the first success (collect --hold)
   sim::TaskParams task_params;  // collect and eval alike
   std::vector<Condition> conditions;
   int train_threads = 0;
@@ -143,6 +145,9 @@ Preset LoadPreset(const ReproduceArgs& args) {
   p.collect_seed = uint64_t(cfg.GetInt("collect.seed", 0));
   p.collect_min_length = int(cfg.GetInt("collect.min_length", 10));
   p.collect_noise = cfg.GetDouble("collect.noise", 0.0);
+  p.collect_hold = int(cfg.GetInt("collect.hold", 0));
+  MUVLA_CHECK(p.collect_hold >= 0, "preset {}: [collect] hold must be >= 0, got {}", p.source,
+              p.collect_hold);
 
   const std::string config_dir = (base / cfg.GetString("train.config_dir", "..")).string();
   const std::vector<std::string> common_set = cfg.GetStrings("train.set", {});
@@ -450,9 +455,10 @@ void RunReproduce(const ReproduceArgs& args) {
       p.eval_tasks.size(), p.eval_episodes);
   if (args.plan) {
     for (const std::string& t : p.collect_tasks)
-      std::printf("  collect %s: %d episodes from seed %llu%s -> %s/%s\n", t.c_str(),
+      std::printf("  collect %s: %d episodes from seed %llu%s%s -> %s/%s\n", t.c_str(),
                   p.collect_episodes.at(t), (unsigned long long)p.collect_seed,
                   p.collect_noise > 0 ? fmt::format(", noise {}", p.collect_noise).c_str() : "",
+                  p.collect_hold > 0 ? fmt::format(", hold {}", p.collect_hold).c_str() : "",
                   data_dir.c_str(), t.c_str());
     for (const Condition& c : p.conditions) {
       std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
@@ -484,6 +490,7 @@ void RunReproduce(const ReproduceArgs& args) {
                            {"min_length", p.collect_min_length},
                            {"task_params", p.task_params}};
     if (p.collect_noise > 0) want["noise"] = p.collect_noise;  // old markers stay valid
+    if (p.collect_hold > 0) want["hold"] = p.collect_hold;
     if (core::FileExists(marker)) {
       const nlohmann::json have = nlohmann::json::parse(core::ReadFile(marker));
       if (have.value("request", nlohmann::json()) == want) {
@@ -498,6 +505,7 @@ void RunReproduce(const ReproduceArgs& args) {
     cc.out_dir = data_dir;
     cc.min_length = p.collect_min_length;
     cc.noise = p.collect_noise;
+    cc.hold = p.collect_hold;
     cc.params = p.task_params;
     const eval::CollectStats s = eval::CollectDemonstrations(cc);
     MUVLA_CHECK(s.kept >= episodes,

@@ -95,6 +95,20 @@ grep -q '"episodes_per_task": 4' "$WORK/rep/results/synthetic-m0.json" || fail "
 if "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" --conditions nope 2> "$WORK/err3.txt"; then
   fail "unknown condition accepted"; fi
 grep -q "'nope' is not a condition" "$WORK/err3.txt" || fail "unknown condition message"
+# [collect] hold: the demonstrations go on past the first success (collect --hold)
+sed -e 's|^seed = 0$|seed = 0\nhold = 2|' -e "s|^config_dir = .*|config_dir = \"$SRC/configs\"|" \
+  "$PRESET" > "$WORK/hold.toml"
+"$MUVLA" reproduce --preset "$WORK/hold.toml" --out "$WORK/hold" --plan > "$WORK/hold_plan.txt"
+grep -q "collect DelayedCue3-v0: 6 episodes from seed 0, hold 2 -> " "$WORK/hold_plan.txt" \
+  || fail "plan without the hold: $(cat "$WORK/hold_plan.txt")"
+"$MUVLA" reproduce --preset "$WORK/hold.toml" --out "$WORK/hold" --conditions synthetic-k2 \
+  > /dev/null 2>&1 || fail "reproduce with a hold failed"
+grep -q '"hold": 2' "$WORK/hold/data/DelayedCue3-v0/collect.json" || fail "collect.json lacks the hold"
+grep -q '"hold": 2' "$WORK/hold/stages/collect-DelayedCue3-v0.json" || fail "stage marker lacks the hold"
+sed -i 's|^hold = 2$|hold = -1|' "$WORK/hold.toml"
+if "$MUVLA" reproduce --preset "$WORK/hold.toml" --out "$WORK/hold" --plan 2> "$WORK/err4.txt"; then
+  fail "negative hold accepted"; fi
+grep -q "hold must be >= 0, got -1" "$WORK/err4.txt" || fail "negative hold message"
 # SIGTERM to a reproduce whose children train: it stops them, waits for them, and fails
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/sig" --parallel 2 --steps 100000 \
   > "$WORK/sig.txt" 2>&1 &
