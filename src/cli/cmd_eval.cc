@@ -38,6 +38,7 @@ struct EvalArgs {
   std::string checkpoint;
   std::string condition;
   int chunk = 1;
+  bool hard_goal = false;
   int threads = 0;
 };
 
@@ -61,6 +62,7 @@ void RunEval(const EvalArgs& args) {
     auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(args.checkpoint));
     eval::VlaPolicyOptions options;
     options.chunk_exec = args.chunk;
+    options.hard_goal = args.hard_goal;
     policy = std::make_unique<eval::VlaPolicy>(ck, options);
     policy_name = ck->dir;
     config.checkpoint = eval::CheckpointJson(*ck, args.checkpoint);
@@ -74,6 +76,7 @@ void RunEval(const EvalArgs& args) {
   } else {
     MUVLA_CHECK(args.chunk == 1, "--chunk {} needs --checkpoint (reference policies act every step)",
                 args.chunk);
+    MUVLA_CHECK(!args.hard_goal, "--hard-goal needs --checkpoint");
     policy = eval::MakeReferencePolicy(args.policy, args.policy_seed);
   }
   const nlohmann::json doc = eval::RunBenchmark(config, policy.get());
@@ -126,6 +129,8 @@ void AddEvalCommand(CLI::App& app) {
                   "Column title for `muvla table` (default: the training run's name)");
   cmd->add_option("--chunk", args->chunk,
                   "VLA: actions executed per query (1 = receding horizon)")->capture_default_str();
+  cmd->add_flag("--hard-goal", args->hard_goal,
+                "Goal pointer: steer to its most likely object, not the softmax blend of places");
   cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward");
   cmd->callback([args, tasks, task] {
     if (tasks->count() == 0 && task->count() == 0)

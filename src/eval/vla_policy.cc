@@ -16,9 +16,12 @@ VlaPolicy::VlaPolicy(std::shared_ptr<train::LoadedCheckpoint> checkpoint,
   MUVLA_CHECK(options_.chunk_exec >= 1 && options_.chunk_exec <= ck_->model_config.chunk,
               "VlaPolicy: chunk_exec must be in [1, {}] (the model's chunk), got {}",
               ck_->model_config.chunk, options_.chunk_exec);
+  ck_->model->set_hard_goal(options_.hard_goal);
 }
 
-std::string VlaPolicy::name() const { return "vla:" + ck_->dir; }
+std::string VlaPolicy::name() const {
+  return "vla:" + ck_->dir + (options_.hard_goal ? " (hard goal)" : "");
+}
 
 void VlaPolicy::Reset(int num_envs) {
   torch::NoGradGuard g;

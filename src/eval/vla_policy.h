@@ -24,6 +24,7 @@ namespace muvla::eval {
 
 struct VlaPolicyOptions {
   int chunk_exec = 1;  // actions executed per query (1 = receding horizon)
+  bool hard_goal = false;  // the goal pointer's argmax place, not its blend (VlaImpl::set_hard_goal)
 };
 
 class VlaPolicy final : public Policy {

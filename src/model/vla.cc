@@ -183,6 +183,12 @@ torch::Tensor VlaImpl::EncodeImages(const torch::Tensor& images) {
   return x.reshape({B, N * g * g, config_.width});
 }
 
+void VlaImpl::set_hard_goal(bool on) {
+  MUVLA_CHECK(!on || config_.goal_pointer,
+              "hard goal decoding needs a goal pointer (model.goal_pointer = true)");
+  hard_goal_ = on;
+}
+
 torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images, torch::Tensor* log_probs) {
   const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
                 C = config_.keypoints;
@@ -350,7 +356,12 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     if (c.goal_pointer) {
       out.cue_logits = out.goal;
       out.goal_weights = torch::softmax(out.goal, 1);  // (B, K)
-      out.goal = (out.goal_weights.unsqueeze(-1) * out.objects.detach()).sum(1);
+      if (hard_goal_) {  // the place of the most likely object
+        const torch::Tensor k = out.goal_weights.argmax(1).view({B, 1, 1}).expand({B, 1, 3});
+        out.goal = out.objects.detach().gather(1, k).squeeze(1);
+      } else {
+        out.goal = (out.goal_weights.unsqueeze(-1) * out.objects.detach()).sum(1);
+      }
     }
   }
   if (head_cue1_)

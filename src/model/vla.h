@@ -74,6 +74,14 @@ class VlaImpl : public torch::nn::Module {
 
   const ModelConfig& config() const { return config_; }
 
+  // Decoding rule of the goal pointer (config.goal_pointer): off, the goal is the softmax blend
+  // of the places Σ_k w_k · objects_k (training and default evaluation); on, it is the place of
+  // the most likely object, argmax_k w_k, so an uncertain pointer picks one candidate instead of
+  // steering between two neighbours. No gradient flows through the choice. An evaluation
+  // option (`muvla eval --hard-goal`), not part of the checkpoint.
+  void set_hard_goal(bool on);
+  bool hard_goal() const { return hard_goal_; }
+
  private:
   torch::Tensor EncodeImages(const torch::Tensor& images);  // (B, N, 3, S, S) -> (B, N·np, D)
   torch::Tensor Head(const torch::Tensor& x);                // (B, H, A·D) -> (B, H, A)
@@ -101,6 +109,7 @@ class VlaImpl : public torch::nn::Module {
   torch::nn::Embedding embed_{nullptr};
   torch::Tensor memory_init_;  // (m, D)
   torch::Tensor action_query_;  // (H·A, D) when config.action_queries, else undefined
+  bool hard_goal_ = false;      // set_hard_goal
   // backbone
   torch::nn::ModuleList blocks_;
   std::vector<Block> block_list_;

@@ -62,6 +62,9 @@ grep -q "trained 2 steps" "$WORK/rep/runs/synthetic-m0.log" || fail "child train
 grep -q "policy vla:" "$WORK/vla.txt" || fail "render: policy name"
 grep -q "| expert action\[7\] in the same state" "$WORK/vla.txt" || fail "render header"
 grep -q "^  0 cue .* | " "$WORK/vla.txt" || fail "render listing lacks the expert column"
+if "$MUVLA" eval --checkpoint "$WORK/rep/runs/synthetic-k2" --task DelayedCue3-v0 --episodes 1 \
+    --hard-goal > /dev/null 2> "$WORK/err_hard.txt"; then fail "--hard-goal without a goal pointer accepted"; fi
+grep -q "hard goal decoding needs a goal pointer" "$WORK/err_hard.txt" || fail "--hard-goal message"
 grep -q "^\[reproduce 1/6\] collect DelayedCue3-v0 (6 episodes): kept 6" "$WORK/rep1.txt" || fail "collect stage"
 grep -q "^\[reproduce 3/6\] train synthetic-m0: checkpoint" "$WORK/rep1.txt" || fail "train stage"
 grep -q "^\[reproduce 5/6\] eval synthetic-m0: mean SR" "$WORK/rep1.txt" || fail "eval stage"

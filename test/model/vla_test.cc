@@ -323,7 +323,8 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
 // gradient reaches no keypoint map). goal_to_action: with its input layer zeroed the actions are
 // bit-identical to the model without it (it is registered last, so the rest starts the same);
 // then the actions depend on the goal head (perturbing head_goal2 changes them), which they
-// never do without it. The config checks.
+// never do without it. Hard goal decoding (set_hard_goal) steers to the argmax object. The config
+// checks.
 TEST(Vla, GoalPointerAndGoalToAction) {
   ModelConfig c = TiedTiny();
   c.goal_head = true;
@@ -353,6 +354,19 @@ TEST(Vla, GoalPointerAndGoalToAction) {
   torch::Tensor g = torch::autograd::grad({out.goal.sum()}, {out.keypoints}, {}, true, false, true)[0];
   EXPECT_TRUE(!g.defined() || g.abs().max().item<double>() == 0.0)
       << "the goal's gradient reached the keypoint maps through the places";
+
+  // hard goal decoding: the place of the argmax object, the weights unchanged
+  pointer->set_hard_goal(true);
+  VlaOutput hard = pointer->forward(in);
+  pointer->set_hard_goal(false);
+  EXPECT_TRUE(torch::equal(hard.goal_weights, out.goal_weights));
+  for (int64_t s = 0; s < 2; ++s) {
+    const int64_t k = out.goal_weights[s].argmax().item<int64_t>();
+    EXPECT_TRUE(torch::equal(hard.goal[s], out.objects[s][k])) << "sample " << s << ", object " << k;
+  }
+  EXPECT_TRUE(torch::equal(pointer->forward(in).goal, out.goal)) << "hard decoding stayed on";
+  Vla no_pointer(TiedTiny());
+  EXPECT_THROW(no_pointer->set_hard_goal(true), core::Error);
 
   c.goal_to_action = true;
   c.Validate();
@@ -610,8 +624,11 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
 
   c.lora_rank = 2;
   Vla lora(c);
-  for (auto& q : lora->named_parameters())
-    if (q.key().rfind("kp_", 0) == 0) EXPECT_TRUE(q.value().requires_grad()) << q.key();
+  for (auto& q : lora->named_parameters()) {
+    if (q.key().rfind("kp_", 0) == 0) {
+      EXPECT_TRUE(q.value().requires_grad()) << q.key();
+    }
+  }
   c.keypoints = -1;
   EXPECT_THROW(c.Validate(), core::Error);
   c.keypoints = 3;
@@ -709,7 +726,7 @@ TEST(Vla, BatchReadoutNormUsesTheBatchInTrainingAndRunningStatisticsInEvaluation
   torch::manual_seed(10);
   VlaInput in = RandomInput(vla, 4, {3, 5, 2, 4});
   VlaOutput out = vla->forward(in);  // a fresh module is in training mode
-  const int64_t B = 4, HA = c.action_tokens(), D = c.width;
+  const int64_t B = 4, HA = c.action_tokens();
   std::vector<torch::Tensor> rows, pooled;
   for (int64_t s = 0; s < B; ++s) {
     const int64_t start = out.context_length[s].item<int64_t>();  // the read-out is one left
