@@ -182,6 +182,35 @@ TEST_P(RememberPhases, GoalIsWhereTheExpertSucceeds) {
   }
 }
 
+// The expert settles expert_hover above the target centre (the funnel has closed: it is within
+// 1 cm of the recorded place horizontally), for the default and an explicit height; heights that would touch the
+// objects or leave the success sphere are refused.
+TEST_P(RememberPhases, ExpertSettlesAtExpertHover) {
+  for (double hover : {0.0, 0.02, 0.04}) {  // 0: the default
+    TaskParams params = {{"render", 0}};
+    if (hover > 0) params["expert_hover"] = hover;
+    auto task = MakeTask(GetParam(), params);
+    const double want = hover > 0 ? hover : 0.02;
+    EXPECT_EQ(task->spec().params.at("expert_hover"), want);
+    core::Observation obs = task->Reset(8);
+    const auto info = task->episode_info();
+    while (!task->done()) obs = task->Step(task->ExpertAction()).observation;
+    EXPECT_NEAR(std::hypot(obs.proprio[0] - info.at("goal_x"), obs.proprio[1] - info.at("goal_y")),
+                0.0, 0.01) << "hover " << want;
+    // some shapes settle below their recorded place, so the height is measured from the live
+    // centre: the closest approach, reached at the end
+    EXPECT_NEAR(task->episode_outcome().at("target_min_distance"), want, 0.006) << "hover " << want;
+  }
+  for (double bad : {0.005, 0.05}) {
+    try {
+      MakeTask(GetParam(), {{"render", 0}, {"expert_hover", bad}});
+      ADD_FAILURE() << "expert_hover " << bad << " accepted";
+    } catch (const core::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("expert_hover"), std::string::npos) << e.what();
+    }
+  }
+}
+
 // The outcome names the candidate the arm went to. The counterfactual episode has the same
 // layout and another target, so driving it with the first episode's expert actions goes to
 // the wrong candidate: chosen_correct is 0 there, and 1 in the first.

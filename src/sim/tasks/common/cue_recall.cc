@@ -14,6 +14,10 @@ namespace {
 constexpr int kSubsteps = 5;              // 100 Hz physics per 20 Hz control step
 constexpr double kObjectZ = 0.02;         // object centres rest at z = 0.02
 constexpr double kSuccessDistance = 0.05; // m
+// The expert's final TCP height above the target centre (task parameter expert_hover). Spec §7
+// descends to +0.03 / 0.02 / 0.015; muvla used 0.04 until session 16, which left a policy only
+// 3 cm of horizontal error inside the success sphere (docs/RESULTS.md, session 16).
+constexpr double kDefaultExpertHover = 0.02;
 constexpr double kCueClearance = 0.0005;  // the held cue object floats this high
 constexpr int kDefaultHorizon = 25;
 constexpr int kMinFreeSteps = 15;         // 25 - 5 - 5
@@ -100,12 +104,13 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
 
   // --- parameters: defaults, then overrides (unknown names are an error)
   TaskParams params = {{"cue_steps", 0},  {"empty_steps", 0}, {"cue_min", 1},   {"cue_max", 5},
-                       {"empty_min", 1},  {"empty_max", 5},   {"horizon", 0},   {"render", 1}};
+                       {"empty_min", 1},  {"empty_max", 5},   {"horizon", 0},   {"render", 1},
+                       {"expert_hover", kDefaultExpertHover}};
   for (const auto& [key, value] : overrides) {
     if (key == "num_candidates" || key == "palette") continue;  // consumed by the family
     MUVLA_CHECK(params.count(key), "{}: unknown task parameter '{}' (known: cue_steps, "
                 "empty_steps, cue_min, cue_max, empty_min, empty_max, horizon, render, "
-                "num_candidates, palette)", variant_.name, key);
+                "expert_hover, num_candidates, palette)", variant_.name, key);
     MUVLA_CHECK(std::isfinite(value), "{}: parameter '{}' is not finite", variant_.name, key);
     params[key] = value;
   }
@@ -116,6 +121,11 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
   empty_min_ = Param(params, "empty_min");
   empty_max_ = Param(params, "empty_max");
   render_ = Param(params, "render") != 0;
+  expert_hover_ = params.at("expert_hover");
+  MUVLA_CHECK(expert_hover_ >= 0.01 && expert_hover_ <= 0.045,
+              "{}: expert_hover {} m is outside [0.01, 0.045] (below, the fingers touch the "
+              "objects; above, the expert's final TCP is outside the 0.05 m success sphere)",
+              variant_.name, expert_hover_);
   MUVLA_CHECK(fixed_cue_ >= 0 && fixed_empty_ >= 0, "{}: cue_steps/empty_steps must be >= 0",
               variant_.name);
   MUVLA_CHECK(1 <= cue_min_ && cue_min_ <= cue_max_, "{}: need 1 <= cue_min <= cue_max",
@@ -412,12 +422,11 @@ core::Action CueRecallTask::ExpertAction() {
     have_expert_ref_ = true;
   }
   const mjtNum* c = d->xpos + 3 * body_id_[target_];
-  constexpr double kHover = 0.04;     // final TCP height above the target centre
   constexpr double kFunnel = 1.5;     // extra height per metre of horizontal distance
   constexpr double kFunnelMax = 0.10;
   constexpr double kGain = 1.0;       // fraction of the remaining error commanded per step
   const double dxy = std::hypot(c[0] - tcp.pos[0], c[1] - tcp.pos[1]);
-  const double goal[3] = {c[0], c[1], c[2] + kHover + std::min(kFunnelMax, kFunnel * dxy)};
+  const double goal[3] = {c[0], c[1], c[2] + expert_hover_ + std::min(kFunnelMax, kFunnel * dxy)};
   for (int i = 0; i < 3; ++i) {
     a[i] = float(std::min(1.0, std::max(-1.0, kGain * (goal[i] - tcp.pos[i]) / kPosScale)));
   }

@@ -26,9 +26,9 @@
 //
 // Scripted expert (privileged: reads the target body's position):
 //   1. zeros while t ≤ C+E (frozen phases plus one buffer step);
-//   2. a proportional move of the TCP to a point 0.04 m above the target centre, along a
-//      funnel whose height above the final point shrinks with the horizontal distance
-//      (≤ 0.10 m), so the fingers never sweep through the neighbouring objects;
+//   2. a proportional move of the TCP to a point expert_hover (default 0.02 m) above the target
+//      centre, along a funnel whose height above the final point shrinks with the horizontal
+//      distance (≤ 0.10 m), so the fingers never sweep through the neighbouring objects;
 //   3. the orientation is held at its value at the reveal; the gripper action stays 0.
 //   The success test is met by step ~C+E+8; the expert then keeps holding still.
 #pragma once
@@ -127,6 +127,7 @@ class CueRecallTask : public Task {
   int fixed_cue_ = 0, fixed_empty_ = 0;
   int cue_min_ = 1, cue_max_ = 5, empty_min_ = 1, empty_max_ = 5;
   bool render_ = true;
+  double expert_hover_ = 0.02;  // task parameter expert_hover (m)
 
   // episode state
   uint64_t seed_ = 0;
