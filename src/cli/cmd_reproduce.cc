@@ -21,6 +21,9 @@
 //             parallel = 2  (conditions trained at once, each a `muvla train` child process with
 //             threads / parallel intra-op threads and its log in DIR/runs/<cond>.log)
 //   [conditions.<name>] set = [...]  chunk = 8  config = "file.toml"  (all optional)
+//             init = "<other condition>"  (fine-tune from that run: `--init DIR/runs/<other>`;
+//             trained after it, in a later wave; `--conditions` brings the chain along)
+//             eval = false  (train only: a first stage)  eval_tasks = [...]  (default [eval])
 //   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 2  threads = 2
 //   [preset]  task_params = ["cue_steps=2", ...]  (optional; collect and eval both use them)
 // Command-line overrides win over the preset; --set applies to every condition's run file.
@@ -81,6 +84,9 @@ struct Condition {
   std::string config;            // run file
   std::vector<std::string> set;  // preset + condition + command-line overrides
   int chunk = 1;
+  std::string init;              // fine-tune from this condition's run (trained first)
+  bool evaluate = true;          // eval = false: trained only (e.g. a first stage)
+  std::vector<std::string> eval_tasks;  // resolved; the preset's [eval] tasks unless set
 };
 
 struct Preset {
@@ -169,21 +175,45 @@ Preset LoadPreset(const ReproduceArgs& args) {
     for (const std::string& s : cfg.GetStrings(key + "set", {})) c.set.push_back(s);
     for (const std::string& s : args.set) c.set.push_back(s);
     c.chunk = int(cfg.GetInt(key + "chunk", 1));
+    c.init = cfg.GetString(key + "init", "");
+    c.evaluate = cfg.GetBool(key + "eval", true);
+    c.eval_tasks = cfg.GetStrings(key + "eval_tasks", {});
     conditions.push_back(c);
   }
-  const std::vector<std::string> chosen = SplitCommaList(args.conditions);
-  if (chosen.empty()) {
-    p.conditions = conditions;
-  } else {
-    for (const std::string& name : chosen) {
-      auto it = std::find_if(conditions.begin(), conditions.end(),
-                             [&](const Condition& c) { return c.name == name; });
-      std::string names;
-      for (const std::string& n : all) names += (names.empty() ? "" : ", ") + n;
-      MUVLA_CHECK(it != conditions.end(), "--conditions: '{}' is not a condition of {}; it has: {}",
-                  name, p.source, names);
-      p.conditions.push_back(*it);
+  std::string names;
+  for (const std::string& n : all) names += (names.empty() ? "" : ", ") + n;
+  auto find = [&](const std::string& name) {
+    return std::find_if(conditions.begin(), conditions.end(),
+                        [&](const Condition& c) { return c.name == name; });
+  };
+  // every init names another condition, and following them never comes back (no cycle)
+  for (const Condition& c : conditions) {
+    std::string at = c.name;
+    for (size_t hops = 0; !find(at)->init.empty(); ++hops) {
+      const std::string& next = find(at)->init;
+      MUVLA_CHECK(find(next) != conditions.end(),
+                  "{}: [conditions.{}] init = '{}' is not a condition of the preset; it has: {}",
+                  p.source, at, next, names);
+      MUVLA_CHECK(next != c.name && hops < conditions.size(),
+                  "{}: the init chain of condition '{}' comes back to '{}' (a cycle)", p.source,
+                  c.name, next);
+      at = next;
     }
+  }
+  std::vector<std::string> chosen = SplitCommaList(args.conditions);
+  for (const std::string& name : chosen) {
+    MUVLA_CHECK(find(name) != conditions.end(),
+                "--conditions: '{}' is not a condition of {}; it has: {}", name, p.source, names);
+  }
+  // a chosen condition brings the chain it starts from (trained first, or skipped if done)
+  for (size_t i = 0; i < chosen.size(); ++i) {
+    const std::string& init = find(chosen[i])->init;
+    if (!init.empty() && std::find(chosen.begin(), chosen.end(), init) == chosen.end())
+      chosen.push_back(init);
+  }
+  for (const Condition& c : conditions) {  // declaration order (the table's columns)
+    if (chosen.empty() || std::find(chosen.begin(), chosen.end(), c.name) != chosen.end())
+      p.conditions.push_back(c);
   }
   for (const Condition& c : p.conditions) {
     MUVLA_CHECK(core::FileExists(c.config), "{}: condition '{}': run file {} does not exist",
@@ -193,6 +223,11 @@ Preset LoadPreset(const ReproduceArgs& args) {
   // read every preset key (unused keys are errors), then apply the command-line overrides
   const std::vector<std::string> eval_tasks = cfg.GetStrings("eval.tasks", {"train"});
   p.eval_tasks = eval::ResolveTaskList(args.eval_tasks.empty() ? eval_tasks : args.eval_tasks);
+  for (Condition& c : p.conditions) {  // --eval-tasks wins over a condition's own list too
+    c.eval_tasks = c.eval_tasks.empty() || !args.eval_tasks.empty()
+                       ? p.eval_tasks
+                       : eval::ResolveTaskList(c.eval_tasks);
+  }
   p.eval_episodes = int(cfg.GetInt("eval.episodes", 100));
   if (args.episodes > 0) p.eval_episodes = args.episodes;
   p.eval_num_envs = int(cfg.GetInt("eval.num_envs", 8));
@@ -275,6 +310,7 @@ class StageLog {
 
 struct PendingTrain {
   std::string name;
+  std::string after;  // the condition whose run it starts from ("" = none)
   TrainRequest req;
   int64_t batches = 0;  // left to train: the scheduling weight
 };
@@ -285,6 +321,10 @@ pid_t SpawnTrain(const TrainRequest& req, int threads, const std::string& log_pa
   const std::string exe = fs::read_symlink("/proc/self/exe").string();
   std::vector<std::string> args = {exe, "train", "--config", req.config, "--out", req.out};
   if (req.resume) args.push_back("--resume");
+  if (!req.init.empty()) {
+    args.push_back("--init");
+    args.push_back(req.init);
+  }
   if (threads > 0) {
     args.push_back("--threads");
     args.push_back(std::to_string(threads));
@@ -446,7 +486,9 @@ void RunReproduce(const ReproduceArgs& args) {
   const Preset p = LoadPreset(args);
   const std::string out = args.out;
   const std::string data_dir = out + "/data", stage_dir = out + "/stages";
-  const int stages = int(p.collect_tasks.size() + 2 * p.conditions.size()) + 1;
+  const int evaluated = int(std::count_if(p.conditions.begin(), p.conditions.end(),
+                                          [](const Condition& c) { return c.evaluate; }));
+  const int stages = int(p.collect_tasks.size() + p.conditions.size()) + evaluated + 1;
 
   std::printf(
       "reproduce %s -> %s: collect %zu tasks, train %zu conditions, eval %zu tasks x %d "
@@ -460,9 +502,23 @@ void RunReproduce(const ReproduceArgs& args) {
                   p.collect_noise > 0 ? fmt::format(", noise {}", p.collect_noise).c_str() : "",
                   p.collect_hold > 0 ? fmt::format(", hold {}", p.collect_hold).c_str() : "",
                   data_dir.c_str(), t.c_str());
+    // in training order: a condition after the chain it starts from
+    std::vector<std::pair<int, const Condition*>> order;
     for (const Condition& c : p.conditions) {
+      int depth = 0;
+      for (const Condition* at = &c; !at->init.empty(); ++depth) {
+        at = &*std::find_if(p.conditions.begin(), p.conditions.end(),
+                            [&](const Condition& o) { return o.name == at->init; });
+      }
+      order.emplace_back(depth, &c);
+    }
+    std::stable_sort(order.begin(), order.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& [depth, cp] : order) {
+      const Condition& c = *cp;
       std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
                   c.config.c_str(), out.c_str(), c.name.c_str());
+      if (!c.init.empty()) std::printf(" --init %s/runs/%s", out.c_str(), c.init.c_str());
       for (const std::string& s : TrainOverrides(p, c, data_dir))
         std::printf(" --set '%s'", s.c_str());
       std::printf("\n");
@@ -470,9 +526,16 @@ void RunReproduce(const ReproduceArgs& args) {
     if (p.train_parallel > 1)
       std::printf("  (train: %d conditions at a time in child processes, the most batches first)\n",
                   p.train_parallel);
-    for (const Condition& c : p.conditions)
-      std::printf("  eval    %s: --chunk %d -> %s/results/%s.json\n", c.name.c_str(), c.chunk,
-                  out.c_str(), c.name.c_str());
+    for (const Condition& c : p.conditions) {
+      if (!c.evaluate) {
+        std::printf("  eval    %s: none (eval = false)\n", c.name.c_str());
+        continue;
+      }
+      std::string tasks;
+      for (const std::string& t : c.eval_tasks) tasks += (tasks.empty() ? "" : ",") + t;
+      std::printf("  eval    %s: --chunk %d on %s -> %s/results/%s.json\n", c.name.c_str(),
+                  c.chunk, tasks.c_str(), out.c_str(), c.name.c_str());
+    }
     std::printf("  table   -> %s/table.md, %s/table.csv\n", out.c_str(), out.c_str());
     return;
   }
@@ -519,11 +582,13 @@ void RunReproduce(const ReproduceArgs& args) {
     log.End(fmt::format("kept {} ({} already on disk)", s.kept, s.resumed));
   }
 
-  // 2. train
+  // 2. train, in waves: a condition with an init waits for that condition's run
   std::vector<PendingTrain> pending;
   for (const Condition& c : p.conditions) {
     PendingTrain t;
     t.name = c.name;
+    t.after = c.init;
+    if (!c.init.empty()) t.req.init = out + "/runs/" + c.init;
     t.req.config = c.config;
     t.req.out = out + "/runs/" + c.name;
     t.req.resume = true;
@@ -541,19 +606,30 @@ void RunReproduce(const ReproduceArgs& args) {
     }
     pending.push_back(t);
   }
-  if (p.train_parallel > 1 && pending.size() > 1) {
-    TrainInParallel(pending, p.train_parallel, p.train_threads, out + "/runs", &log);
-  } else {
+  while (!pending.empty()) {
+    std::vector<PendingTrain> wave, later;
     for (const PendingTrain& t : pending) {
-      log.Begin("train " + t.name);
-      const std::string ck = TrainCondition(t.req);
-      log.End("checkpoint " + ck);
+      const bool waits = std::any_of(pending.begin(), pending.end(),
+                                     [&](const PendingTrain& o) { return o.name == t.after; });
+      (waits ? later : wave).push_back(t);
     }
+    MUVLA_CHECK(!wave.empty(), "reproduce: no condition is ready to train (init cycle)");
+    if (p.train_parallel > 1 && wave.size() > 1) {
+      TrainInParallel(wave, p.train_parallel, p.train_threads, out + "/runs", &log);
+    } else {
+      for (const PendingTrain& t : wave) {
+        log.Begin("train " + t.name);
+        const std::string ck = TrainCondition(t.req);
+        log.End("checkpoint " + ck);
+      }
+    }
+    pending = later;
   }
 
   // 3. eval
   std::vector<std::string> results;
   for (const Condition& c : p.conditions) {
+    if (!c.evaluate) continue;
     log.Begin("eval " + c.name);
     const std::string path = out + "/results/" + c.name + ".json";
     results.push_back(path);
@@ -571,7 +647,7 @@ void RunReproduce(const ReproduceArgs& args) {
                     aside.c_str());
       }
     }
-    if (eval::BenchmarkComplete(path, p.eval_tasks, p.eval_episodes)) {
+    if (eval::BenchmarkComplete(path, c.eval_tasks, p.eval_episodes)) {
       log.End("skipped (" + path + " is complete)");
       continue;
     }
@@ -581,7 +657,7 @@ void RunReproduce(const ReproduceArgs& args) {
     options.chunk_exec = c.chunk;
     eval::VlaPolicy policy(ck, options);
     eval::BenchmarkConfig bc;
-    bc.tasks = p.eval_tasks;
+    bc.tasks = c.eval_tasks;
     bc.episodes = p.eval_episodes;
     bc.params = p.task_params;
     bc.num_envs = p.eval_num_envs;

@@ -112,6 +112,53 @@ sed -i 's|^hold = 2$|hold = -1|' "$WORK/hold.toml"
 if "$MUVLA" reproduce --preset "$WORK/hold.toml" --out "$WORK/hold" --plan 2> "$WORK/err4.txt"; then
   fail "negative hold accepted"; fi
 grep -q "hold must be >= 0, got -1" "$WORK/err4.txt" || fail "negative hold message"
+# a chain: [conditions.X] init trains X after the condition it starts from and fine-tunes its
+# run; eval = false trains without evaluating; --conditions brings the chain along
+sed -e "s|^config_dir = .*|config_dir = \"$SRC/configs\"|" \
+  -e 's|^conditions = .*|conditions = ["k2-ft", "synthetic-k2", "synthetic-m0"]|' "$PRESET" > "$WORK/chain.toml"
+cat >> "$WORK/chain.toml" <<TOML
+[conditions.k2-ft]
+config = "$SRC/configs/synthetic-k2.toml"
+init = "synthetic-k2"
+set = ["train.lr=1e-4"]
+eval_tasks = ["DelayedCue3-v0"]
+
+[conditions.synthetic-k2]
+eval = false
+TOML
+"$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --plan > "$WORK/chain_plan.txt"
+grep -q "train   k2-ft: muvla train .* --init $WORK/chain/runs/synthetic-k2 " "$WORK/chain_plan.txt" \
+  || fail "plan without the init: $(cat "$WORK/chain_plan.txt")"
+[ "$(grep -n "train   synthetic-k2:" "$WORK/chain_plan.txt" | cut -d: -f1)" -lt \
+  "$(grep -n "train   k2-ft:" "$WORK/chain_plan.txt" | cut -d: -f1)" ] || fail "chain order in the plan"
+grep -q "eval    synthetic-k2: none (eval = false)" "$WORK/chain_plan.txt" || fail "plan: eval = false"
+grep -q "eval    k2-ft: --chunk 1 on DelayedCue3-v0 -> " "$WORK/chain_plan.txt" || fail "plan: eval_tasks"
+"$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --conditions k2-ft --plan \
+  > "$WORK/chain_plan2.txt"
+grep -q "train   synthetic-k2:" "$WORK/chain_plan2.txt" || fail "--conditions without its chain"
+grep -q "train   synthetic-m0:" "$WORK/chain_plan2.txt" && fail "--conditions k2-ft trains synthetic-m0"
+"$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --parallel 2 > "$WORK/chain.txt" \
+  2> "$WORK/chain.err" || fail "chained reproduce failed: $(tail -3 "$WORK/chain.err")"
+# (the second wave holds k2-ft alone: it trains in-process, its log in the reproduce output)
+grep -q "initialised weights from $WORK/chain/runs/synthetic-k2/step-000002" "$WORK/chain.txt" \
+  || fail "k2-ft did not start from synthetic-k2: $(cat "$WORK/chain.txt")"
+[ "$(grep -n "train synthetic-k2: checkpoint" "$WORK/chain.txt" | cut -d: -f1)" -lt \
+  "$(grep -n "\] train k2-ft \.\.\.$" "$WORK/chain.txt" | cut -d: -f1)" ] \
+  || fail "k2-ft started before synthetic-k2 finished: $(cat "$WORK/chain.txt")"
+[ -e "$WORK/chain/results/synthetic-k2.json" ] && fail "a condition with eval = false was evaluated"
+grep -q "^| Environment | k2-ft | synthetic-m0 |$" "$WORK/chain.txt" || fail "chain table header: $(grep Environment "$WORK/chain.txt")"
+grep -q "^\[reproduce 7/7\] table" "$WORK/chain.txt" || fail "chain stage count: $(cat "$WORK/chain.txt")"
+sed -i 's|^init = "synthetic-k2"$|init = "nope"|' "$WORK/chain.toml"
+if "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --plan 2> "$WORK/err5.txt"; then
+  fail "an unknown init accepted"; fi
+grep -q "\[conditions.k2-ft\] init = 'nope' is not a condition" "$WORK/err5.txt" || fail "init message"
+sed -i -e 's|^init = "nope"$|init = "synthetic-k2"|' -e 's|^eval = false$|eval = false\ninit = "k2-ft"|' \
+  "$WORK/chain.toml"
+if "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --plan 2> "$WORK/err6.txt"; then
+  fail "an init cycle accepted"; fi
+grep -q "the init chain of condition 'k2-ft' comes back to 'k2-ft' (a cycle)" "$WORK/err6.txt" \
+  || fail "cycle message: $(cat "$WORK/err6.txt")"
+
 # SIGTERM to a reproduce whose children train: it stops them, waits for them, and fails
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/sig" --parallel 2 --steps 100000 \
   > "$WORK/sig.txt" 2>&1 &
