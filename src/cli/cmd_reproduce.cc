@@ -399,7 +399,8 @@ class StopSignals {
 
 // Trains the pending conditions `parallel` at a time, each in a child process with
 // threads / parallel intra-op threads (at least 1), the most batches first (so the longest
-// run does not start last). Each child's output goes to
+// run does not start last) among those ready: a condition starts once the one it starts from
+// (PendingTrain::after) has finished, and is not started if that one failed. Each child's output goes to
 // <runs_dir>/<name>.log; every minute one line per running child repeats its latest progress.
 // A failed child is reported with its log's last line; the others still finish (their
 // checkpoints are kept), then the stage fails naming every failed condition. SIGTERM, SIGINT or
@@ -421,10 +422,18 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
   };
   std::vector<Running> running;
   std::vector<std::string> failed;
-  size_t next = 0;
+  std::vector<bool> started(pending.size(), false);
+  size_t left = pending.size();  // not started yet
+  // a job waits while the condition it starts from (init) is still to train or training
+  auto unfinished = [&](const std::string& name) {
+    for (size_t i = 0; i < pending.size(); ++i)
+      if (pending[i].name == name && !started[i]) return true;
+    return std::any_of(running.begin(), running.end(),
+                       [&](const Running& r) { return r.job->name == name; });
+  };
   auto last_report = std::chrono::steady_clock::now();
   const StopSignals stop;
-  while (next < pending.size() || !running.empty()) {
+  while (left > 0 || !running.empty()) {
     if (stop.received() != 0) {
       for (const Running& r : running) kill(r.pid, SIGTERM);
       for (const Running& r : running) {
@@ -437,8 +446,18 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
                  "last checkpoints are kept; rerun to resume)",
                  int(stop.received()), running.size(), running.size() == 1 ? "" : "es");
     }
-    while (next < pending.size() && int(running.size()) < parallel) {
-      const PendingTrain& job = pending[next++];
+    for (size_t i = 0; i < pending.size() && int(running.size()) < parallel; ++i) {
+      if (started[i] || unfinished(pending[i].after)) continue;
+      const PendingTrain& job = pending[i];
+      started[i] = true;
+      --left;
+      if (std::find(failed.begin(), failed.end(), job.after) != failed.end()) {
+        StageLog::Stage skipped = log->Start("train " + job.name);
+        log->Finish(skipped, "FAILED: not started, its init " + job.after + " failed");
+        failed.push_back(job.name);
+        i = size_t(-1);  // its own dependants may now be decided: rescan
+        continue;
+      }
       Running r;
       r.job = &job;
       r.log_path = runs_dir + "/" + job.name + ".log";
@@ -582,7 +601,7 @@ void RunReproduce(const ReproduceArgs& args) {
     log.End(fmt::format("kept {} ({} already on disk)", s.kept, s.resumed));
   }
 
-  // 2. train, in waves: a condition with an init waits for that condition's run
+  // 2. train: a condition with an init waits for that condition's run
   std::vector<PendingTrain> pending;
   for (const Condition& c : p.conditions) {
     PendingTrain t;
@@ -606,24 +625,20 @@ void RunReproduce(const ReproduceArgs& args) {
     }
     pending.push_back(t);
   }
-  while (!pending.empty()) {
-    std::vector<PendingTrain> wave, later;
-    for (const PendingTrain& t : pending) {
-      const bool waits = std::any_of(pending.begin(), pending.end(),
-                                     [&](const PendingTrain& o) { return o.name == t.after; });
-      (waits ? later : wave).push_back(t);
+  if (p.train_parallel > 1 && pending.size() > 1) {
+    TrainInParallel(pending, p.train_parallel, p.train_threads, out + "/runs", &log);
+  } else {
+    while (!pending.empty()) {  // in order, a condition after the one it starts from
+      auto ready = std::find_if(pending.begin(), pending.end(), [&](const PendingTrain& t) {
+        return std::none_of(pending.begin(), pending.end(),
+                            [&](const PendingTrain& o) { return o.name == t.after; });
+      });
+      MUVLA_CHECK(ready != pending.end(), "reproduce: no condition is ready to train (init cycle)");
+      log.Begin("train " + ready->name);
+      const std::string ck = TrainCondition(ready->req);
+      log.End("checkpoint " + ck);
+      pending.erase(ready);
     }
-    MUVLA_CHECK(!wave.empty(), "reproduce: no condition is ready to train (init cycle)");
-    if (p.train_parallel > 1 && wave.size() > 1) {
-      TrainInParallel(wave, p.train_parallel, p.train_threads, out + "/runs", &log);
-    } else {
-      for (const PendingTrain& t : wave) {
-        log.Begin("train " + t.name);
-        const std::string ck = TrainCondition(t.req);
-        log.End("checkpoint " + ck);
-      }
-    }
-    pending = later;
   }
 
   // 3. eval

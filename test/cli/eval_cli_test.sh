@@ -139,15 +139,23 @@ grep -q "train   synthetic-k2:" "$WORK/chain_plan2.txt" || fail "--conditions wi
 grep -q "train   synthetic-m0:" "$WORK/chain_plan2.txt" && fail "--conditions k2-ft trains synthetic-m0"
 "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --parallel 2 > "$WORK/chain.txt" \
   2> "$WORK/chain.err" || fail "chained reproduce failed: $(tail -3 "$WORK/chain.err")"
-# (the second wave holds k2-ft alone: it trains in-process, its log in the reproduce output)
-grep -q "initialised weights from $WORK/chain/runs/synthetic-k2/step-000002" "$WORK/chain.txt" \
-  || fail "k2-ft did not start from synthetic-k2: $(cat "$WORK/chain.txt")"
+grep -q "initialised weights from $WORK/chain/runs/synthetic-k2/step-000002" \
+  "$WORK/chain/runs/k2-ft.log" || fail "k2-ft did not start from synthetic-k2: $(cat "$WORK/chain.txt")"
 [ "$(grep -n "train synthetic-k2: checkpoint" "$WORK/chain.txt" | cut -d: -f1)" -lt \
-  "$(grep -n "\] train k2-ft \.\.\.$" "$WORK/chain.txt" | cut -d: -f1)" ] \
+  "$(grep -n "\] train k2-ft (child process" "$WORK/chain.txt" | cut -d: -f1)" ] \
   || fail "k2-ft started before synthetic-k2 finished: $(cat "$WORK/chain.txt")"
 [ -e "$WORK/chain/results/synthetic-k2.json" ] && fail "a condition with eval = false was evaluated"
 grep -q "^| Environment | k2-ft | synthetic-m0 |$" "$WORK/chain.txt" || fail "chain table header: $(grep Environment "$WORK/chain.txt")"
 grep -q "^\[reproduce 7/7\] table" "$WORK/chain.txt" || fail "chain stage count: $(cat "$WORK/chain.txt")"
+# in-process, one after the other: the chain in order, and the same weights
+"$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain1" --parallel 1 > "$WORK/chain1.txt" \
+  2> /dev/null || fail "sequential chained reproduce failed"
+[ "$(grep -n "\] train synthetic-k2: checkpoint" "$WORK/chain1.txt" | cut -d: -f1)" -lt \
+  "$(grep -n "\] train k2-ft \.\.\.$" "$WORK/chain1.txt" | cut -d: -f1)" ] \
+  || fail "sequential: k2-ft before synthetic-k2: $(cat "$WORK/chain1.txt")"
+a="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain/results/k2-ft.json")"
+b="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain1/results/k2-ft.json")"
+[ -n "$a" ] && [ "$a" = "$b" ] || fail "k2-ft: parallel and sequential chains differ: $a vs $b"
 sed -i 's|^init = "synthetic-k2"$|init = "nope"|' "$WORK/chain.toml"
 if "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --plan 2> "$WORK/err5.txt"; then
   fail "an unknown init accepted"; fi
