@@ -1,6 +1,6 @@
-// muvla reproduce --preset quick|full|FILE.toml --out DIR [--conditions a,b] [--steps N]
-//                 [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST] [--set k=v]
-//                 [--plan]
+// muvla reproduce --preset quick|full|synthetic|recall|FILE.toml --out DIR [--conditions a,b]
+//                 [--steps N] [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST]
+//                 [--set k=v] [--parallel N] [--plan]
 // The paper's pipeline at our scale, in stages, each skipped when already finished:
 //   1. collect  scripted-expert demonstrations per task  -> DIR/data/<task>/ep_<seed>.safetensors
 //               (resumes per episode; a finished task leaves DIR/stages/collect-<task>.json)
@@ -130,7 +130,7 @@ std::string PresetPath(const std::string& preset) {
   if (core::FileExists(path)) return path;
   MUVLA_FAIL(
       "preset '{}' not found: neither a file nor {} (run from the repository root; "
-      "presets: quick, full, synthetic)",
+      "presets: quick, full, synthetic, recall)",
       preset, path);
 }
 
@@ -400,13 +400,13 @@ class StopSignals {
 // Trains the pending conditions `parallel` at a time, each in a child process with
 // threads / parallel intra-op threads (at least 1), the most batches first (so the longest
 // run does not start last) among those ready: a condition starts once the one it starts from
-// (PendingTrain::after) has finished, and is not started if that one failed. Each child's output goes to
-// <runs_dir>/<name>.log; every minute one line per running child repeats its latest progress.
-// A failed child is reported with its log's last line; the others still finish (their
-// checkpoints are kept), then the stage fails naming every failed condition. SIGTERM, SIGINT or
-// SIGHUP to this process is passed on to every running child (SIGTERM), which are waited for
-// before the stage fails: no training outlives an interrupted reproduce; their last
-// checkpoints are kept, and a rerun resumes them.
+// (PendingTrain::after) has finished, and is not started if that one failed. Each child's
+// output goes to <runs_dir>/<name>.log; every minute one line per running child repeats its
+// latest progress. A failed child is reported with its log's last line; the others still
+// finish (their checkpoints are kept), then the stage fails naming every failed condition.
+// SIGTERM, SIGINT or SIGHUP to this process is passed on to every running child (SIGTERM),
+// which are waited for before the stage fails: no training outlives an interrupted reproduce;
+// their last checkpoints are kept, and a rerun resumes them.
 void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int threads,
                      const std::string& runs_dir, StageLog* log) {
   std::stable_sort(pending.begin(), pending.end(),
@@ -709,7 +709,8 @@ void AddReproduceCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "reproduce", "collect -> train -> eval -> table for a preset, skipping finished stages");
   // the last --preset / --out wins, so `scripts/run --preset synthetic --out DIR` overrides
-  cmd->add_option("--preset", args->preset, "quick | full | synthetic | a preset TOML file")
+  cmd->add_option("--preset", args->preset,
+                  "quick | full | synthetic | recall | a preset TOML file")
       ->capture_default_str()
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cmd->add_option("--out", args->out, "Output directory (data/, runs/, results/, table.*)")

@@ -426,7 +426,8 @@ core::Action CueRecallTask::ExpertAction() {
   constexpr double kFunnelMax = 0.10;
   constexpr double kGain = 1.0;       // fraction of the remaining error commanded per step
   const double dxy = std::hypot(c[0] - tcp.pos[0], c[1] - tcp.pos[1]);
-  const double goal[3] = {c[0], c[1], c[2] + expert_hover_ + std::min(kFunnelMax, kFunnel * dxy)};
+  const double goal[3] = {c[0], c[1],
+                          c[2] + expert_hover_ + std::min(kFunnelMax, kFunnel * dxy)};
   for (int i = 0; i < 3; ++i) {
     a[i] = float(std::min(1.0, std::max(-1.0, kGain * (goal[i] - tcp.pos[i]) / kPosScale)));
   }
