@@ -22,7 +22,7 @@
 //             threads / parallel intra-op threads and its log in DIR/runs/<cond>.log)
 //   [conditions.<name>] set = [...]  chunk = 8  config = "file.toml"  (all optional)
 //             init = "<other condition>"  (fine-tune from that run: `--init DIR/runs/<other>`;
-//             trained after it, in a later wave; `--conditions` brings the chain along)
+//             trained once that run has finished; `--conditions` brings the chain along)
 //             eval = false  (train only: a first stage)  eval_tasks = [...]  (default [eval])
 //   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 2  threads = 2
 //   [preset]  task_params = ["cue_steps=2", ...]  (optional; collect and eval both use them)

@@ -123,7 +123,7 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
   render_ = Param(params, "render") != 0;
   expert_hover_ = params.at("expert_hover");
   MUVLA_CHECK(expert_hover_ >= 0.01 && expert_hover_ <= 0.045,
-              "{}: expert_hover {} m is outside [0.01, 0.045] (below, the fingers touch the "
+              "{}: expert_hover {} m is outside [0.01, 0.045] (below, the fingers press into the "
               "objects; above, the expert's final TCP is outside the 0.05 m success sphere)",
               variant_.name, expert_hover_);
   MUVLA_CHECK(fixed_cue_ >= 0 && fixed_empty_ >= 0, "{}: cue_steps/empty_steps must be >= 0",
