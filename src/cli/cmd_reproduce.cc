@@ -39,6 +39,7 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <thread>
 
@@ -398,8 +399,8 @@ class StopSignals {
 };
 
 // Trains the pending conditions `parallel` at a time, each in a child process with
-// threads / parallel intra-op threads (at least 1), the most batches first (so the longest
-// run does not start last) among those ready: a condition starts once the one it starts from
+// threads / parallel intra-op threads (at least 1), the longest chain first (the most batches
+// left on it, so the longest run does not start last) among those ready: a condition starts once the one it starts from
 // (PendingTrain::after) has finished, and is not started if that one failed. Each child's
 // output goes to <runs_dir>/<name>.log; every minute one line per running child repeats its
 // latest progress. A failed child is reported with its log's last line; the others still
@@ -409,8 +410,21 @@ class StopSignals {
 // their last checkpoints are kept, and a rerun resumes them.
 void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int threads,
                      const std::string& runs_dir, StageLog* log) {
-  std::stable_sort(pending.begin(), pending.end(),
-                   [](const PendingTrain& a, const PendingTrain& b) { return a.batches > b.batches; });
+  // priority: the batches left on the longest chain from the job on (its own, then those of the
+  // conditions that start from it), so a long chain does not start last
+  std::map<std::string, int64_t> chain;
+  std::function<int64_t(const PendingTrain&)> chain_batches = [&](const PendingTrain& job) {
+    auto it = chain.find(job.name);
+    if (it != chain.end()) return it->second;
+    int64_t longest = 0;
+    for (const PendingTrain& o : pending)
+      if (o.after == job.name) longest = std::max(longest, chain_batches(o));
+    return chain[job.name] = job.batches + longest;
+  };
+  for (const PendingTrain& job : pending) chain_batches(job);
+  std::stable_sort(pending.begin(), pending.end(), [&](const PendingTrain& a, const PendingTrain& b) {
+    return chain.at(a.name) > chain.at(b.name);
+  });
   const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
   const int child_threads = std::max(1, (threads > 0 ? threads : hw) / parallel);
   core::MakeDirs(runs_dir);
@@ -543,7 +557,7 @@ void RunReproduce(const ReproduceArgs& args) {
       std::printf("\n");
     }
     if (p.train_parallel > 1)
-      std::printf("  (train: %d conditions at a time in child processes, the most batches first)\n",
+      std::printf("  (train: %d conditions at a time in child processes, the longest chain first)\n",
                   p.train_parallel);
     for (const Condition& c : p.conditions) {
       if (!c.evaluate) {

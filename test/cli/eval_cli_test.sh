@@ -113,9 +113,12 @@ if "$MUVLA" reproduce --preset "$WORK/hold.toml" --out "$WORK/hold" --plan 2> "$
   fail "negative hold accepted"; fi
 grep -q "hold must be >= 0, got -1" "$WORK/err4.txt" || fail "negative hold message"
 # a chain: [conditions.X] init trains X after the condition it starts from and fine-tunes its
-# run; eval = false trains without evaluating; --conditions brings the chain along
+# run; eval = false trains without evaluating; --conditions brings the chain along. The longest
+# chain starts first: synthetic-k2 (2 steps, then k2-ft's 2) before m0-long (3 steps) and
+# synthetic-m0 (2), though m0-long has the most steps of its own
 sed -e "s|^config_dir = .*|config_dir = \"$SRC/configs\"|" \
-  -e 's|^conditions = .*|conditions = ["k2-ft", "synthetic-k2", "synthetic-m0"]|' "$PRESET" > "$WORK/chain.toml"
+  -e 's|^conditions = .*|conditions = ["k2-ft", "synthetic-m0", "synthetic-k2", "m0-long"]|' \
+  "$PRESET" > "$WORK/chain.toml"
 cat >> "$WORK/chain.toml" <<TOML
 [conditions.k2-ft]
 config = "$SRC/configs/synthetic-k2.toml"
@@ -124,6 +127,11 @@ set = ["train.lr=1e-4"]
 eval_tasks = ["DelayedCue3-v0"]
 
 [conditions.synthetic-k2]
+eval = false
+
+[conditions.m0-long]
+config = "$SRC/configs/synthetic-m0.toml"
+set = ["train.steps=3"]
 eval = false
 TOML
 "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --plan > "$WORK/chain_plan.txt"
@@ -145,8 +153,12 @@ grep -q "initialised weights from $WORK/chain/runs/synthetic-k2/step-000002" \
   "$(grep -n "\] train k2-ft (child process" "$WORK/chain.txt" | cut -d: -f1)" ] \
   || fail "k2-ft started before synthetic-k2 finished: $(cat "$WORK/chain.txt")"
 [ -e "$WORK/chain/results/synthetic-k2.json" ] && fail "a condition with eval = false was evaluated"
-grep -q "^| Environment | k2-ft | synthetic-m0 |$" "$WORK/chain.txt" || fail "chain table header: $(grep Environment "$WORK/chain.txt")"
-grep -q "^\[reproduce 7/7\] table" "$WORK/chain.txt" || fail "chain stage count: $(cat "$WORK/chain.txt")"
+grep -q "^| Environment | k2-ft | synthetic-m0 |$" "$WORK/chain.txt" || fail "chain table header"
+grep -q "^\[reproduce 8/8\] table" "$WORK/chain.txt" || fail "chain stage count: $(cat "$WORK/chain.txt")"
+grep "(child process" "$WORK/chain.txt" | head -2 | grep -q "train synthetic-k2 " \
+  || fail "the longest chain did not start first: $(cat "$WORK/chain.txt")"
+grep "(child process" "$WORK/chain.txt" | head -2 | grep -q "train m0-long " \
+  || fail "m0-long (3 steps) not among the first two: $(cat "$WORK/chain.txt")"
 # in-process, one after the other: the chain in order, and the same weights
 "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain1" --parallel 1 > "$WORK/chain1.txt" \
   2> /dev/null || fail "sequential chained reproduce failed"
