@@ -66,9 +66,12 @@ TEST_F(RenderTest, CueVisibleDuringCueAbsentAfterAndCandidatesRevealed) {
 // core::ProjectToImage through the pose of the step, lands on the centroid of that candidate's
 // colour in both cameras, at the reveal and while the expert moves the arm (and the wrist
 // camera with it). Tolerance 0.05 in the [-1, 1] frame (3.2 px at 128): the visible faces'
-// centroid is not the cube's centre under perspective.
+// centroid is not the cube's centre under perspective. The expert hovers 0.04 m above the
+// target here: at the default 0.02 the wrist camera looks down on the cube from so close that
+// the fingers cut its visible faces (centroid off by up to 0.055), which is not the pose's error.
 TEST_F(RenderTest, CameraPosesProjectObjectsOntoTheirPixels) {
-  auto task = MakeTask("RememberColor3-VLA-v0");  // Red, Lime, Blue: pure channel colours
+  // Red, Lime, Blue: pure channel colours
+  auto task = MakeTask("RememberColor3-VLA-v0", {{"expert_hover", 0.04}});
   const auto& palette = RememberColorPalette();
   double worst = 0;
   int checked = 0;
