@@ -194,6 +194,7 @@ TEST_P(RememberPhases, ExpertSettlesAtExpertHover) {
     EXPECT_EQ(task->spec().params.at("expert_hover"), want);
     core::Observation obs = task->Reset(8);
     const auto info = task->episode_info();
+    EXPECT_EQ(info.at("expert_hover"), want) << "recorded with every episode (and demonstration)";
     while (!task->done()) obs = task->Step(task->ExpertAction()).observation;
     EXPECT_NEAR(std::hypot(obs.proprio[0] - info.at("goal_x"), obs.proprio[1] - info.at("goal_y")),
                 0.0, 0.01) << "hover " << want;

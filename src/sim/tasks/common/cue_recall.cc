@@ -195,7 +195,9 @@ std::map<std::string, double> CueRecallTask::episode_info() const {
           {"goal_x", goal[0]},
           {"goal_y", goal[1]},
           {"goal_z", goal[2]},
-          {"goal_from", cue_steps_ + empty_steps_}};
+          {"goal_from", cue_steps_ + empty_steps_},
+          // how the scripted expert settles (demonstrations before session 16 lack it: 0.04)
+          {"expert_hover", expert_hover_}};
   // every candidate's place by identity (object k is always the same shape and colour), for the
   // object head (model.object_slots); visible from goal_from as well
   for (size_t k = 0; k < candidates_.size(); ++k) {
