@@ -41,6 +41,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <set>
 #include <thread>
 
 #include <torch/torch.h>
@@ -89,6 +90,32 @@ struct Condition {
   bool evaluate = true;          // eval = false: trained only (e.g. a first stage)
   std::vector<std::string> eval_tasks;  // resolved; the preset's [eval] tasks unless set
 };
+
+// The condition called `name`; nullptr if none.
+template <class Job>
+const Job* FindByName(const std::vector<Job>& jobs, const std::string& name) {
+  for (const Job& j : jobs)
+    if (j.name == name) return &j;
+  return nullptr;
+}
+
+// The training order of a chain, shared by the plan and both schedulers: the first job not yet
+// started whose init (the condition it starts from) is no longer in `unfinished`; jobs.size()
+// if none is ready. `unfinished` holds the jobs that are still to train or training.
+template <class Job>
+size_t NextReady(const std::vector<Job>& jobs, const std::vector<bool>& started,
+                 const std::set<std::string>& unfinished) {
+  for (size_t i = 0; i < jobs.size(); ++i)
+    if (!started[i] && unfinished.count(jobs[i].init) == 0) return i;
+  return jobs.size();
+}
+
+template <class Job>
+std::set<std::string> Names(const std::vector<Job>& jobs) {
+  std::set<std::string> names;
+  for (const Job& j : jobs) names.insert(j.name);
+  return names;
+}
 
 struct Preset {
   std::string source;
@@ -183,16 +210,12 @@ Preset LoadPreset(const ReproduceArgs& args) {
   }
   std::string names;
   for (const std::string& n : all) names += (names.empty() ? "" : ", ") + n;
-  auto find = [&](const std::string& name) {
-    return std::find_if(conditions.begin(), conditions.end(),
-                        [&](const Condition& c) { return c.name == name; });
-  };
   // every init names another condition, and following them never comes back (no cycle)
   for (const Condition& c : conditions) {
     std::string at = c.name;
-    for (size_t hops = 0; !find(at)->init.empty(); ++hops) {
-      const std::string& next = find(at)->init;
-      MUVLA_CHECK(find(next) != conditions.end(),
+    for (size_t hops = 0; !FindByName(conditions, at)->init.empty(); ++hops) {
+      const std::string& next = FindByName(conditions, at)->init;
+      MUVLA_CHECK(FindByName(conditions, next) != nullptr,
                   "{}: [conditions.{}] init = '{}' is not a condition of the preset; it has: {}",
                   p.source, at, next, names);
       MUVLA_CHECK(next != c.name && hops < conditions.size(),
@@ -203,12 +226,12 @@ Preset LoadPreset(const ReproduceArgs& args) {
   }
   std::vector<std::string> chosen = SplitCommaList(args.conditions);
   for (const std::string& name : chosen) {
-    MUVLA_CHECK(find(name) != conditions.end(),
+    MUVLA_CHECK(FindByName(conditions, name) != nullptr,
                 "--conditions: '{}' is not a condition of {}; it has: {}", name, p.source, names);
   }
   // a chosen condition brings the chain it starts from (trained first, or skipped if done)
   for (size_t i = 0; i < chosen.size(); ++i) {
-    const std::string& init = find(chosen[i])->init;
+    const std::string& init = FindByName(conditions, chosen[i])->init;
     if (!init.empty() && std::find(chosen.begin(), chosen.end(), init) == chosen.end())
       chosen.push_back(init);
   }
@@ -311,7 +334,7 @@ class StageLog {
 
 struct PendingTrain {
   std::string name;
-  std::string after;  // the condition whose run it starts from ("" = none)
+  std::string init;  // the condition whose run it starts from ("" = none)
   TrainRequest req;
   int64_t batches = 0;  // left to train: the scheduling weight
 };
@@ -400,8 +423,9 @@ class StopSignals {
 
 // Trains the pending conditions `parallel` at a time, each in a child process with
 // threads / parallel intra-op threads (at least 1), the longest chain first (the most batches
-// left on it, so the longest run does not start last) among those ready: a condition starts once the one it starts from
-// (PendingTrain::after) has finished, and is not started if that one failed. Each child's
+// left on it, so the longest run does not start last) among those ready: a condition starts
+// once the one it starts from (PendingTrain::init) has finished, and is not started if that one
+// failed (nor are the conditions that start from it). Each child's
 // output goes to <runs_dir>/<name>.log; every minute one line per running child repeats its
 // latest progress. A failed child is reported with its log's last line; the others still
 // finish (their checkpoints are kept), then the stage fails naming every failed condition.
@@ -418,7 +442,7 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
     if (it != chain.end()) return it->second;
     int64_t longest = 0;
     for (const PendingTrain& o : pending)
-      if (o.after == job.name) longest = std::max(longest, chain_batches(o));
+      if (o.init == job.name) longest = std::max(longest, chain_batches(o));
     return chain[job.name] = job.batches + longest;
   };
   for (const PendingTrain& job : pending) chain_batches(job);
@@ -437,14 +461,8 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
   std::vector<Running> running;
   std::vector<std::string> failed;
   std::vector<bool> started(pending.size(), false);
-  size_t left = pending.size();  // not started yet
-  // a job waits while the condition it starts from (init) is still to train or training
-  auto unfinished = [&](const std::string& name) {
-    for (size_t i = 0; i < pending.size(); ++i)
-      if (pending[i].name == name && !started[i]) return true;
-    return std::any_of(running.begin(), running.end(),
-                       [&](const Running& r) { return r.job->name == name; });
-  };
+  size_t left = pending.size();                          // not started yet
+  std::set<std::string> unfinished = Names(pending);  // to train or training
   auto last_report = std::chrono::steady_clock::now();
   const StopSignals stop;
   while (left > 0 || !running.empty()) {
@@ -460,16 +478,17 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
                  "last checkpoints are kept; rerun to resume)",
                  int(stop.received()), running.size(), running.size() == 1 ? "" : "es");
     }
-    for (size_t i = 0; i < pending.size() && int(running.size()) < parallel; ++i) {
-      if (started[i] || unfinished(pending[i].after)) continue;
+    while (int(running.size()) < parallel) {  // start what is ready, until nothing changes
+      const size_t i = NextReady(pending, started, unfinished);
+      if (i == pending.size()) break;
       const PendingTrain& job = pending[i];
       started[i] = true;
       --left;
-      if (std::find(failed.begin(), failed.end(), job.after) != failed.end()) {
+      if (std::find(failed.begin(), failed.end(), job.init) != failed.end()) {
         StageLog::Stage skipped = log->Start("train " + job.name);
-        log->Finish(skipped, "FAILED: not started, its init " + job.after + " failed");
+        log->Finish(skipped, "FAILED: not started, its init " + job.init + " failed");
         failed.push_back(job.name);
-        i = size_t(-1);  // its own dependants may now be decided: rescan
+        unfinished.erase(job.name);  // its own dependants are decided on the next pass
         continue;
       }
       Running r;
@@ -497,6 +516,7 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
                                            LastLogLine(it->log_path), it->log_path));
         failed.push_back(it->job->name);
       }
+      unfinished.erase(it->job->name);
       running.erase(it);
       continue;
     }
@@ -535,20 +555,14 @@ void RunReproduce(const ReproduceArgs& args) {
                   p.collect_noise > 0 ? fmt::format(", noise {}", p.collect_noise).c_str() : "",
                   p.collect_hold > 0 ? fmt::format(", hold {}", p.collect_hold).c_str() : "",
                   data_dir.c_str(), t.c_str());
-    // in training order: a condition after the chain it starts from
-    std::vector<std::pair<int, const Condition*>> order;
-    for (const Condition& c : p.conditions) {
-      int depth = 0;
-      for (const Condition* at = &c; !at->init.empty(); ++depth) {
-        at = &*std::find_if(p.conditions.begin(), p.conditions.end(),
-                            [&](const Condition& o) { return o.name == at->init; });
-      }
-      order.emplace_back(depth, &c);
-    }
-    std::stable_sort(order.begin(), order.end(),
-                     [](const auto& a, const auto& b) { return a.first < b.first; });
-    for (const auto& [depth, cp] : order) {
-      const Condition& c = *cp;
+    // in (sequential) training order: a condition after the chain it starts from
+    std::vector<bool> listed(p.conditions.size(), false);
+    std::set<std::string> unlisted = Names(p.conditions);
+    for (size_t n = 0; n < p.conditions.size(); ++n) {
+      const size_t i = NextReady(p.conditions, listed, unlisted);  // no cycle: LoadPreset
+      const Condition& c = p.conditions[i];
+      listed[i] = true;
+      unlisted.erase(c.name);
       std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
                   c.config.c_str(), out.c_str(), c.name.c_str());
       if (!c.init.empty()) std::printf(" --init %s/runs/%s", out.c_str(), c.init.c_str());
@@ -620,7 +634,7 @@ void RunReproduce(const ReproduceArgs& args) {
   for (const Condition& c : p.conditions) {
     PendingTrain t;
     t.name = c.name;
-    t.after = c.init;
+    t.init = c.init;
     if (!c.init.empty()) t.req.init = out + "/runs/" + c.init;
     t.req.config = c.config;
     t.req.out = out + "/runs/" + c.name;
@@ -642,16 +656,16 @@ void RunReproduce(const ReproduceArgs& args) {
   if (p.train_parallel > 1 && pending.size() > 1) {
     TrainInParallel(pending, p.train_parallel, p.train_threads, out + "/runs", &log);
   } else {
-    while (!pending.empty()) {  // in order, a condition after the one it starts from
-      auto ready = std::find_if(pending.begin(), pending.end(), [&](const PendingTrain& t) {
-        return std::none_of(pending.begin(), pending.end(),
-                            [&](const PendingTrain& o) { return o.name == t.after; });
-      });
-      MUVLA_CHECK(ready != pending.end(), "reproduce: no condition is ready to train (init cycle)");
-      log.Begin("train " + ready->name);
-      const std::string ck = TrainCondition(ready->req);
+    std::vector<bool> started(pending.size(), false);
+    std::set<std::string> unfinished = Names(pending);
+    for (size_t n = 0; n < pending.size(); ++n) {  // in order, a condition after its init
+      const size_t i = NextReady(pending, started, unfinished);
+      MUVLA_CHECK(i < pending.size(), "reproduce: no condition is ready to train (init cycle)");
+      started[i] = true;
+      log.Begin("train " + pending[i].name);
+      const std::string ck = TrainCondition(pending[i].req);
       log.End("checkpoint " + ck);
-      pending.erase(ready);
+      unfinished.erase(pending[i].name);
     }
   }
 

@@ -168,6 +168,17 @@ grep "(child process" "$WORK/chain.txt" | head -2 | grep -q "train m0-long " \
 a="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain/results/k2-ft.json")"
 b="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain1/results/k2-ft.json")"
 [ -n "$a" ] && [ "$a" = "$b" ] || fail "k2-ft: parallel and sequential chains differ: $a vs $b"
+# an init whose training fails: the conditions that start from it are not started, the others
+# finish, and the stage fails naming both (synthetic-k2's run directory cannot be made)
+mkdir -p "$WORK/chainfail/runs" && touch "$WORK/chainfail/runs/synthetic-k2"
+if "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chainfail" --parallel 2 \
+  > "$WORK/chainfail.txt" 2>&1; then fail "a chain whose init failed succeeded"; fi
+grep -q "\] train k2-ft: FAILED: not started, its init synthetic-k2 failed" "$WORK/chainfail.txt" \
+  || fail "no 'not started' line: $(cat "$WORK/chainfail.txt")"
+grep -q "training failed for synthetic-k2, k2-ft " "$WORK/chainfail.txt" \
+  || fail "the stage does not name both: $(cat "$WORK/chainfail.txt")"
+[ -e "$WORK/chainfail/runs/k2-ft.log" ] && fail "k2-ft was started after its init failed"
+[ -e "$WORK/chainfail/runs/m0-long/latest" ] || fail "m0-long did not finish beside the failure"
 sed -i 's|^init = "synthetic-k2"$|init = "nope"|' "$WORK/chain.toml"
 if "$MUVLA" reproduce --preset "$WORK/chain.toml" --out "$WORK/chain" --plan 2> "$WORK/err5.txt"; then
   fail "an unknown init accepted"; fi
