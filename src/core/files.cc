@@ -3,6 +3,7 @@
 #include "core/files.h"
 
 #include <fcntl.h>
+#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -26,6 +27,39 @@ std::string ReadFile(const std::string& path) {
   ss << in.rdbuf();
   MUVLA_CHECK(!in.bad(), "error while reading '{}'", path);
   return ss.str();
+}
+
+std::shared_ptr<const MappedFile> MappedFile::Open(const std::string& path) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  MUVLA_CHECK(fd >= 0, "cannot open '{}' for reading: {}", path, std::strerror(errno));
+  struct stat st;
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    MUVLA_FAIL("cannot stat '{}': {}", path, std::strerror(err));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    MUVLA_FAIL("cannot map '{}': not a regular file", path);
+  }
+  std::shared_ptr<MappedFile> file(new MappedFile());
+  file->size_ = size_t(st.st_size);
+  if (file->size_ > 0) {
+    void* p = ::mmap(nullptr, file->size_, PROT_READ, MAP_PRIVATE, fd, 0);
+    const int err = errno;
+    ::close(fd);
+    MUVLA_CHECK(p != MAP_FAILED, "cannot map '{}' ({} bytes): {}{}", path, file->size_,
+                std::strerror(err),
+                err == ENOMEM ? " (too many mappings? see sysctl vm.max_map_count)" : "");
+    file->data_ = static_cast<const uint8_t*>(p);
+  } else {
+    ::close(fd);
+  }
+  return file;
+}
+
+MappedFile::~MappedFile() {
+  if (data_ != nullptr) ::munmap(const_cast<uint8_t*>(data_), size_);
 }
 
 void WriteFileAtomic(const std::string& path, const std::string& bytes) {

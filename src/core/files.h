@@ -3,10 +3,31 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 namespace muvla::core {
+
+// A whole file mapped read-only into memory (mmap): the bytes are read on first touch and live
+// in the page cache, shared by every process that maps the same file and given back by the
+// kernel under memory pressure. Every writer here replaces a file by rename, so a mapping keeps
+// the bytes it was opened with. Shared ownership: views into data() stay valid while a
+// shared_ptr to the mapping lives.
+class MappedFile {
+ public:
+  static std::shared_ptr<const MappedFile> Open(const std::string& path);  // Error naming it
+  ~MappedFile();
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  const uint8_t* data() const { return data_; }
+  size_t size() const { return size_; }
+
+ private:
+  MappedFile() = default;
+  const uint8_t* data_ = nullptr;  // nullptr for an empty file
+  size_t size_ = 0;
+};
 
 std::string ReadFile(const std::string& path);             // throws Error naming the path
 void WriteFileAtomic(const std::string& path, const std::string& bytes);

@@ -138,7 +138,8 @@ const TensorData& SafetensorsFile::at(const std::string& name) const {
 }
 
 namespace {
-SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string& source) {
+SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string& source,
+                             bool copy_bytes) {
   static_assert(sizeof(uint64_t) == 8, "uint64_t must be 8 bytes");
 
   // 1. header size
@@ -298,24 +299,34 @@ SafetensorsFile ParseChecked(const uint8_t* data, size_t size, const std::string
               "8 + header {} + tensor data {} = {}",
               source, size, n, cursor, 8 + n + cursor);
 
-  // copy the tensor bytes out of the file image
-  const uint8_t* buffer = data + 8 + n;
+  // where each tensor's bytes lie in the file image, and (copy_bytes) a copy of them
   for (const Entry& e : entries) {
     TensorData& t = file.tensors.at(e.name);
-    t.bytes.assign(buffer + e.begin, buffer + e.end);
+    t.file_offset = 8 + n + e.begin;
+    if (copy_bytes) t.bytes.assign(data + t.file_offset, data + 8 + n + e.end);
   }
   return file;
+}
+
+SafetensorsFile Parse(const uint8_t* data, size_t size, const std::string& source,
+                      bool copy_bytes) {
+  // every check throws Error; a JSON library exception past parsing would be a bug, but it is
+  // still reported as an Error naming the source rather than escaping as another type
+  try {
+    return ParseChecked(data, size, source, copy_bytes);
+  } catch (const json::exception& e) {
+    MUVLA_FAIL("{}: safetensors: malformed header: {}", source, e.what());
+  }
 }
 }  // namespace
 
 SafetensorsFile ParseSafetensors(const uint8_t* data, size_t size, const std::string& source) {
-  // every check throws Error; a JSON library exception past parsing would be a bug, but it is
-  // still reported as an Error naming the source rather than escaping as another type
-  try {
-    return ParseChecked(data, size, source);
-  } catch (const json::exception& e) {
-    MUVLA_FAIL("{}: safetensors: malformed header: {}", source, e.what());
-  }
+  return Parse(data, size, source, true);
+}
+
+SafetensorsFile ParseSafetensorsLayout(const uint8_t* data, size_t size,
+                                       const std::string& source) {
+  return Parse(data, size, source, false);
 }
 
 SafetensorsFile ReadSafetensors(const std::string& path) {

@@ -24,6 +24,7 @@ struct TensorData {
   DType dtype = DType::kF32;
   std::vector<int64_t> shape;
   std::vector<uint8_t> bytes;  // numel * DTypeSize(dtype) bytes, little-endian, row-major
+  uint64_t file_offset = 0;    // parsed: where the bytes begin in the file image
 
   int64_t numel() const;
   template <typename T>
@@ -48,6 +49,10 @@ struct SafetensorsFile {
 // that names `source` (e.g. the path), the tensor and what is wrong.
 SafetensorsFile ParseSafetensors(const uint8_t* data, size_t size,
                                  const std::string& source = "<buffer>");
+// The same checks, but no tensor bytes are copied: every TensorData's `bytes` stays empty and
+// its bytes are data + file_offset (for reading a mapped file in place).
+SafetensorsFile ParseSafetensorsLayout(const uint8_t* data, size_t size,
+                                       const std::string& source = "<buffer>");
 SafetensorsFile ReadSafetensors(const std::string& path);
 // Serialises (header padded to a multiple of 8, tensors sorted by name, packed).
 std::string SerializeSafetensors(const SafetensorsFile& file);

@@ -424,7 +424,8 @@ class ShuffledSteps : public FillingLoader {
 
 // ---------------------------------------------------------------------------------------------
 
-std::shared_ptr<EpisodePool> EpisodePool::Load(const std::vector<std::string>& dirs) {
+std::shared_ptr<EpisodePool> EpisodePool::Load(const std::vector<std::string>& dirs,
+                                               ImageStorage images) {
   MUVLA_CHECK(!dirs.empty(), "EpisodePool::Load: no dataset directory given");
   auto pool = std::make_shared<EpisodePool>();
   for (const std::string& dir : dirs) {
@@ -435,7 +436,7 @@ std::shared_ptr<EpisodePool> EpisodePool::Load(const std::vector<std::string>& d
     std::vector<std::string> files = core::ListFilesRecursive(dir, ".safetensors");
     MUVLA_CHECK(!files.empty(), "dataset directory '{}' holds no *.safetensors episode", dir);
     for (const std::string& f : files) {
-      pool->episodes_.push_back(ReadEpisode(f));
+      pool->episodes_.push_back(ReadEpisode(f, images));
       pool->paths_.push_back(f);
     }
   }

@@ -25,8 +25,11 @@ namespace muvla::data {
 class EpisodePool {
  public:
   // Loads every *.safetensors episode under each directory (recursively, sorted by path).
-  // Throws Error if a directory is missing or holds no episode, naming it.
-  static std::shared_ptr<EpisodePool> Load(const std::vector<std::string>& dirs);
+  // Throws Error if a directory is missing or holds no episode, naming it. The frames stay in
+  // the mapped files by default (ImageStorage::kMapped): the pool then holds only the small
+  // per-step fields, and two trainings on the same data share one copy in the page cache.
+  static std::shared_ptr<EpisodePool> Load(const std::vector<std::string>& dirs,
+                                           ImageStorage images = ImageStorage::kMapped);
   static std::shared_ptr<EpisodePool> FromEpisodes(std::vector<Episode> episodes);
 
   const std::vector<Episode>& episodes() const { return episodes_; }

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "core/files.h"
 #include "core/safetensors.h"
 
 namespace muvla::data {
@@ -75,6 +76,29 @@ constexpr int kPoseFloats = 13;  // pos 3, xmat 9, fovy 1
 
 }  // namespace
 
+void ImageBytes::Append(const uint8_t* bytes, size_t n) {
+  if (file_) {  // a view grows in memory
+    owned_.assign(view_, view_ + view_size_);
+    file_.reset();
+    view_ = nullptr;
+    view_size_ = 0;
+  }
+  owned_.insert(owned_.end(), bytes, bytes + n);
+}
+
+void ImageBytes::Truncate(size_t n) {
+  MUVLA_CHECK(n <= size(), "ImageBytes::Truncate: {} bytes, has only {}", n, size());
+  if (file_) {
+    view_size_ = n;
+  } else {
+    owned_.resize(n);
+  }
+}
+
+bool ImageBytes::operator==(const ImageBytes& o) const {
+  return size() == o.size() && (size() == 0 || std::memcmp(data(), o.data(), size()) == 0);
+}
+
 void Episode::Append(const core::Observation& obs, const core::Action& action, float reward) {
   // the first call fixes the cameras and image size
   if (images.empty()) {
@@ -111,7 +135,7 @@ void Episode::Append(const core::Observation& obs, const core::Action& action, f
               obs.camera_poses.size(), camera_poses.size());
   for (size_t c = 0; c < camera_names.size(); ++c) {
     const auto& px = obs.cameras[c].second.pixels;
-    images[c].insert(images[c].end(), px.begin(), px.end());
+    images[c].Append(px.data(), px.size());
   }
   for (size_t c = 0; c < camera_poses.size(); ++c) {
     const core::CameraPose& pose = obs.camera_poses[c];
@@ -157,7 +181,7 @@ core::CameraPose Episode::CameraPoseAt(int camera, int t) const {
 void Episode::Truncate(int n) {
   MUVLA_CHECK(n >= 0 && n <= length(), "Episode::Truncate: n {} out of range [0, {}]", n, length());
   const size_t frame = size_t(image_height) * image_width * 3;
-  for (auto& cam : images) cam.resize(size_t(n) * frame);
+  for (auto& cam : images) cam.Truncate(size_t(n) * frame);
   for (auto& cam : camera_poses) cam.resize(size_t(n) * kPoseFloats);
   proprio.resize(n);
   actions.resize(n);
@@ -240,8 +264,16 @@ void WriteEpisode(const std::string& path, const Episode& ep) {
   core::WriteSafetensors(path, file);
 }
 
-Episode ReadEpisode(const std::string& path) {
-  core::SafetensorsFile file = core::ReadSafetensors(path);
+Episode ReadEpisode(const std::string& path, ImageStorage storage) {
+  // every field is checked from the header; the small ones are copied, the frames copied or
+  // left in the mapping
+  const std::shared_ptr<const core::MappedFile> mapped = core::MappedFile::Open(path);
+  const core::SafetensorsFile file =
+      core::ParseSafetensorsLayout(mapped->data(), mapped->size(), path);
+  auto bytes = [&](const TensorData& t) { return mapped->data() + t.file_offset; };
+  auto copy = [&](const TensorData& t, void* out) {
+    std::memcpy(out, bytes(t), size_t(t.numel()) * core::DTypeSize(t.dtype));
+  };
 
   // format and version first, so a foreign file gets the clearest message
   const std::string& format = Meta(file, path, "format");
@@ -292,15 +324,15 @@ Episode ReadEpisode(const std::string& path) {
   const TensorData& reward = CheckTensor(file, path, "reward", DType::kF32, {T});
   const TensorData& phase = CheckTensor(file, path, "phase", DType::kU8, {T});
   ep.actions.resize(T);
-  std::memcpy(ep.actions.data(), action.bytes.data(), action.bytes.size());
+  copy(action, ep.actions.data());
   ep.proprio.resize(T);
-  std::memcpy(ep.proprio.data(), proprio.bytes.data(), proprio.bytes.size());
+  copy(proprio, ep.proprio.data());
   ep.rewards.resize(T);
-  std::memcpy(ep.rewards.data(), reward.bytes.data(), reward.bytes.size());
+  copy(reward, ep.rewards.data());
   std::vector<std::string> phase_names = SplitCommas(Meta(file, path, "phase_names"));
   ep.phases.resize(T);
   for (int64_t t = 0; t < T; ++t) {
-    uint8_t idx = phase.bytes[t];
+    uint8_t idx = bytes(phase)[t];
     MUVLA_CHECK(idx < phase_names.size(),
                 "episode '{}': field 'phase' at t = {} is {}, but "
                 "metadata 'phase_names' lists only {} names",
@@ -320,7 +352,10 @@ Episode ReadEpisode(const std::string& path) {
       ep.image_height = int(img.shape[1]);
       ep.image_width = int(img.shape[2]);
     }
-    ep.images.push_back(std::move(file.tensors[name].bytes));  // img is not used after this
+    const size_t n = size_t(img.numel());
+    ep.images.push_back(storage == ImageStorage::kMapped
+                            ? ImageBytes(mapped, bytes(img), n)
+                            : ImageBytes(std::vector<uint8_t>(bytes(img), bytes(img) + n)));
   }
   // camera poses: for every camera or for none
   size_t poses = 0;
@@ -332,7 +367,7 @@ Episode ReadEpisode(const std::string& path) {
     const TensorData& pose = CheckTensor(file, path, "camera_pose." + ep.camera_names[c],
                                          DType::kF32, {T, kPoseFloats});
     ep.camera_poses.emplace_back(size_t(T) * kPoseFloats);
-    std::memcpy(ep.camera_poses.back().data(), pose.bytes.data(), pose.bytes.size());
+    copy(pose, ep.camera_poses.back().data());
     for (size_t i = 0; i < ep.camera_poses.back().size(); ++i)
       MUVLA_CHECK(std::isfinite(ep.camera_poses.back()[i]),
                   "episode '{}': field 'camera_pose.{}' holds a non-finite value at t = {}", path,

@@ -16,15 +16,50 @@
 
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "core/observation.h"
 
+namespace muvla::core {
+class MappedFile;
+}
+
 namespace muvla::data {
 
 constexpr const char* kEpisodeFormat = "muvla-episode";
 constexpr int kEpisodeFormatVersion = 1;
+
+// One camera's frame bytes: owned in memory (recorded, or read with ImageStorage::kMemory), or a
+// read-only view into a mapped episode file (ImageStorage::kMapped), which the view keeps open.
+// Copies of a view share the mapping; growing a view first copies it into memory.
+class ImageBytes {
+ public:
+  ImageBytes() = default;
+  explicit ImageBytes(std::vector<uint8_t> owned) : owned_(std::move(owned)) {}
+  ImageBytes(std::shared_ptr<const core::MappedFile> file, const uint8_t* data, size_t size)
+      : file_(std::move(file)), view_(data), view_size_(size) {}
+
+  const uint8_t* data() const { return file_ ? view_ : owned_.data(); }
+  size_t size() const { return file_ ? view_size_ : owned_.size(); }
+  bool mapped() const { return file_ != nullptr; }
+  void Append(const uint8_t* bytes, size_t n);
+  void Truncate(size_t n);  // keeps the first n bytes (n <= size())
+  bool operator==(const ImageBytes& o) const;  // same bytes
+  bool operator!=(const ImageBytes& o) const { return !(*this == o); }
+
+ private:
+  std::vector<uint8_t> owned_;
+  std::shared_ptr<const core::MappedFile> file_;  // set: a view into it
+  const uint8_t* view_ = nullptr;
+  size_t view_size_ = 0;
+};
+
+// Where ReadEpisode puts the frames: copied into memory, or left in the mapped file (the page
+// cache: no copy at load, shared between processes reading the same files, paged out under
+// memory pressure instead of held).
+enum class ImageStorage { kMemory, kMapped };
 
 struct Episode {
   std::string task;
@@ -34,7 +69,7 @@ struct Episode {
   std::vector<std::string> camera_names;     // e.g. {"base", "wrist"}
   int image_height = 0, image_width = 0;
   // images[c] holds T*H*W*3 bytes for camera c, frame-major.
-  std::vector<std::vector<uint8_t>> images;
+  std::vector<ImageBytes> images;
   std::vector<core::Proprio> proprio;        // T
   std::vector<core::Action> actions;         // T
   std::vector<std::string> phases;           // T phase names
@@ -59,6 +94,7 @@ struct Episode {
 
 // Atomic write; a reader checks format, version, shapes and that all T agree.
 void WriteEpisode(const std::string& path, const Episode& episode);
-Episode ReadEpisode(const std::string& path);  // throws Error naming the file and the field
+// Reads a file (mapped, see core::MappedFile); throws Error naming the file and the field.
+Episode ReadEpisode(const std::string& path, ImageStorage images = ImageStorage::kMemory);
 
 }  // namespace muvla::data

@@ -2,6 +2,7 @@
 // target for longer runs). Each mutant must either parse or throw core::Error: any other
 // exception fails the test, a crash fails the binary. A mutant that parses must survive a
 // serialise/parse round trip unchanged.
+#include <algorithm>
 #include <cstring>
 #include <string>
 
@@ -117,10 +118,27 @@ TEST(SafetensorsMutationTest, ParsesOrThrowsError) {
     std::string s = base;
     int rounds = int(rng.UniformInt(1, 3));
     for (int r = 0; r < rounds && !s.empty(); ++r) Mutate(rng, header_end, &s);
+    // the layout-only parse (mapped files) makes the same decision, and its offsets point at
+    // the bytes the copying parse returns
+    const auto* data = reinterpret_cast<const uint8_t*>(s.data());
+    bool layout_ok = true;
+    SafetensorsFile layout;
     try {
-      SafetensorsFile f =
-          ParseSafetensors(reinterpret_cast<const uint8_t*>(s.data()), s.size(), "mutant");
+      layout = ParseSafetensorsLayout(data, s.size(), "mutant");
+    } catch (const Error&) {
+      layout_ok = false;
+    }
+    try {
+      SafetensorsFile f = ParseSafetensors(data, s.size(), "mutant");
       ++parsed;
+      ASSERT_TRUE(layout_ok) << "iteration " << it << ": only the layout parse refused it";
+      for (const auto& [name, t] : f.tensors) {
+        const TensorData& l = layout.at(name);
+        ASSERT_TRUE(l.bytes.empty()) << "iteration " << it << " tensor " << name;
+        ASSERT_EQ(l.file_offset, t.file_offset) << "iteration " << it << " tensor " << name;
+        ASSERT_TRUE(std::equal(t.bytes.begin(), t.bytes.end(), data + l.file_offset))
+            << "iteration " << it << " tensor " << name;
+      }
       // what parses must be internally consistent: it re-serialises and parses back equal
       std::string again = SerializeSafetensors(f);
       SafetensorsFile g = ParseSafetensors(reinterpret_cast<const uint8_t*>(again.data()),
@@ -132,6 +150,7 @@ TEST(SafetensorsMutationTest, ParsesOrThrowsError) {
       }
       ASSERT_EQ(g.metadata, f.metadata) << "iteration " << it;
     } catch (const Error& e) {
+      ASSERT_FALSE(layout_ok) << "iteration " << it << ": only the copying parse refused it";
       ++rejected;
       ASSERT_NE(std::string(e.what()).find("mutant"), std::string::npos)
           << "iteration " << it << ": error does not name the source: " << e.what();

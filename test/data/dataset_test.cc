@@ -496,6 +496,16 @@ TEST(EpisodePoolTest, LoadRecursiveSortedAndErrors) {
   EXPECT_EQ(pool->paths()[2], dir + "/b/nested/ep_2.safetensors");
   EXPECT_EQ(pool->episodes()[2].seed, 1002u);
   EXPECT_EQ(pool->num_steps(), 12);
+  // the frames stay in the mapped files by default; the batches equal those of a pool in memory
+  EXPECT_TRUE(pool->episodes()[1].images[0].mapped());
+  auto in_memory = EpisodePool::Load({dir}, ImageStorage::kMemory);
+  EXPECT_FALSE(in_memory->episodes()[1].images[0].mapped());
+  const NormStats stats = pool->ComputeStats(false, "test");
+  auto mapped_loader = MakeEpisodicStreams(pool, stats, Options());
+  auto memory_loader = MakeEpisodicStreams(in_memory, stats, Options());
+  for (int n = 0; n < 30; ++n) {
+    ExpectSameBatch(mapped_loader->Next(), memory_loader->Next(), "batch " + std::to_string(n));
+  }
 
   auto error_of = [](const std::vector<std::string>& dirs) {
     try {

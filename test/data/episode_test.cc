@@ -72,6 +72,68 @@ TEST(EpisodeTest, WriteReadRoundTrip) {
   EXPECT_EQ(back.info, ep.info);  // doubles round trip exactly through "%.17g"
 }
 
+// ImageStorage::kMapped: the same episode as a read into memory, its frames a view into the
+// file; the view survives the file being replaced (writers rename) and removed, Truncate keeps
+// it a view, and Append first copies it into memory.
+TEST(EpisodeTest, MappedFramesEqualTheCopiedOnes) {
+  const std::string dir = MakeTempDir("episode_mapped");
+  const std::string path = dir + "/ep.safetensors";
+  const Episode ep = MakeEpisode(2, 7);
+  WriteEpisode(path, ep);
+  const Episode copied = ReadEpisode(path);
+  Episode mapped = ReadEpisode(path, ImageStorage::kMapped);
+  ASSERT_EQ(mapped.images.size(), 2u);
+  EXPECT_TRUE(mapped.images[0].mapped());
+  EXPECT_FALSE(copied.images[0].mapped());
+  EXPECT_EQ(mapped.images, copied.images);
+  EXPECT_EQ(mapped.images, ep.images);
+  EXPECT_EQ(mapped.actions, copied.actions);
+  EXPECT_EQ(mapped.Frame(1, 6).pixels, ep.Frame(1, 6).pixels);
+
+  WriteEpisode(path, MakeEpisode(3, 7));  // replaced by rename: the mapping keeps the old bytes
+  std::remove(path.c_str());
+  EXPECT_EQ(mapped.images, ep.images);
+
+  mapped.Truncate(5);
+  EXPECT_TRUE(mapped.images[1].mapped());
+  EXPECT_EQ(mapped.images[1].size(), size_t(5 * 6 * 8 * 3));
+  EXPECT_EQ(mapped.Frame(1, 4).pixels, ep.Frame(1, 4).pixels);
+  core::Observation obs;
+  obs.instruction = ep.instruction;
+  obs.cameras.emplace_back("base", ep.Frame(0, 6));
+  obs.cameras.emplace_back("wrist1", ep.Frame(1, 6));
+  mapped.Append(obs, ep.actions[6], ep.rewards[6]);
+  EXPECT_FALSE(mapped.images[0].mapped());
+  EXPECT_EQ(mapped.length(), 6);
+  EXPECT_EQ(mapped.Frame(0, 5).pixels, ep.Frame(0, 6).pixels);
+  EXPECT_EQ(mapped.Frame(0, 4).pixels, ep.Frame(0, 4).pixels);
+}
+
+TEST(EpisodeTest, MappingRefusesWhatIsNotAFile) {
+  const std::string dir = MakeTempDir("episode_map_errors");
+  try {
+    core::MappedFile::Open(dir + "/missing.safetensors");
+    FAIL() << "a missing file was mapped";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("missing.safetensors"), std::string::npos) << e.what();
+  }
+  try {
+    core::MappedFile::Open(dir);
+    FAIL() << "a directory was mapped";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos) << e.what();
+  }
+  core::WriteFileAtomic(dir + "/empty", "");
+  EXPECT_EQ(core::MappedFile::Open(dir + "/empty")->size(), 0u);
+  try {
+    ReadEpisode(dir + "/empty", ImageStorage::kMapped);
+    FAIL() << "an empty file was read as an episode";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated file: 0 bytes"), std::string::npos)
+        << e.what();
+  }
+}
+
 // Camera poses: recorded per step and camera when the observations carry them, round-tripped
 // through the file, kept by Truncate; a file with poses for some cameras only is refused, and
 // an observation without poses cannot join an episode that records them.
