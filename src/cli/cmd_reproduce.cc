@@ -1,4 +1,5 @@
-// muvla reproduce --preset quick|full|synthetic|recall|FILE.toml --out DIR [--conditions a,b]
+// muvla reproduce --preset quick|full|synthetic|recall|recall-family|FILE.toml --out DIR
+//                 [--conditions a,b]
 //                 [--steps N] [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST]
 //                 [--set k=v] [--parallel N] [--plan]
 // The paper's pipeline at our scale, in stages, each skipped when already finished:
@@ -156,10 +157,13 @@ std::string PresetPath(const std::string& preset) {
   if (core::FileExists(preset)) return preset;
   const std::string path = "configs/presets/" + preset + ".toml";
   if (core::FileExists(path)) return path;
-  MUVLA_FAIL(
-      "preset '{}' not found: neither a file nor {} (run from the repository root; "
-      "presets: quick, full, synthetic, recall)",
-      preset, path);
+  std::string names;  // the presets there are, when run from the repository root
+  if (fs::is_directory("configs/presets")) {
+    for (const std::string& f : core::ListFiles("configs/presets", ".toml"))
+      names += (names.empty() ? "" : ", ") + fs::path(f).stem().string();
+  }
+  MUVLA_FAIL("preset '{}' not found: neither a file nor {} ({})", preset, path,
+             names.empty() ? "run from the repository root" : "presets: " + names);
 }
 
 Preset LoadPreset(const ReproduceArgs& args) {
@@ -738,7 +742,8 @@ void AddReproduceCommand(CLI::App& app) {
       "reproduce", "collect -> train -> eval -> table for a preset, skipping finished stages");
   // the last --preset / --out wins, so `scripts/run --preset synthetic --out DIR` overrides
   cmd->add_option("--preset", args->preset,
-                  "quick | full | synthetic | recall | a preset TOML file")
+                  "a name in configs/presets/ (quick, full, synthetic, recall, recall-family) "
+                  "or a preset TOML file")
       ->capture_default_str()
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cmd->add_option("--out", args->out, "Output directory (data/, runs/, results/, table.*)")
