@@ -153,6 +153,8 @@ std::vector<std::string> SplitCommaList(const std::vector<std::string>& args) {
   return out;
 }
 
+std::vector<std::string> TrainTasks(const Preset& p, const Condition& c);
+
 std::string PresetPath(const std::string& preset) {
   if (core::FileExists(preset)) return preset;
   const std::string path = "configs/presets/" + preset + ".toml";
@@ -262,7 +264,26 @@ Preset LoadPreset(const ReproduceArgs& args) {
   p.eval_env_threads = int(cfg.GetInt("eval.env_threads", 0));
   p.eval_threads = int(cfg.GetInt("eval.threads", 0));
   cfg.CheckAllKeysUsed();
+
+  // collect only what the chosen conditions train on (all of [collect] tasks without
+  // --conditions), in the preset's order
+  std::vector<std::string> needed;
+  for (const Condition& c : p.conditions)
+    for (const std::string& t : TrainTasks(p, c)) needed.push_back(t);
+  std::vector<std::string> collect;
+  for (const std::string& t : p.collect_tasks)
+    if (std::find(needed.begin(), needed.end(), t) != needed.end()) collect.push_back(t);
+  p.collect_tasks = collect;
   return p;
+}
+
+// The tasks the evaluated conditions run on, each once, in order of first appearance.
+std::vector<std::string> EvalTasks(const Preset& p) {
+  std::vector<std::string> tasks;
+  for (const Condition& c : p.conditions)
+    for (const std::string& t : c.evaluate ? c.eval_tasks : std::vector<std::string>())
+      if (std::find(tasks.begin(), tasks.end(), t) == tasks.end()) tasks.push_back(t);
+  return tasks;
 }
 
 // TOML array of strings: ["a", "b"] (JSON string escapes are valid TOML basic strings).
@@ -272,26 +293,30 @@ std::string TomlStrings(const std::vector<std::string>& items) {
   return s + "]";
 }
 
+// The collected tasks a condition trains on: each [train] data entry's last path component,
+// which must be a task the preset collects; all of them when the run file names no data.
+std::vector<std::string> TrainTasks(const Preset& p, const Condition& c) {
+  const RunConfig rc = LoadRunConfig(c.config, c.set);
+  if (rc.train.data.empty()) return p.collect_tasks;
+  std::vector<std::string> tasks;
+  for (const std::string& d : rc.train.data) {
+    std::string task = fs::path(d).filename().string();
+    if (task.empty()) task = fs::path(d).parent_path().filename().string();
+    MUVLA_CHECK(std::find(p.collect_tasks.begin(), p.collect_tasks.end(), task) !=
+                    p.collect_tasks.end(),
+                "condition '{}' ({}) trains on '{}' (task '{}'), which "
+                "preset {} does not collect; add it to [collect] tasks",
+                c.name, c.config, d, task, p.source);
+    tasks.push_back(task);
+  }
+  return tasks;
+}
+
 // The condition's overrides plus train.data pointed at DIR/data/<task>.
 std::vector<std::string> TrainOverrides(const Preset& p, const Condition& c,
                                         const std::string& data_dir) {
-  const RunConfig rc = LoadRunConfig(c.config, c.set);
   std::vector<std::string> dirs;
-  if (rc.train.data.empty()) {
-    for (const std::string& t : p.collect_tasks) dirs.push_back(data_dir + "/" + t);
-  } else {
-    for (const std::string& d : rc.train.data) {
-      std::string task = fs::path(d).filename().string();
-      if (task.empty()) task = fs::path(d).parent_path().filename().string();
-      auto it = std::find_if(p.collect_tasks.begin(), p.collect_tasks.end(),
-                             [&](const std::string& t) { return t == task; });
-      MUVLA_CHECK(it != p.collect_tasks.end(),
-                  "condition '{}' ({}) trains on '{}' (task '{}'), which "
-                  "preset {} does not collect; add it to [collect] tasks",
-                  c.name, c.config, d, task, p.source);
-      dirs.push_back(data_dir + "/" + task);
-    }
-  }
+  for (const std::string& t : TrainTasks(p, c)) dirs.push_back(data_dir + "/" + t);
   std::vector<std::string> set = c.set;
   set.push_back("train.data=" + TomlStrings(dirs));
   return set;
@@ -547,11 +572,13 @@ void RunReproduce(const ReproduceArgs& args) {
                                           [](const Condition& c) { return c.evaluate; }));
   const int stages = int(p.collect_tasks.size() + p.conditions.size()) + evaluated + 1;
 
-  std::printf(
-      "reproduce %s -> %s: collect %zu tasks, train %zu conditions, eval %zu tasks x %d "
-      "episodes\n",
-      p.source.c_str(), out.c_str(), p.collect_tasks.size(), p.conditions.size(),
-      p.eval_tasks.size(), p.eval_episodes);
+  auto count = [](size_t n, const char* what) {
+    return fmt::format("{} {}{}", n, what, n == 1 ? "" : "s");
+  };
+  std::printf("reproduce %s -> %s: collect %s, train %s, eval %s x %d episodes\n",
+              p.source.c_str(), out.c_str(), count(p.collect_tasks.size(), "task").c_str(),
+              count(p.conditions.size(), "condition").c_str(),
+              count(EvalTasks(p).size(), "task").c_str(), p.eval_episodes);
   if (args.plan) {
     for (const std::string& t : p.collect_tasks)
       std::printf("  collect %s: %d episodes from seed %llu%s%s -> %s/%s\n", t.c_str(),

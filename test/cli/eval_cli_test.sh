@@ -168,6 +168,14 @@ grep "(child process" "$WORK/chain.txt" | head -2 | grep -q "train m0-long " \
 a="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain/results/k2-ft.json")"
 b="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain1/results/k2-ft.json")"
 [ -n "$a" ] && [ "$a" = "$b" ] || fail "k2-ft: parallel and sequential chains differ: $a vs $b"
+# --conditions collects only what the chosen chain trains on, and the header counts what it
+# evaluates (the recall preset collects two tasks; rc5-k2-ft's chain trains on RememberColor5)
+"$MUVLA" reproduce --preset "$SRC/configs/presets/recall.toml" --out "$WORK/rp" \
+  --conditions rc5-k2-ft --plan > "$WORK/rp_plan.txt" || fail "recall plan failed"
+grep -q "collect 1 task, train 3 conditions, eval 1 task x 100 episodes" "$WORK/rp_plan.txt" \
+  || fail "recall plan header: $(head -1 "$WORK/rp_plan.txt")"
+grep -q "collect RememberColor5-VLA-v0: 1000 episodes" "$WORK/rp_plan.txt" || fail "RC5 not collected"
+grep -q "collect RememberShapeAndColor3x3" "$WORK/rp_plan.txt" && fail "collects a task nothing trains on"
 # an init whose training fails: the conditions that start from it are not started, the others
 # finish, and the stage fails naming both (synthetic-k2's run directory cannot be made)
 mkdir -p "$WORK/chainfail/runs" && touch "$WORK/chainfail/runs/synthetic-k2"
