@@ -82,6 +82,9 @@ class SlotFiller {
                   "it with this build's `muvla collect`)", pool_->paths()[e]);
     MUVLA_CHECK(options_.cue_classes >= 0, "loader: cue_classes {} must be >= 0",
                 options_.cue_classes);
+    MUVLA_CHECK(!options_.cue_is_object || options_.cue_classes <= options_.object_slots,
+                "loader: cue_is_object needs cue_classes {} <= object_slots {}",
+                options_.cue_classes, options_.object_slots);
     MUVLA_CHECK(std::isfinite(options_.onset_weight) && options_.onset_weight >= 0,
                 "loader: onset_weight {} must be finite and >= 0", options_.onset_weight);
     for (const Episode& ep : pool_->episodes()) {
@@ -105,6 +108,7 @@ class SlotFiller {
         g.objects.emplace_back();
         g.object_known.push_back(InfoPoint(ep.info, "object" + std::to_string(k) + "_", &g.objects.back()));
       }
+      if (options_.cue_is_object && g.cue >= 0 && !g.object_known[size_t(g.cue)]) g.cue = -1;
       goals_.push_back(g);
     }
   }

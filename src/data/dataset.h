@@ -68,6 +68,11 @@ struct LoaderOptions {
   // C: StepBatch::cue carries info.target, which must lie in [0, C) (Error naming the episode
   // otherwise); 0 = none.
   int cue_classes = 0;
+  // The cue class names an object slot (the goal pointer's cue): an episode's cue counts only
+  // where that object's place is recorded (info.object<target>_*), so in a task mixture a
+  // target that indexes something else (ShellGamePush's cup) is masked, not pointed at an
+  // empty slot. Needs cue_classes <= object_slots.
+  bool cue_is_object = false;
 };
 
 class Loader {

@@ -333,6 +333,7 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
     // the loader names an episode whose cue is not one of the classes
     lo.cue_classes = model_config_.cue_classes > 0 ? model_config_.cue_classes
                                                    : model_config_.object_slots;
+    lo.cue_is_object = model_config_.cue_classes == 0;  // the pointer's logits over the slots
   }
   loader_ = config_.loader == "episodic" ? data::MakeEpisodicStreams(pool_, stats_, lo)
                                          : data::MakeShuffledSteps(pool_, stats_, lo);

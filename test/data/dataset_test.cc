@@ -272,6 +272,29 @@ TEST(EpisodicStreamsTest, CueClassAtEveryStep) {
   }
   opt.cue_classes = -1;
   EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
+
+  // cue_is_object: the cue counts only where the target's object place is recorded (episode 0
+  // records object 2, episode 2 records no object 0: its cue is masked)
+  eps[0].info["object2_x"] = 0.1;
+  eps[0].info["object2_y"] = 0.2;
+  eps[0].info["object2_z"] = 0.3;
+  auto objects = EpisodePool::FromEpisodes(eps);
+  opt.cue_classes = 3;
+  opt.object_slots = 3;
+  opt.cue_is_object = true;
+  auto pointer = MakeEpisodicStreams(objects, stats, opt);
+  for (int n = 0; n < 40; ++n) {
+    StepBatch b = pointer->Next();
+    for (int s = 0; s < 2; ++s) {
+      const int64_t e = b.episode[s];
+      EXPECT_EQ(b.cue_mask[s], e == 0 ? 1.0f : 0.0f) << "batch " << n << " episode " << e;
+      if (e == 0) {
+        EXPECT_EQ(b.cue[s], 2) << "batch " << n;
+      }
+    }
+  }
+  opt.object_slots = 2;  // more cue classes than slots
+  EXPECT_THROW(MakeEpisodicStreams(objects, stats, opt), core::Error);
 }
 
 // LoaderOptions::object_pixels: each object's place through the step's recorded camera pose.
