@@ -1,4 +1,4 @@
-// muvla reproduce --preset quick|full|synthetic|recall|recall-family|FILE.toml --out DIR
+// muvla reproduce --preset quick|full|synthetic|recall|recall-family|table1|FILE.toml --out DIR
 //                 [--conditions a,b]
 //                 [--steps N] [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST]
 //                 [--set k=v] [--parallel N] [--plan]
@@ -769,8 +769,8 @@ void AddReproduceCommand(CLI::App& app) {
       "reproduce", "collect -> train -> eval -> table for a preset, skipping finished stages");
   // the last --preset / --out wins, so `scripts/run --preset synthetic --out DIR` overrides
   cmd->add_option("--preset", args->preset,
-                  "a name in configs/presets/ (quick, full, synthetic, recall, recall-family) "
-                  "or a preset TOML file")
+                  "a name in configs/presets/ (quick, synthetic, recall, recall-family, table1, "
+                  "full) or a preset TOML file")
       ->capture_default_str()
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cmd->add_option("--out", args->out, "Output directory (data/, runs/, results/, table.*)")

@@ -176,7 +176,8 @@ std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
   }
   out += "\n";
   for (const TableColumn& c : columns) {
-    out += fmt::format("- {}: {} ({} episodes per task)", c.title, c.source, c.episodes);
+    out += fmt::format("- {}: {} ({} episode{} per task)", c.title, c.source, c.episodes,
+                       c.episodes == 1 ? "" : "s");
     if (!std::isnan(c.train_wall_s))
       out += fmt::format("; trained {} steps ({} samples) in {}, peak memory {:.2f} GiB",
                          c.train_steps, c.train_samples, core::FormatDuration(c.train_wall_s),

@@ -176,6 +176,18 @@ grep -q "collect 1 task, train 3 conditions, eval 1 task x 100 episodes" "$WORK/
   || fail "recall plan header: $(head -1 "$WORK/rp_plan.txt")"
 grep -q "collect RememberColor5-VLA-v0: 1000 episodes" "$WORK/rp_plan.txt" || fail "RC5 not collected"
 grep -q "collect RememberShapeAndColor3x3" "$WORK/rp_plan.txt" && fail "collects a task nothing trains on"
+# every shipped preset parses and plans (run files, chains, task names); table1's shape
+for f in "$SRC"/configs/presets/*.toml; do
+  "$MUVLA" reproduce --preset "$f" --out "$WORK/plan-$(basename "$f" .toml)" --plan \
+    > "$WORK/plan.txt" 2>&1 || fail "preset $f does not plan: $(tail -2 "$WORK/plan.txt")"
+done
+"$MUVLA" reproduce --preset "$SRC/configs/presets/table1.toml" --out "$WORK/t1" --plan \
+  > "$WORK/t1_plan.txt"
+grep -q "collect 5 tasks, train 15 conditions, eval 23 tasks x 100 episodes" "$WORK/t1_plan.txt" \
+  || fail "table1 plan header: $(head -1 "$WORK/t1_plan.txt")"
+grep -q "eval    oft: --chunk 8 on " "$WORK/t1_plan.txt" || fail "table1: R1 not open-loop H = 8"
+grep -q "train   muvla-k2: .* --init $WORK/t1/runs/muvla-k2-s2 " "$WORK/t1_plan.txt" \
+  || fail "table1: muvla-k2 does not fine-tune its stage 2"
 # an init whose training fails: the conditions that start from it are not started, the others
 # finish, and the stage fails naming both (synthetic-k2's run directory cannot be made)
 mkdir -p "$WORK/chainfail/runs" && touch "$WORK/chainfail/runs/synthetic-k2"
