@@ -118,6 +118,23 @@ std::set<std::string> Names(const std::vector<Job>& jobs) {
   return names;
 }
 
+// The one-at-a-time training order (NextReady until every job is placed): each job after the
+// one it starts from. Error on an init cycle.
+template <class Job>
+std::vector<size_t> TrainingOrder(const std::vector<Job>& jobs) {
+  std::vector<bool> started(jobs.size(), false);
+  std::set<std::string> unfinished = Names(jobs);
+  std::vector<size_t> order;
+  while (order.size() < jobs.size()) {
+    const size_t i = NextReady(jobs, started, unfinished);
+    MUVLA_CHECK(i < jobs.size(), "reproduce: no condition is ready to train (init cycle)");
+    started[i] = true;
+    unfinished.erase(jobs[i].name);
+    order.push_back(i);
+  }
+  return order;
+}
+
 struct Preset {
   std::string source;
   std::vector<std::string> collect_tasks;
@@ -587,13 +604,8 @@ void RunReproduce(const ReproduceArgs& args) {
                   p.collect_hold > 0 ? fmt::format(", hold {}", p.collect_hold).c_str() : "",
                   data_dir.c_str(), t.c_str());
     // in (sequential) training order: a condition after the chain it starts from
-    std::vector<bool> listed(p.conditions.size(), false);
-    std::set<std::string> unlisted = Names(p.conditions);
-    for (size_t n = 0; n < p.conditions.size(); ++n) {
-      const size_t i = NextReady(p.conditions, listed, unlisted);  // no cycle: LoadPreset
+    for (const size_t i : TrainingOrder(p.conditions)) {
       const Condition& c = p.conditions[i];
-      listed[i] = true;
-      unlisted.erase(c.name);
       std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
                   c.config.c_str(), out.c_str(), c.name.c_str());
       if (!c.init.empty()) std::printf(" --init %s/runs/%s", out.c_str(), c.init.c_str());
@@ -687,16 +699,10 @@ void RunReproduce(const ReproduceArgs& args) {
   if (p.train_parallel > 1 && pending.size() > 1) {
     TrainInParallel(pending, p.train_parallel, p.train_threads, out + "/runs", &log);
   } else {
-    std::vector<bool> started(pending.size(), false);
-    std::set<std::string> unfinished = Names(pending);
-    for (size_t n = 0; n < pending.size(); ++n) {  // in order, a condition after its init
-      const size_t i = NextReady(pending, started, unfinished);
-      MUVLA_CHECK(i < pending.size(), "reproduce: no condition is ready to train (init cycle)");
-      started[i] = true;
+    for (const size_t i : TrainingOrder(pending)) {  // a condition after its init
       log.Begin("train " + pending[i].name);
       const std::string ck = TrainCondition(pending[i].req);
       log.End("checkpoint " + ck);
-      unfinished.erase(pending[i].name);
     }
   }
 
