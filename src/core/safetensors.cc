@@ -330,8 +330,9 @@ SafetensorsFile ParseSafetensorsLayout(const uint8_t* data, size_t size,
 }
 
 SafetensorsFile ReadSafetensors(const std::string& path) {
-  std::string bytes = ReadFile(path);
-  return ParseSafetensors(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), path);
+  // mapped, so the tensor bytes are copied once (out of the page cache), not twice
+  const std::shared_ptr<const MappedFile> file = MappedFile::Open(path);
+  return ParseSafetensors(file->data(), file->size(), path);
 }
 
 std::string SerializeSafetensors(const SafetensorsFile& file) {
