@@ -46,6 +46,8 @@
 #include <thread>
 
 #include <torch/torch.h>
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
@@ -176,13 +178,14 @@ std::string PresetPath(const std::string& preset) {
   if (core::FileExists(preset)) return preset;
   const std::string path = "configs/presets/" + preset + ".toml";
   if (core::FileExists(path)) return path;
-  std::string names;  // the presets there are, when run from the repository root
+  std::vector<std::string> names;  // the presets there are, when run from the repository root
   if (fs::is_directory("configs/presets")) {
     for (const std::string& f : core::ListFiles("configs/presets", ".toml"))
-      names += (names.empty() ? "" : ", ") + fs::path(f).stem().string();
+      names.push_back(fs::path(f).stem().string());
   }
   MUVLA_FAIL("preset '{}' not found: neither a file nor {} ({})", preset, path,
-             names.empty() ? "run from the repository root" : "presets: " + names);
+             names.empty() ? "run from the repository root"
+                           : fmt::format("presets: {}", fmt::join(names, ", ")));
 }
 
 Preset LoadPreset(const ReproduceArgs& args) {
@@ -231,8 +234,7 @@ Preset LoadPreset(const ReproduceArgs& args) {
     c.eval_tasks = cfg.GetStrings(key + "eval_tasks", {});
     conditions.push_back(c);
   }
-  std::string names;
-  for (const std::string& n : all) names += (names.empty() ? "" : ", ") + n;
+  const std::string names = fmt::format("{}", fmt::join(all, ", "));
   // every init names another condition, and following them never comes back (no cycle)
   for (const Condition& c : conditions) {
     std::string at = c.name;
@@ -575,9 +577,8 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
       std::fflush(stdout);
     }
   }
-  std::string names;
-  for (const std::string& n : failed) names += (names.empty() ? "" : ", ") + n;
-  MUVLA_CHECK(failed.empty(), "training failed for {} (logs in {}/<condition>.log)", names,
+  MUVLA_CHECK(failed.empty(), "training failed for {} (logs in {}/<condition>.log)",
+              fmt::join(failed, ", "),
               runs_dir);
 }
 
