@@ -20,7 +20,8 @@
 //   [collect.episodes_per_task] "RememberColor5-VLA-v0" = 40       (optional, per task)
 //   [train]   conditions = [...]  config_dir = ".."  set = ["train.steps=300", ...]  threads = 2
 //             parallel = 2  (conditions trained at once, each a `muvla train` child process with
-//             threads / parallel intra-op threads and its log in DIR/runs/<cond>.log)
+//             threads / parallel intra-op threads and its log in DIR/runs/<cond>.log; one
+//             that no other can train beside, as the first run of a chain, gets all threads)
 //   [conditions.<name>] set = [...]  chunk = 8  config = "file.toml"  (all optional)
 //             init = "<other condition>"  (fine-tune from that run: `--init DIR/runs/<other>`;
 //             trained once that run has finished; `--conditions` brings the chain along)
@@ -118,6 +119,22 @@ std::set<std::string> Names(const std::vector<Job>& jobs) {
   std::set<std::string> names;
   for (const Job& j : jobs) names.insert(j.name);
   return names;
+}
+
+// Whether jobs[i] can never train while another of `jobs` does: every other job is one it starts
+// from (directly or down a chain of inits) or one that starts from it. Such a job, e.g. the
+// perception run every condition is fine-tuned from, gets all the intra-op threads.
+template <class Job>
+bool TrainsAlone(const std::vector<Job>& jobs, size_t i) {
+  auto descends = [&](const Job& job, const std::string& ancestor) {
+    for (const Job* at = FindByName(jobs, job.init); at != nullptr; at = FindByName(jobs, at->init))
+      if (at->name == ancestor) return true;
+    return false;
+  };
+  for (size_t o = 0; o < jobs.size(); ++o)
+    if (o != i && !descends(jobs[i], jobs[o].name) && !descends(jobs[o], jobs[i].name))
+      return false;
+  return true;
 }
 
 // The one-at-a-time training order (NextReady until every job is placed): each job after the
@@ -470,7 +487,8 @@ class StopSignals {
 };
 
 // Trains the pending conditions `parallel` at a time, each in a child process with
-// threads / parallel intra-op threads (at least 1), the longest chain first (the most batches
+// threads / parallel intra-op threads (at least 1; all `threads` for a job that cannot overlap
+// another, TrainsAlone), the longest chain first (the most batches
 // left on it, so the longest run does not start last) among those ready: a condition starts
 // once the one it starts from (PendingTrain::init) has finished, and is not started if that one
 // failed (nor are the conditions that start from it). Each child's
@@ -498,7 +516,8 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
     return chain.at(a.name) > chain.at(b.name);
   });
   const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
-  const int child_threads = std::max(1, (threads > 0 ? threads : hw) / parallel);
+  const int all_threads = threads > 0 ? threads : hw;
+  const int shared_threads = std::max(1, all_threads / parallel);
   core::MakeDirs(runs_dir);
   struct Running {
     pid_t pid;
@@ -542,6 +561,7 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
       Running r;
       r.job = &job;
       r.log_path = runs_dir + "/" + job.name + ".log";
+      const int child_threads = TrainsAlone(pending, i) ? all_threads : shared_threads;
       r.stage = log->Start(fmt::format("train {} (child process, {} thread{}, log {})", job.name,
                                        child_threads, child_threads == 1 ? "" : "s", r.log_path));
       r.stage.what = "train " + job.name;

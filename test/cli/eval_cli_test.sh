@@ -168,6 +168,21 @@ grep "(child process" "$WORK/chain.txt" | head -2 | grep -q "train m0-long " \
 a="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain/results/k2-ft.json")"
 b="$(grep -o '"weights_sha256": "[0-9a-f]*"' "$WORK/chain1/results/k2-ft.json")"
 [ -n "$a" ] && [ "$a" = "$b" ] || fail "k2-ft: parallel and sequential chains differ: $a vs $b"
+# a run no other can train beside (every other is an init of it or starts from it) gets all of
+# [train] threads; runs that may overlap get threads / parallel
+sed '0,/^threads = 1$/s//threads = 2/' "$WORK/chain.toml" > "$WORK/chain2t.toml"
+"$MUVLA" reproduce --preset "$WORK/chain2t.toml" --out "$WORK/chain2t" --parallel 2 \
+  --conditions k2-ft > "$WORK/chain2t.txt" 2>&1 || fail "2-thread chain: $(tail -3 "$WORK/chain2t.txt")"
+for c in synthetic-k2 k2-ft; do
+  grep -q "\] train $c (child process, 2 threads, " "$WORK/chain2t.txt" \
+    || fail "$c trains alone but did not get both threads: $(cat "$WORK/chain2t.txt")"
+done
+"$MUVLA" reproduce --preset "$WORK/chain2t.toml" --out "$WORK/chain2t_b" --parallel 2 \
+  --conditions k2-ft,synthetic-m0 > "$WORK/chain2t_b.txt" 2>&1 || fail "2-thread pair failed"
+for c in synthetic-k2 synthetic-m0; do
+  grep -q "\] train $c (child process, 1 thread, " "$WORK/chain2t_b.txt" \
+    || fail "$c may overlap another run but got more than its share: $(cat "$WORK/chain2t_b.txt")"
+done
 # --conditions collects only what the chosen chain trains on, and the header counts what it
 # evaluates (the recall preset collects two tasks; rc5-k2-ft's chain trains on RememberColor5)
 "$MUVLA" reproduce --preset "$SRC/configs/presets/recall.toml" --out "$WORK/rp" \
