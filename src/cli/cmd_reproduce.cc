@@ -12,6 +12,7 @@
 //               latest checkpoint reached train.steps
 //   3. eval     per condition -> DIR/results/<cond>.json (the benchmark protocol, resumable)
 //   4. table    DIR/table.md and DIR/table.csv from every results file; the Markdown is printed
+//               (the paper's 23 rows once a condition covers them, else the evaluated ones)
 // One progress line per stage on stdout ("[reproduce 3/8] train muvla-k2 ... done in 12m3s").
 //
 // Preset file (configs/presets/<name>.toml; paths relative to the preset file):
@@ -780,7 +781,9 @@ void RunReproduce(const ReproduceArgs& args) {
   log.Begin("table");
   std::vector<eval::TableColumn> columns;
   for (const std::string& r : results) columns.push_back(eval::LoadTableColumn(r));
-  const std::vector<eval::TableRow> rows = eval::BuildTable(&columns);
+  std::vector<eval::TableRow> rows = eval::BuildTable(&columns);
+  // the full 23-row layout once a condition covers it; else only the evaluated environments
+  if (!eval::AnyColumnComplete(columns)) rows = eval::MeasuredRows(rows);
   const std::string md = eval::FormatTableMarkdown(columns, rows);
   core::WriteFileAtomic(out + "/table.md", md);
   core::WriteFileAtomic(out + "/table.csv", eval::FormatTableCsv(columns, rows));

@@ -145,6 +145,42 @@ std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns) {
   return rows;
 }
 
+std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows) {
+  auto measured = [](const TableRow& r) {
+    return std::any_of(r.value.begin(), r.value.end(), [](double v) { return !std::isnan(v); });
+  };
+  std::vector<TableRow> out;
+  bool any_task = false;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const TableRow& r = rows[i];
+    if (r.kind == TableRow::kTask) {
+      if (measured(r)) out.push_back(r);
+      any_task = any_task || measured(r);
+    } else if (r.kind == TableRow::kGroupTitle) {
+      // kept when one of the group's task rows (up to the next title or average) is
+      bool keep = false;
+      for (size_t j = i + 1; j < rows.size() && rows[j].kind == TableRow::kTask; ++j)
+        keep = keep || measured(rows[j]);
+      if (keep) out.push_back(r);
+    } else if (r.kind == TableRow::kAverage) {
+      if (!out.empty() && out.back().kind == TableRow::kTask && out.back().split == r.split)
+        out.push_back(r);
+    } else if (any_task) {
+      out.push_back(r);  // the overall average
+    }
+  }
+  return out;
+}
+
+bool AnyColumnComplete(const std::vector<TableColumn>& columns) {
+  return std::any_of(columns.begin(), columns.end(), [](const TableColumn& c) {
+    for (const TableSplit& s : TableSplits())
+      for (const std::string& task : s.tasks)
+        if (c.sr.count(task) == 0) return false;
+    return true;
+  });
+}
+
 std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
                                 const std::vector<TableRow>& rows) {
   std::string out = "| Environment |";

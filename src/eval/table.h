@@ -46,6 +46,14 @@ struct TableRow {
 // The table's rows (paper layout). Column titles that repeat get " #2", " #3" appended.
 std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns);
 
+// The rows of `rows` that hold a measurement: task rows with a value in some column, the groups
+// (title and average) that keep a task row, and the overall average when any task row is left.
+// For results of a few tasks (a single-task preset) instead of 23 rows of "–".
+std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows);
+
+// Whether some column has a value for every environment of the paper's table (TableSplits).
+bool AnyColumnComplete(const std::vector<TableColumn>& columns);
+
 // Markdown: a pipe table (values with 2 decimals as in the paper) and a list of the sources with
 // each run's training cost (steps, samples, wall time, peak memory) when the file records it.
 std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,

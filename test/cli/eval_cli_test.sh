@@ -43,6 +43,10 @@ grep -q "^| \*\*Avg. over 23 environments\*\* | – | – |$" "$WORK/table.txt" 
 cmp -s "$WORK/table.txt" "$WORK/t.md" || fail "--md differs from stdout"
 grep -q "^split,kind,environment,expert-ref,zero$" "$WORK/t.csv" || fail "csv header"
 grep -q "^other,task,DelayedCue5,1.0000,$" "$WORK/t.csv" || fail "csv row"
+# --measured: only the environments the files have (here the one task of no split)
+"$MUVLA" table "$WORK/expert.json" "$WORK/zero.json" --measured > "$WORK/table_m.txt"
+grep -q "^| DelayedCue3 | 1.00 | 0.00 |$" "$WORK/table_m.txt" || fail "--measured lost the row"
+grep -q "RememberColor5\|Avg. over" "$WORK/table_m.txt" && fail "--measured kept unmeasured rows"
 if "$MUVLA" table "$WORK/nothing.json" 2> "$WORK/err2.txt"; then fail "missing file accepted"; fi
 grep -q "nothing.json" "$WORK/err2.txt" || fail "missing file message"
 
@@ -69,6 +73,7 @@ grep -q "^\[reproduce 1/6\] collect DelayedCue3-v0 (6 episodes): kept 6" "$WORK/
 grep -q "^\[reproduce 3/6\] train synthetic-m0: checkpoint" "$WORK/rep1.txt" || fail "train stage"
 grep -q "^\[reproduce 5/6\] eval synthetic-m0: mean SR" "$WORK/rep1.txt" || fail "eval stage"
 grep -q "^| Environment | synthetic-k2 | synthetic-m0 |$" "$WORK/rep1.txt" || fail "reproduce table"
+grep -q "RememberColor5" "$WORK/rep1.txt" && fail "the reproduce table lists environments nobody evaluated"
 [ -s "$WORK/rep/table.csv" ] || fail "table.csv"
 grep -q '"chunk": 4' "$WORK/rep/results/synthetic-m0.json" || fail "chunk recorded"
 grep -q '"peak_rss_mib"' "$WORK/rep/runs/synthetic-k2/cost.json" || fail "training cost written"

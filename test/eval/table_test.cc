@@ -13,6 +13,7 @@
 #include "../common/temp_dir.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "eval/splits.h"
 
 namespace muvla::eval {
 namespace {
@@ -114,6 +115,44 @@ TEST(TableTest, AveragesAndMissingCells) {
   // the DelayedCue task sits in the extra group, outside the overall average
   EXPECT_EQ(find("DelayedCue3").split, "other");
   EXPECT_EQ(overall.count[2], 1);
+}
+
+TEST(TableTest, MeasuredRowsKeepOnlyWhatSomeFileHas) {
+  const std::string dir = TempDir("measured");
+  std::vector<TableColumn> columns = {
+      LoadTableColumn(WriteResults(dir + "/a.json", "k2",
+                                   {{"RememberColor5-VLA-v0", 0.9}, {"RememberShape3-VLA-v0", 0.5},
+                                    {"DelayedCue3-v0", 1.0}})),
+      LoadTableColumn(WriteResults(dir + "/b.json", "m0", {{"RememberColor5-VLA-v0", 0.1}}))};
+  const std::vector<TableRow> rows = MeasuredRows(BuildTable(&columns));
+  std::vector<std::string> labels;
+  for (const TableRow& r : rows) labels.push_back(r.label);
+  // the matched group has none of these tasks; the novel one has RememberShape3
+  const std::vector<std::string> want = {rows[0].label,  "RememberColor5", "Average (5 envs)",
+                                         rows[3].label,  "RememberShape3", "Average (7 envs)",
+                                         "Avg. over 23 environments",
+                                         rows[7].label,  "DelayedCue3"};
+  EXPECT_EQ(labels, want);
+  ASSERT_EQ(rows.size(), want.size());
+  EXPECT_EQ(rows[0].kind, TableRow::kGroupTitle);
+  EXPECT_EQ(rows[3].split, "novel");
+  EXPECT_EQ(rows[7].split, "other");
+  EXPECT_NEAR(rows[2].value[0], 0.9, 1e-12);  // averages are the full table's: 1 of 5 present
+  EXPECT_EQ(rows[2].count[0], 1);
+  EXPECT_EQ(rows[2].expected, 5);
+  EXPECT_FALSE(AnyColumnComplete(columns));
+  // a column with every environment of the table
+  std::map<std::string, double> all;
+  for (const TableSplit& s : TableSplits())
+    for (const std::string& t : s.tasks) all[t] = 0.5;
+  columns.push_back(LoadTableColumn(WriteResults(dir + "/c.json", "all", all)));
+  EXPECT_TRUE(AnyColumnComplete(columns));
+  // nothing measured in the table's splits: no overall row
+  std::vector<TableColumn> other = {
+      LoadTableColumn(WriteResults(dir + "/d.json", "x", {{"DelayedCue3-v0", 1.0}}))};
+  const std::vector<TableRow> only_other = MeasuredRows(BuildTable(&other));
+  ASSERT_EQ(only_other.size(), 2u);
+  EXPECT_EQ(only_other[1].label, "DelayedCue3");
 }
 
 TEST(TableTest, DuplicateTitlesAreNumbered) {
