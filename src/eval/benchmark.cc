@@ -1,5 +1,6 @@
 #include "eval/benchmark.h"
 
+#include <chrono>
 #include <map>
 #include <utility>
 
@@ -169,6 +170,9 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
     }
     RolloutConfig rc{task, config.params, config.num_envs, config.env_threads};
     int successes = 0, finished = 0;
+    // wall time spent on this task, summed over the runs that wrote its episodes
+    const double seconds_before = t.value("seconds", 0.0);
+    const auto task_start = std::chrono::steady_clock::now();
     StepObserver on_step;
     if (!config.trace_path.empty()) {
       on_step = [&](int, int episode, const core::Observation& obs, const core::Action& a,
@@ -191,6 +195,8 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
       t["episodes"].push_back(e);
       successes += r.success_once ? 1 : 0;
       ++finished;
+      t["seconds"] = seconds_before + std::chrono::duration<double>(
+                                          std::chrono::steady_clock::now() - task_start).count();
       Summarise(&doc);
       if (!config.out_path.empty()) core::WriteFileAtomic(config.out_path, doc.dump(2) + "\n");
       if (config.progress) {

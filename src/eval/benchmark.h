@@ -11,6 +11,7 @@
 //     "training_cost": {...the run directory's cost.json...}   (absent when unknown)
 //     "seed_base": 4242424242, "episodes_per_task": N, "params": {...},
 //     "tasks": { "<task>": { "success_rate": x, "episodes_done": n, "mean_length": l,
+//                             "seconds": s,   (wall time of its episodes, summed over resumes)
 //                             "outcome_means": {...},   (per key of Task::episode_outcome(),
 //                                                        over the episodes that record it)
 //                             "episodes": [ {"i", "seed", "success_once", "length",

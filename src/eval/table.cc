@@ -72,6 +72,9 @@ TableColumn LoadTableColumn(const std::string& path) {
     if (done == 0) continue;  // nothing measured yet: a missing cell, not 0
     col.sr[task] = t["success_rate"].get<double>();
     col.episodes_done[task] = done;
+    if (t.contains("seconds") && t["seconds"].is_number())
+      col.eval_wall_s = (std::isnan(col.eval_wall_s) ? 0.0 : col.eval_wall_s) +
+                        t["seconds"].get<double>();
   }
   const nlohmann::json cost = doc.value("training_cost", nlohmann::json());
   if (cost.is_object()) {
@@ -218,6 +221,8 @@ std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
       out += fmt::format("; trained {} steps ({} samples) in {}, peak memory {:.2f} GiB",
                          c.train_steps, c.train_samples, core::FormatDuration(c.train_wall_s),
                          c.peak_rss_mib / 1024.0);
+    if (!std::isnan(c.eval_wall_s))
+      out += fmt::format("; evaluated in {}", core::FormatDuration(c.eval_wall_s));
     out += "\n";
   }
   return out;
@@ -255,6 +260,13 @@ std::string FormatTableCsv(const std::vector<TableColumn>& columns,
     cost_row("train_wall_s", [](const TableColumn& c) { return fmt::format("{:.1f}", c.train_wall_s); });
     cost_row("peak_rss_mib", [](const TableColumn& c) { return fmt::format("{:.1f}", c.peak_rss_mib); });
     cost_row("train_samples", [](const TableColumn& c) { return std::to_string(c.train_samples); });
+  }
+  if (std::any_of(columns.begin(), columns.end(),
+                  [](const TableColumn& c) { return !std::isnan(c.eval_wall_s); })) {
+    out += "cost,cost,eval_wall_s";
+    for (const TableColumn& c : columns)
+      out += std::isnan(c.eval_wall_s) ? std::string(",") : fmt::format(",{:.1f}", c.eval_wall_s);
+    out += "\n";
   }
   return out;
 }

@@ -29,6 +29,8 @@ struct TableColumn {
   double train_wall_s = std::numeric_limits<double>::quiet_NaN();
   double peak_rss_mib = std::numeric_limits<double>::quiet_NaN();
   int64_t train_steps = -1, train_samples = -1;
+  // the evaluation's wall time: the sum of the tasks' "seconds" (NaN when no task records it)
+  double eval_wall_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Reads a results JSON (format "muvla-eval"); errors name the file and what is wrong.
@@ -55,12 +57,14 @@ std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows);
 bool AnyColumnComplete(const std::vector<TableColumn>& columns);
 
 // Markdown: a pipe table (values with 2 decimals as in the paper) and a list of the sources with
-// each run's training cost (steps, samples, wall time, peak memory) when the file records it.
+// each run's training cost (steps, samples, wall time, peak memory) and evaluation wall time
+// when the file records them.
 std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
                                 const std::vector<TableRow>& rows);
 // CSV: header "split,kind,environment,<title>..." (kind: task | average | overall; group title
 // rows are left out); values with 4 decimals; missing = "". Fields are quoted when needed. Then
-// rows "cost,cost,train_wall_s|peak_rss_mib|train_samples,..." when any file records a cost.
+// rows "cost,cost,train_wall_s|peak_rss_mib|train_samples,..." when any file records a cost,
+// and "cost,cost,eval_wall_s,..." when any records its evaluation time.
 std::string FormatTableCsv(const std::vector<TableColumn>& columns,
                            const std::vector<TableRow>& rows);
 

@@ -101,6 +101,8 @@ TEST(BenchmarkTest, WritesIncrementallyAndResumes) {
   nlohmann::json edited = nlohmann::json::parse(core::ReadFile(out));
   edited["episodes_per_task"] = 3;
   edited["tasks"][kTask]["episodes"][0]["length"] = 999;  // marker: must survive the resume
+  ASSERT_GT(first["tasks"][kTask].value("seconds", 0.0), 0.0) << "no wall time recorded";
+  edited["tasks"][kTask]["seconds"] = 1000.0;  // the resumed run adds its own time to it
   core::WriteFileAtomic(out, edited.dump());
   config.episodes = 3;
   config.trace_path = dir + "/steps.csv";
@@ -124,6 +126,8 @@ TEST(BenchmarkTest, WritesIncrementallyAndResumes) {
   }
   EXPECT_EQ(first_success, eps[2]["first_success"].get<int>());
   EXPECT_EQ(eps[0]["length"].get<int>(), 999);
+  EXPECT_GT(second["tasks"][kTask]["seconds"].get<double>(), 1000.0);
+  EXPECT_LT(second["tasks"][kTask]["seconds"].get<double>(), 1100.0);
   EXPECT_EQ(eps[2]["i"].get<int>(), 2);
   EXPECT_EQ(eps[2]["seed"].get<uint64_t>(), 4242424244ULL);
   EXPECT_DOUBLE_EQ(second["tasks"][kTask]["success_rate"].get<double>(), 1.0);

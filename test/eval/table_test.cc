@@ -155,6 +155,27 @@ TEST(TableTest, MeasuredRowsKeepOnlyWhatSomeFileHas) {
   EXPECT_EQ(only_other[1].label, "DelayedCue3");
 }
 
+TEST(TableTest, EvaluationTimeIsTheSumOverTasks) {
+  const std::string dir = TempDir("evaltime");
+  const std::string path = WriteResults(dir + "/a.json", "k2",
+                                        {{"RememberColor5-VLA-v0", 0.9}, {"TakeItBack-VLA-v0", 0.5}});
+  nlohmann::json doc = nlohmann::json::parse(core::ReadFile(path));
+  doc["tasks"]["RememberColor5-VLA-v0"]["seconds"] = 60.0;
+  doc["tasks"]["TakeItBack-VLA-v0"]["seconds"] = 120.0;
+  core::WriteFileAtomic(path, doc.dump());
+  std::vector<TableColumn> columns = {
+      LoadTableColumn(path),
+      LoadTableColumn(WriteResults(dir + "/b.json", "m0", {{"RememberColor5-VLA-v0", 0.1}}))};
+  EXPECT_NEAR(columns[0].eval_wall_s, 180.0, 1e-9);
+  EXPECT_TRUE(std::isnan(columns[1].eval_wall_s));  // older files record no time
+  const std::vector<TableRow> rows = BuildTable(&columns);
+  const std::string md = FormatTableMarkdown(columns, rows);
+  EXPECT_NE(md.find("evaluated in 3m00s"), std::string::npos) << md;
+  EXPECT_EQ(md.find("evaluated in", md.find("- m0:")), std::string::npos) << md;
+  EXPECT_NE(FormatTableCsv(columns, rows).find("\ncost,cost,eval_wall_s,180.0,\n"), std::string::npos)
+      << FormatTableCsv(columns, rows);
+}
+
 TEST(TableTest, DuplicateTitlesAreNumbered) {
   const std::string dir = TempDir("dup");
   std::vector<TableColumn> columns = {
