@@ -599,8 +599,7 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
     }
   }
   MUVLA_CHECK(failed.empty(), "training failed for {} (logs in {}/<condition>.log)",
-              fmt::join(failed, ", "),
-              runs_dir);
+              fmt::join(failed, ", "), runs_dir);
 }
 
 void RunReproduce(const ReproduceArgs& args) {
