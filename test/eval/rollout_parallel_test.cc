@@ -127,7 +127,12 @@ TEST(ParallelRolloutTest, BenchmarkFileIsIdenticalForAnyNumEnvs) {
     c.num_envs = num_envs;
     c.env_threads = threads;
     c.progress = false;
-    return RunBenchmark(c, &p)["tasks"];
+    nlohmann::json tasks = RunBenchmark(c, &p)["tasks"];
+    for (auto& [name, t] : tasks.items()) {  // the wall time is the one field that may differ
+      EXPECT_TRUE(t.contains("seconds")) << name;
+      t.erase("seconds");
+    }
+    return tasks;
   };
   EXPECT_EQ(run(1, 1), run(8, 8));
 }
