@@ -245,29 +245,22 @@ std::string FormatTableCsv(const std::vector<TableColumn>& columns,
     }
     out += "\n";
   }
-  const bool any_cost = std::any_of(columns.begin(), columns.end(), [](const TableColumn& c) {
-    return !std::isnan(c.train_wall_s);
-  });
-  if (any_cost) {
-    auto cost_row = [&](const char* name, auto value) {
-      out += std::string("cost,cost,") + name;
-      for (const TableColumn& c : columns) {
-        out += ",";
-        if (!std::isnan(c.train_wall_s)) out += value(c);
-      }
-      out += "\n";
-    };
-    cost_row("train_wall_s", [](const TableColumn& c) { return fmt::format("{:.1f}", c.train_wall_s); });
-    cost_row("peak_rss_mib", [](const TableColumn& c) { return fmt::format("{:.1f}", c.peak_rss_mib); });
-    cost_row("train_samples", [](const TableColumn& c) { return std::to_string(c.train_samples); });
-  }
-  if (std::any_of(columns.begin(), columns.end(),
-                  [](const TableColumn& c) { return !std::isnan(c.eval_wall_s); })) {
-    out += "cost,cost,eval_wall_s";
-    for (const TableColumn& c : columns)
-      out += std::isnan(c.eval_wall_s) ? std::string(",") : fmt::format(",{:.1f}", c.eval_wall_s);
+  // one "cost,cost,<name>" row per measure, written when some column has it (`has`)
+  auto cost_row = [&](const char* name, auto has, auto value) {
+    if (std::none_of(columns.begin(), columns.end(), has)) return;
+    out += std::string("cost,cost,") + name;
+    for (const TableColumn& c : columns) {
+      out += ",";
+      if (has(c)) out += value(c);
+    }
     out += "\n";
-  }
+  };
+  const auto trained = [](const TableColumn& c) { return !std::isnan(c.train_wall_s); };
+  cost_row("train_wall_s", trained, [](const TableColumn& c) { return fmt::format("{:.1f}", c.train_wall_s); });
+  cost_row("peak_rss_mib", trained, [](const TableColumn& c) { return fmt::format("{:.1f}", c.peak_rss_mib); });
+  cost_row("train_samples", trained, [](const TableColumn& c) { return std::to_string(c.train_samples); });
+  cost_row("eval_wall_s", [](const TableColumn& c) { return !std::isnan(c.eval_wall_s); },
+           [](const TableColumn& c) { return fmt::format("{:.1f}", c.eval_wall_s); });
   return out;
 }
 
