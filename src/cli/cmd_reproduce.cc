@@ -406,33 +406,20 @@ struct PendingTrain {
 };
 
 // Starts `muvla train` (this executable) for one condition, stdout and stderr appended to
-// `log_path`; OpenMP and OpenBLAS limited to the child's intra-op threads.
+// `log_path`. The child's OMP_NUM_THREADS is its intra-op thread count; OPENBLAS_NUM_THREADS is
+// passed on only as this process got it, so that core::ConfigureProcess keeps OpenBLAS's own
+// pool at one thread (a BLAS pool beside the intra-op threads oversubscribes the cores: the
+// chain heads ran 2.6x slower, docs/PERFORMANCE.md).
 pid_t SpawnTrain(const TrainRequest& req, int threads, const std::string& log_path) {
   const std::string exe = fs::read_symlink("/proc/self/exe").string();
-  std::vector<std::string> args = {exe, "train", "--config", req.config, "--out", req.out};
-  if (req.resume) args.push_back("--resume");
-  if (!req.init.empty()) {
-    args.push_back("--init");
-    args.push_back(req.init);
-  }
-  if (threads > 0) {
-    args.push_back("--threads");
-    args.push_back(std::to_string(threads));
-  }
-  for (const std::string& s : req.set) {
-    args.push_back("--set");
-    args.push_back(s);
-  }
+  std::vector<std::string> args = TrainCommandArgs(req, threads);
+  args.insert(args.begin(), exe);
   std::vector<std::string> env;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string v = *e;
-    if (v.rfind("OMP_NUM_THREADS=", 0) != 0 && v.rfind("OPENBLAS_NUM_THREADS=", 0) != 0)
-      env.push_back(v);
+    if (v.rfind("OMP_NUM_THREADS=", 0) != 0) env.push_back(v);
   }
-  if (threads > 0) {
-    env.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
-    env.push_back("OPENBLAS_NUM_THREADS=" + std::to_string(threads));
-  }
+  if (threads > 0) env.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
   std::vector<char*> argv, envp;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);

@@ -12,8 +12,10 @@
 #include <torch/torch.h>
 
 #include "cli/run_config.h"
+#include "core/build_info.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/process.h"
 #include "data/dataset.h"
 #include "model/tokenizer.h"
 #include "train/checkpoint.h"
@@ -68,11 +70,51 @@ void WriteTrainingCost(const RunConfig& rc, int64_t steps, double session_wall_s
       {"peak_rss_mib", std::max(peak_mib, rss_mib)},
       {"sessions", sessions + 1},
       {"threads", at::get_num_threads()},
+      {"blas_threads", core::BlasThreads()},
   };
   core::WriteFileAtomic(path, j.dump(2) + "\n");
 }
 
+// <out>/provenance.json: appends one entry for this process (what trained the run, and from
+// which source), keeping the entries of the processes before it.
+void AppendProvenance(const TrainRequest& args, const std::string& out) {
+  const std::string path = out + "/provenance.json";
+  nlohmann::json doc = {{"format", "muvla-train-provenance"}, {"processes", nlohmann::json::array()}};
+  if (core::FileExists(path)) {
+    const nlohmann::json old =
+        nlohmann::json::parse(core::ReadFile(path), nullptr, /*allow_exceptions=*/false);
+    if (old.is_object() && old.contains("processes") && old["processes"].is_array())
+      doc["processes"] = old["processes"];
+  }
+  std::string command = "muvla";
+  for (const std::string& a : TrainCommandArgs(args, args.threads))
+    command += " " + core::ShellQuote(a);
+  doc["processes"].push_back({{"command", command},
+                              {"commit", core::BuildCommit()},
+                              {"dirty", core::BuildDirty()},
+                              {"started", core::UtcTimestamp()}});
+  core::WriteFileAtomic(path, doc.dump(2) + "\n");
+}
+
 }  // namespace
+
+std::vector<std::string> TrainCommandArgs(const TrainRequest& req, int threads) {
+  std::vector<std::string> args = {"train", "--config", req.config, "--out", req.out};
+  if (req.resume) args.push_back("--resume");
+  if (!req.init.empty()) {
+    args.push_back("--init");
+    args.push_back(req.init);
+  }
+  if (threads > 0) {
+    args.push_back("--threads");
+    args.push_back(std::to_string(threads));
+  }
+  for (const std::string& s : req.set) {
+    args.push_back("--set");
+    args.push_back(s);
+  }
+  return args;
+}
 
 std::string TrainCondition(const TrainRequest& args) {
   RunConfig rc = LoadRunConfig(args.config, args.set);
@@ -109,6 +151,7 @@ std::string TrainCondition(const TrainRequest& args) {
   if (resuming) trainer.Resume(rc.train.out);
   core::MakeDirs(rc.train.out);
   core::WriteFileAtomic(rc.train.out + "/run_config.json", RunConfigJson(rc));
+  AppendProvenance(args, rc.train.out);
   const auto start = std::chrono::steady_clock::now();
   trainer.Run();
   WriteTrainingCost(rc, trainer.step(),

@@ -18,9 +18,15 @@ struct TrainRequest {
   int threads = 0;               // intra-op threads (0 = the run file's)
 };
 
+// The `muvla train` arguments (after the program name) that run `request` with `threads`
+// intra-op threads (0: the run file's): what reproduce starts and what provenance.json records.
+std::vector<std::string> TrainCommandArgs(const TrainRequest& request, int threads);
+
 // Loads the run file with its overrides, pools the data, fixes statistics and vocabulary (from
 // the run's first checkpoint when resuming, from --init when fine-tuning), trains and writes
-// checkpoints. Returns the final checkpoint directory. Errors name the file and the problem.
+// checkpoints, <out>/cost.json (wall time, peak memory, threads, over every process that trained
+// the run) and <out>/provenance.json (one entry per process: the command, the commit and whether
+// the build's tree was dirty, the start time). Returns the final checkpoint directory. Errors name the file and the problem.
 std::string TrainCondition(const TrainRequest& request);
 
 }  // namespace muvla::cli

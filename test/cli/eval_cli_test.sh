@@ -182,6 +182,22 @@ for c in synthetic-k2 k2-ft; do
   grep -q "\] train $c (child process, 2 threads, " "$WORK/chain2t.txt" \
     || fail "$c trains alone but did not get both threads: $(cat "$WORK/chain2t.txt")"
 done
+# the child keeps OpenBLAS's own pool at one thread beside its intra-op threads (reproduce once
+# passed OPENBLAS_NUM_THREADS=<threads>: 4 busy threads on 2 cores, 2.6x slower), and records
+# what trained it
+for c in synthetic-k2 k2-ft; do
+  grep -q '"blas_threads": 1,' "$WORK/chain2t/runs/$c/cost.json" \
+    || fail "$c trained with another BLAS pool: $(cat "$WORK/chain2t/runs/$c/cost.json")"
+  grep -q '"threads": 2' "$WORK/chain2t/runs/$c/cost.json" || fail "$c cost.json threads"
+  grep -q "\"command\": \"muvla train --config .* --out $WORK/chain2t/runs/$c --resume" \
+    "$WORK/chain2t/runs/$c/provenance.json" || fail "$c provenance: $(cat "$WORK/chain2t/runs/$c/provenance.json")"
+  grep -q '"commit": "[0-9a-f]\{40\}"' "$WORK/chain2t/runs/$c/provenance.json" \
+    || fail "$c provenance lacks the commit"
+done
+OPENBLAS_NUM_THREADS=2 "$MUVLA" reproduce --preset "$WORK/chain2t.toml" --out "$WORK/chain2t_env" \
+  --parallel 2 --conditions k2-ft > /dev/null 2>&1 || fail "2-thread chain with OPENBLAS_NUM_THREADS"
+grep -q '"blas_threads": 2,' "$WORK/chain2t_env/runs/k2-ft/cost.json" \
+  || fail "a user's OPENBLAS_NUM_THREADS was not passed on"
 "$MUVLA" reproduce --preset "$WORK/chain2t.toml" --out "$WORK/chain2t_b" --parallel 2 \
   --conditions k2-ft,synthetic-m0 > "$WORK/chain2t_b.txt" 2>&1 || fail "2-thread pair failed"
 for c in synthetic-k2 synthetic-m0; do
