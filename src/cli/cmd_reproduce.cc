@@ -1,7 +1,7 @@
 // muvla reproduce --preset quick|full|synthetic|recall|recall-family|table1|FILE.toml --out DIR
 //                 [--conditions a,b]
 //                 [--steps N] [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST]
-//                 [--set k=v] [--parallel N] [--plan]
+//                 [--set k=v] [--parallel N] [--plan] [--models DIR] [--retrain]
 // The paper's pipeline at our scale, in stages, each skipped when already finished:
 //   1. collect  scripted-expert demonstrations per task  -> DIR/data/<task>/ep_<seed>.safetensors
 //               (resumes per episode; a finished task leaves DIR/stages/collect-<task>.json)
@@ -13,6 +13,13 @@
 //   3. eval     per condition -> DIR/results/<cond>.json (the benchmark protocol, resumable)
 //   4. table    DIR/table.md and DIR/table.csv from every results file; the Markdown is printed
 //               (the paper's 23 rows once a condition covers them, else the evaluated ones)
+// Released runs (--models, default models/; cli/release.h): a condition whose run the release
+// has, trained with the config and demonstrations the preset asks for now and from the released
+// run of its init, is a finished stage: it is neither trained nor collected for, it is evaluated
+// from the release's directory, and the release's results.json is taken when it covers the
+// evaluation asked for. So a preset whose runs are all released only evaluates what has no
+// results, and a chain whose head is released trains only what follows it. --retrain trains
+// everything again.
 // One progress line per stage on stdout ("[reproduce 3/8] train muvla-k2 ... done in 12m3s").
 //
 // Preset file (configs/presets/<name>.toml; paths relative to the preset file):
@@ -53,6 +60,8 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.h"
+#include "cli/preset.h"
+#include "cli/release.h"
 #include "cli/run_config.h"
 #include "cli/train_runner.h"
 #include "core/config.h"
@@ -74,296 +83,46 @@ namespace {
 namespace fs = std::filesystem;
 
 struct ReproduceArgs {
-  std::string preset = "quick";
+  PresetRequest preset;
   std::string out;
-  std::vector<std::string> conditions;  // comma lists allowed
   int64_t steps = 0;
-  int episodes = 0;
-  int collect_episodes = 0;
-  std::vector<std::string> eval_tasks;
-  std::vector<std::string> set;
-  int parallel = 0;
   bool plan = false;
+  std::string models = "models";  // the released runs (cli/release.h)
+  bool retrain = false;           // train even what the release has
 };
 
-struct Condition {
-  std::string name;
-  std::string config;            // run file
-  std::vector<std::string> set;  // preset + condition + command-line overrides
-  int chunk = 1;
-  std::string init;              // fine-tune from this condition's run (trained first)
-  bool evaluate = true;          // eval = false: trained only (e.g. a first stage)
-  std::vector<std::string> eval_tasks;  // resolved; the preset's [eval] tasks unless set
-};
-
-// The condition called `name`; nullptr if none.
-template <class Job>
-const Job* FindByName(const std::vector<Job>& jobs, const std::string& name) {
-  for (const Job& j : jobs)
-    if (j.name == name) return &j;
-  return nullptr;
-}
-
-// The training order of a chain, shared by the plan and both schedulers: the first job not yet
-// started whose init (the condition it starts from) is no longer in `unfinished`; jobs.size()
-// if none is ready. `unfinished` holds the jobs that are still to train or training.
-template <class Job>
-size_t NextReady(const std::vector<Job>& jobs, const std::vector<bool>& started,
-                 const std::set<std::string>& unfinished) {
-  for (size_t i = 0; i < jobs.size(); ++i)
-    if (!started[i] && unfinished.count(jobs[i].init) == 0) return i;
-  return jobs.size();
-}
-
-template <class Job>
-std::set<std::string> Names(const std::vector<Job>& jobs) {
-  std::set<std::string> names;
-  for (const Job& j : jobs) names.insert(j.name);
-  return names;
-}
-
-// Whether jobs[i] can never train while another of `jobs` does: every other job is one it starts
-// from (directly or down a chain of inits) or one that starts from it. Such a job, e.g. the
-// perception run every condition is fine-tuned from, gets all the intra-op threads.
-template <class Job>
-bool TrainsAlone(const std::vector<Job>& jobs, size_t i) {
-  auto descends = [&](const Job& job, const std::string& ancestor) {
-    for (const Job* at = FindByName(jobs, job.init); at != nullptr; at = FindByName(jobs, at->init))
-      if (at->name == ancestor) return true;
-    return false;
-  };
-  for (size_t o = 0; o < jobs.size(); ++o)
-    if (o != i && !descends(jobs[i], jobs[o].name) && !descends(jobs[o], jobs[i].name))
-      return false;
-  return true;
-}
-
-// The one-at-a-time training order (NextReady until every job is placed): each job after the
-// one it starts from. Error on an init cycle.
-template <class Job>
-std::vector<size_t> TrainingOrder(const std::vector<Job>& jobs) {
-  std::vector<bool> started(jobs.size(), false);
-  std::set<std::string> unfinished = Names(jobs);
-  std::vector<size_t> order;
-  while (order.size() < jobs.size()) {
-    const size_t i = NextReady(jobs, started, unfinished);
-    MUVLA_CHECK(i < jobs.size(), "reproduce: no condition is ready to train (init cycle)");
-    started[i] = true;
-    unfinished.erase(jobs[i].name);
-    order.push_back(i);
-  }
-  return order;
-}
-
-struct Preset {
-  std::string source;
-  std::vector<std::string> collect_tasks;
-  std::map<std::string, int> collect_episodes;  // per task
-  uint64_t collect_seed = 0;
-  int collect_min_length = 10;
-  double collect_noise = 0;     // DART noise of the expert's executed actions (collect --noise)
-  int collect_hold = 0;         // steps kept after the first success (collect --hold)
-  sim::TaskParams task_params;  // collect and eval alike
-  std::vector<Condition> conditions;
-  int train_threads = 0;
-  int train_parallel = 1;
-  std::vector<std::string> eval_tasks;
-  int eval_episodes = 100;
-  int eval_num_envs = 8;
-  int eval_env_threads = 0;
-  int eval_threads = 0;
-};
-
-std::vector<std::string> SplitCommaList(const std::vector<std::string>& args) {
-  std::vector<std::string> out;
-  for (const std::string& a : args) {
-    size_t start = 0;
-    while (start <= a.size()) {
-      const size_t comma = a.find(',', start);
-      const std::string part =
-          a.substr(start, comma == std::string::npos ? std::string::npos : comma - start);
-      if (!part.empty()) out.push_back(part);
-      if (comma == std::string::npos) break;
-      start = comma + 1;
+// Where each condition's run comes from: its own run directory under DIR/runs, or the release
+// (a released run that matches what the preset trains, MatchingRelease). A condition uses the
+// release when it matches, its own run has not started, and its init (if any) uses the release
+// too: a chain whose head is released trains only what follows it.
+std::map<std::string, std::string> ReleasedSources(const Preset& p, const Release& release,
+                                                   const std::string& out, bool retrain) {
+  std::map<std::string, std::string> released;  // condition -> released run directory
+  if (retrain) return released;
+  for (const size_t i : TrainingOrder(p.conditions)) {
+    const Condition& c = p.conditions[i];
+    if (!c.init.empty() && released.count(c.init) == 0) continue;
+    if (core::FileExists(out + "/runs/" + c.name + "/latest")) continue;
+    std::string why;
+    const std::string dir = MatchingRelease(release, p, c, &why);
+    if (!dir.empty()) {
+      released[c.name] = dir;
+    } else if (!why.empty()) {
+      std::printf("[reproduce] the released %s/%s is not what the preset trains now (%s): "
+                  "training it\n", p.name.c_str(), c.name.c_str(), why.c_str());
     }
   }
-  return out;
+  return released;
 }
 
-std::vector<std::string> TrainTasks(const Preset& p, const Condition& c);
-
-std::string PresetPath(const std::string& preset) {
-  if (core::FileExists(preset)) return preset;
-  const std::string path = "configs/presets/" + preset + ".toml";
-  if (core::FileExists(path)) return path;
-  std::vector<std::string> names;  // the presets there are, when run from the repository root
-  if (fs::is_directory("configs/presets")) {
-    for (const std::string& f : core::ListFiles("configs/presets", ".toml"))
-      names.push_back(fs::path(f).stem().string());
-  }
-  MUVLA_FAIL("preset '{}' not found: neither a file nor {} ({})", preset, path,
-             names.empty() ? "run from the repository root"
-                           : fmt::format("presets: {}", fmt::join(names, ", ")));
-}
-
-Preset LoadPreset(const ReproduceArgs& args) {
-  Preset p;
-  p.source = PresetPath(args.preset);
-  const core::Config cfg = core::Config::Load(p.source);
-  const fs::path base = fs::path(p.source).parent_path();
-  cfg.GetString("preset.description", "");
-  p.task_params = sim::ParseTaskParams(cfg.GetStrings("preset.task_params", {}));
-
-  p.collect_tasks = eval::ResolveTaskList(cfg.GetStrings("collect.tasks", {"train"}));
-  const int episodes = int(cfg.GetInt("collect.episodes", 50));
-  for (const std::string& t : p.collect_tasks) {
-    p.collect_episodes[t] = int(cfg.GetInt("collect.episodes_per_task." + t, episodes));
-    if (args.collect_episodes > 0) p.collect_episodes[t] = args.collect_episodes;
-  }
-  p.collect_seed = uint64_t(cfg.GetInt("collect.seed", 0));
-  p.collect_min_length = int(cfg.GetInt("collect.min_length", 10));
-  p.collect_noise = cfg.GetDouble("collect.noise", 0.0);
-  p.collect_hold = int(cfg.GetInt("collect.hold", 0));
-  MUVLA_CHECK(p.collect_hold >= 0, "preset {}: [collect] hold must be >= 0, got {}", p.source,
-              p.collect_hold);
-
-  const std::string config_dir = (base / cfg.GetString("train.config_dir", "..")).string();
-  const std::vector<std::string> common_set = cfg.GetStrings("train.set", {});
-  p.train_threads = int(cfg.GetInt("train.threads", 0));
-  p.train_parallel = int(cfg.GetInt("train.parallel", 1));
-  if (args.parallel > 0) p.train_parallel = args.parallel;
-  MUVLA_CHECK(p.train_parallel >= 1, "{}: [train] parallel = {} (must be >= 1)", p.source,
-              p.train_parallel);
-  const std::vector<std::string> all = cfg.GetStrings("train.conditions", {});
-  MUVLA_CHECK(!all.empty(), "{}: [train] conditions lists no condition", p.source);
-  std::vector<Condition> conditions;
-  for (const std::string& name : all) {
-    Condition c;
-    c.name = name;
-    const std::string key = "conditions." + name + ".";
-    c.config = cfg.Has(key + "config") ? (base / cfg.GetString(key + "config", "")).string()
-                                       : config_dir + "/" + name + ".toml";
-    c.set = common_set;
-    for (const std::string& s : cfg.GetStrings(key + "set", {})) c.set.push_back(s);
-    for (const std::string& s : args.set) c.set.push_back(s);
-    c.chunk = int(cfg.GetInt(key + "chunk", 1));
-    c.init = cfg.GetString(key + "init", "");
-    c.evaluate = cfg.GetBool(key + "eval", true);
-    c.eval_tasks = cfg.GetStrings(key + "eval_tasks", {});
-    conditions.push_back(c);
-  }
-  const std::string names = fmt::format("{}", fmt::join(all, ", "));
-  // every init names another condition, and following them never comes back (no cycle)
-  for (const Condition& c : conditions) {
-    std::string at = c.name;
-    for (size_t hops = 0; !FindByName(conditions, at)->init.empty(); ++hops) {
-      const std::string& next = FindByName(conditions, at)->init;
-      MUVLA_CHECK(FindByName(conditions, next) != nullptr,
-                  "{}: [conditions.{}] init = '{}' is not a condition of the preset; it has: {}",
-                  p.source, at, next, names);
-      MUVLA_CHECK(next != c.name && hops < conditions.size(),
-                  "{}: the init chain of condition '{}' comes back to '{}' (a cycle)", p.source,
-                  c.name, next);
-      at = next;
-    }
-  }
-  std::vector<std::string> chosen = SplitCommaList(args.conditions);
-  for (const std::string& name : chosen) {
-    MUVLA_CHECK(FindByName(conditions, name) != nullptr,
-                "--conditions: '{}' is not a condition of {}; it has: {}", name, p.source, names);
-  }
-  // a chosen condition brings the chain it starts from (trained first, or skipped if done)
-  for (size_t i = 0; i < chosen.size(); ++i) {
-    const std::string& init = FindByName(conditions, chosen[i])->init;
-    if (!init.empty() && std::find(chosen.begin(), chosen.end(), init) == chosen.end())
-      chosen.push_back(init);
-  }
-  for (const Condition& c : conditions) {  // declaration order (the table's columns)
-    if (chosen.empty() || std::find(chosen.begin(), chosen.end(), c.name) != chosen.end())
-      p.conditions.push_back(c);
-  }
-  for (const Condition& c : p.conditions) {
-    MUVLA_CHECK(core::FileExists(c.config), "{}: condition '{}': run file {} does not exist",
-                p.source, c.name, c.config);
-  }
-
-  // read every preset key (unused keys are errors), then apply the command-line overrides
-  const std::vector<std::string> eval_tasks = cfg.GetStrings("eval.tasks", {"train"});
-  p.eval_tasks = eval::ResolveTaskList(args.eval_tasks.empty() ? eval_tasks : args.eval_tasks);
-  for (Condition& c : p.conditions) {  // --eval-tasks wins over a condition's own list too
-    c.eval_tasks = c.eval_tasks.empty() || !args.eval_tasks.empty()
-                       ? p.eval_tasks
-                       : eval::ResolveTaskList(c.eval_tasks);
-  }
-  p.eval_episodes = int(cfg.GetInt("eval.episodes", 100));
-  if (args.episodes > 0) p.eval_episodes = args.episodes;
-  p.eval_num_envs = int(cfg.GetInt("eval.num_envs", 8));
-  p.eval_env_threads = int(cfg.GetInt("eval.env_threads", 0));
-  p.eval_threads = int(cfg.GetInt("eval.threads", 0));
-  cfg.CheckAllKeysUsed();
-
-  // collect only what the chosen conditions train on (all of [collect] tasks without
-  // --conditions), in the preset's order
-  std::vector<std::string> needed;
-  for (const Condition& c : p.conditions)
-    for (const std::string& t : TrainTasks(p, c)) needed.push_back(t);
-  std::vector<std::string> collect;
-  for (const std::string& t : p.collect_tasks)
-    if (std::find(needed.begin(), needed.end(), t) != needed.end()) collect.push_back(t);
-  p.collect_tasks = collect;
-  return p;
-}
-
-// The tasks the evaluated conditions run on, each once, in order of first appearance.
-std::vector<std::string> EvalTasks(const Preset& p) {
-  std::vector<std::string> tasks;
-  for (const Condition& c : p.conditions)
-    for (const std::string& t : c.evaluate ? c.eval_tasks : std::vector<std::string>())
-      if (std::find(tasks.begin(), tasks.end(), t) == tasks.end()) tasks.push_back(t);
-  return tasks;
-}
-
-// TOML array of strings: ["a", "b"] (JSON string escapes are valid TOML basic strings).
-std::string TomlStrings(const std::vector<std::string>& items) {
-  std::string s = "[";
-  for (size_t i = 0; i < items.size(); ++i) s += (i ? ", " : "") + nlohmann::json(items[i]).dump();
-  return s + "]";
-}
-
-// The collected tasks a condition trains on: each [train] data entry's last path component,
-// which must be a task the preset collects; all of them when the run file names no data.
-std::vector<std::string> TrainTasks(const Preset& p, const Condition& c) {
-  const RunConfig rc = LoadRunConfig(c.config, c.set);
-  if (rc.train.data.empty()) return p.collect_tasks;
-  std::vector<std::string> tasks;
-  for (const std::string& d : rc.train.data) {
-    std::string task = fs::path(d).filename().string();
-    if (task.empty()) task = fs::path(d).parent_path().filename().string();
-    MUVLA_CHECK(std::find(p.collect_tasks.begin(), p.collect_tasks.end(), task) !=
-                    p.collect_tasks.end(),
-                "condition '{}' ({}) trains on '{}' (task '{}'), which "
-                "preset {} does not collect; add it to [collect] tasks",
-                c.name, c.config, d, task, p.source);
-    tasks.push_back(task);
-  }
-  return tasks;
-}
-
-// The condition's overrides plus train.data pointed at DIR/data/<task>.
-std::vector<std::string> TrainOverrides(const Preset& p, const Condition& c,
-                                        const std::string& data_dir) {
-  std::vector<std::string> dirs;
-  for (const std::string& t : TrainTasks(p, c)) dirs.push_back(data_dir + "/" + t);
-  std::vector<std::string> set = c.set;
-  set.push_back("train.data=" + TomlStrings(dirs));
-  return set;
-}
-
-// Steps of the run's latest checkpoint (-1: none).
-int64_t TrainedSteps(const std::string& run_dir) {
-  if (!core::FileExists(run_dir + "/latest")) return -1;
-  const std::string ck = train::ResolveCheckpoint(run_dir);
-  return nlohmann::json::parse(core::ReadFile(ck + "/trainer.json")).value("step", int64_t(-1));
+// True when the released results file covers the evaluation the preset asks of `c`: every task
+// with the episode count, and the same chunk, mode and task parameters.
+bool ReleasedResultsFit(const std::string& path, const Preset& p, const Condition& c) {
+  if (!eval::BenchmarkComplete(path, c.eval_tasks, p.eval_episodes)) return false;
+  const nlohmann::json doc = nlohmann::json::parse(core::ReadFile(path));
+  return doc.value("chunk", 1) == c.chunk &&
+         doc.value("eval_mode", "") == (c.chunk > 1 ? "chunk" : "receding") &&
+         doc.value("params", nlohmann::json()) == eval::TaskParamsJson(p.task_params);
 }
 
 // "[reproduce i/N] what ..." when a stage starts and "[reproduce i/N] what: result (time)" when
@@ -590,8 +349,26 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
 }
 
 void RunReproduce(const ReproduceArgs& args) {
-  const Preset p = LoadPreset(args);
+  Preset p = LoadPreset(args.preset);
   const std::string out = args.out;
+  const Release release = Release::Load(args.models);
+  const std::map<std::string, std::string> released =
+      ReleasedSources(p, release, out, args.retrain);
+  // where a condition's run is: the release, or DIR/runs/<name>
+  auto run_dir = [&](const std::string& name) {
+    auto it = released.find(name);
+    return it != released.end() ? it->second : out + "/runs/" + name;
+  };
+  {  // collect only what a condition still to train needs
+    std::set<std::string> needed;
+    for (const Condition& c : p.conditions)
+      if (released.count(c.name) == 0)
+        for (const std::string& t : TrainTasks(p, c)) needed.insert(t);
+    std::vector<std::string> collect;
+    for (const std::string& t : p.collect_tasks)
+      if (needed.count(t) != 0) collect.push_back(t);
+    p.collect_tasks = collect;
+  }
   const std::string data_dir = out + "/data", stage_dir = out + "/stages";
   const int evaluated = int(std::count_if(p.conditions.begin(), p.conditions.end(),
                                           [](const Condition& c) { return c.evaluate; }));
@@ -600,9 +377,12 @@ void RunReproduce(const ReproduceArgs& args) {
   auto count = [](size_t n, const char* what) {
     return fmt::format("{} {}{}", n, what, n == 1 ? "" : "s");
   };
-  std::printf("reproduce %s -> %s: collect %s, train %s, eval %s x %d episodes\n",
+  const std::string from_release =
+      released.empty() ? ""
+                       : fmt::format(" ({} from the release {})", released.size(), args.models);
+  std::printf("reproduce %s -> %s: collect %s, train %s%s, eval %s x %d episodes\n",
               p.source.c_str(), out.c_str(), count(p.collect_tasks.size(), "task").c_str(),
-              count(p.conditions.size(), "condition").c_str(),
+              count(p.conditions.size(), "condition").c_str(), from_release.c_str(),
               count(EvalTasks(p).size(), "task").c_str(), p.eval_episodes);
   if (args.plan) {
     for (const std::string& t : p.collect_tasks)
@@ -614,9 +394,13 @@ void RunReproduce(const ReproduceArgs& args) {
     // in (sequential) training order: a condition after the chain it starts from
     for (const size_t i : TrainingOrder(p.conditions)) {
       const Condition& c = p.conditions[i];
+      if (released.count(c.name) != 0) {
+        std::printf("  train   %s: from the release %s\n", c.name.c_str(), run_dir(c.name).c_str());
+        continue;
+      }
       std::printf("  train   %s: muvla train --config %s --out %s/runs/%s --resume", c.name.c_str(),
                   c.config.c_str(), out.c_str(), c.name.c_str());
-      if (!c.init.empty()) std::printf(" --init %s/runs/%s", out.c_str(), c.init.c_str());
+      if (!c.init.empty()) std::printf(" --init %s", run_dir(c.init).c_str());
       for (const std::string& s : TrainOverrides(p, c, data_dir))
         std::printf(" --set '%s'", s.c_str());
       std::printf("\n");
@@ -645,13 +429,7 @@ void RunReproduce(const ReproduceArgs& args) {
     const int episodes = p.collect_episodes.at(task);
     log.Begin(fmt::format("collect {} ({} episodes)", task, episodes));
     const std::string marker = stage_dir + "/collect-" + task + ".json";
-    nlohmann::json want = {{"task", task},
-                           {"episodes", episodes},
-                           {"seed", p.collect_seed},
-                           {"min_length", p.collect_min_length},
-                           {"task_params", p.task_params}};
-    if (p.collect_noise > 0) want["noise"] = p.collect_noise;  // old markers stay valid
-    if (p.collect_hold > 0) want["hold"] = p.collect_hold;
+    const nlohmann::json want = CollectRequest(p, task);
     if (core::FileExists(marker)) {
       const nlohmann::json have = nlohmann::json::parse(core::ReadFile(marker));
       if (have.value("request", nlohmann::json()) == want) {
@@ -682,11 +460,18 @@ void RunReproduce(const ReproduceArgs& args) {
 
   // 2. train: a condition with an init waits for that condition's run
   std::vector<PendingTrain> pending;
-  for (const Condition& c : p.conditions) {
+  for (const size_t i : TrainingOrder(p.conditions)) {
+    const Condition& c = p.conditions[i];
+    if (released.count(c.name) != 0) {
+      log.Begin("train " + c.name);
+      log.End(fmt::format("from the release {} (step {})", run_dir(c.name),
+                          TrainedSteps(run_dir(c.name))));
+      continue;
+    }
     PendingTrain t;
     t.name = c.name;
     t.init = c.init;
-    if (!c.init.empty()) t.req.init = out + "/runs/" + c.init;
+    if (!c.init.empty()) t.req.init = run_dir(c.init);
     t.req.config = c.config;
     t.req.out = out + "/runs/" + c.name;
     t.req.resume = true;
@@ -721,8 +506,8 @@ void RunReproduce(const ReproduceArgs& args) {
     log.Begin("eval " + c.name);
     const std::string path = out + "/results/" + c.name + ".json";
     results.push_back(path);
-    const std::string run_dir = out + "/runs/" + c.name;
-    auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(run_dir));
+    const std::string source = run_dir(c.name);
+    auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(source));
     if (core::FileExists(path)) {
       // results of an older checkpoint of this run (trained further since) are set aside
       const nlohmann::json old = nlohmann::json::parse(core::ReadFile(path));
@@ -739,6 +524,14 @@ void RunReproduce(const ReproduceArgs& args) {
       log.End("skipped (" + path + " is complete)");
       continue;
     }
+    const std::string released_results = source + "/results.json";
+    if (released.count(c.name) != 0 && !core::FileExists(path) &&
+        ReleasedResultsFit(released_results, p, c)) {
+      core::MakeDirs(out + "/results");
+      core::WriteFileAtomic(path, core::ReadFile(released_results));
+      log.End("from the release " + released_results + " -> " + path);
+      continue;
+    }
     core::MakeDirs(out + "/results");
     if (p.eval_threads > 0) torch::set_num_threads(p.eval_threads);
     eval::VlaPolicyOptions options;
@@ -752,7 +545,7 @@ void RunReproduce(const ReproduceArgs& args) {
     bc.env_threads = p.eval_env_threads;
     bc.out_path = path;
     bc.allow_more_episodes = true;  // --episodes raised since: run only the new ones
-    bc.checkpoint = eval::CheckpointJson(*ck, run_dir);
+    bc.checkpoint = eval::CheckpointJson(*ck, source);
     bc.config = eval::CheckpointConfigJson(*ck);
     bc.run_config = eval::CheckpointRunConfigJson(*ck);
     bc.training_cost = eval::CheckpointTrainingCostJson(*ck);
@@ -784,7 +577,7 @@ void AddReproduceCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "reproduce", "collect -> train -> eval -> table for a preset, skipping finished stages");
   // the last --preset / --out wins, so `scripts/run --preset synthetic --out DIR` overrides
-  cmd->add_option("--preset", args->preset,
+  cmd->add_option("--preset", args->preset.preset,
                   "a name in configs/presets/ (quick, synthetic, recall, recall-family, table1, "
                   "full) or a preset TOML file")
       ->capture_default_str()
@@ -792,20 +585,30 @@ void AddReproduceCommand(CLI::App& app) {
   cmd->add_option("--out", args->out, "Output directory (data/, runs/, results/, table.*)")
       ->required()
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
-  cmd->add_option("--conditions", args->conditions,
+  cmd->add_option("--conditions", args->preset.conditions,
                   "Only these conditions of the preset (comma list)");
-  cmd->add_option("--steps", args->steps, "Training steps of every condition (train.steps)");
-  cmd->add_option("--episodes", args->episodes, "Evaluation episodes per task");
-  cmd->add_option("--collect-episodes", args->collect_episodes, "Demonstrations per task");
-  cmd->add_option("--eval-tasks", args->eval_tasks, "Split or comma list of task ids to evaluate");
-  cmd->add_option("--set", args->set,
+  cmd->add_option("--steps", args->steps, "Training steps of every condition (train.steps)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--episodes", args->preset.episodes, "Evaluation episodes per task")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--collect-episodes", args->preset.collect_episodes, "Demonstrations per task")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--eval-tasks", args->preset.eval_tasks,
+                  "Split or comma list of task ids to evaluate");
+  cmd->add_option("--set", args->preset.set,
                   "Run-file override for every condition, e.g. --set train.batch=8 (repeatable)");
-  cmd->add_option("--parallel", args->parallel,
-                  "Conditions trained at once in child processes (train.parallel)");
+  cmd->add_option("--parallel", args->preset.parallel,
+                  "Conditions trained at once in child processes (train.parallel)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--models", args->models,
+                  "Released runs (a manifest.json folder): a condition whose run is released, "
+                  "with the config and data the preset asks for, is not trained again")
+      ->capture_default_str();
+  cmd->add_flag("--retrain", args->retrain, "Train every condition, even those the release has");
   cmd->add_flag("--plan", args->plan, "Print the stages and their commands, run nothing");
   cmd->callback([args] {
     ReproduceArgs a = *args;
-    if (a.steps > 0) a.set.push_back(fmt::format("train.steps={}", a.steps));
+    if (a.steps > 0) a.preset.set.push_back(fmt::format("train.steps={}", a.steps));
     RunReproduce(a);
   });
 }

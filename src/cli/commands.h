@@ -13,5 +13,6 @@ void AddEvalCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
 void AddTableCommand(CLI::App& app);
 void AddReproduceCommand(CLI::App& app);
+void AddReleaseCommand(CLI::App& app);
 
 }  // namespace muvla::cli

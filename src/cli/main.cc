@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   muvla::cli::AddTrainCommand(app);
   muvla::cli::AddTableCommand(app);
   muvla::cli::AddReproduceCommand(app);
+  muvla::cli::AddReleaseCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -15,13 +15,13 @@
 
 namespace muvla::eval {
 
-namespace {
-
-nlohmann::json ParamsJson(const sim::TaskParams& params) {
+nlohmann::json TaskParamsJson(const sim::TaskParams& params) {
   nlohmann::json j = nlohmann::json::object();
   for (const auto& [k, v] : params) j[k] = v;
   return j;
 }
+
+namespace {
 
 void Summarise(nlohmann::json* doc) {
   double sum = 0;
@@ -87,7 +87,7 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
   MUVLA_CHECK(!config.tasks.empty(), "RunBenchmark: no tasks");
   MUVLA_CHECK(config.episodes >= 1, "RunBenchmark: episodes {} < 1", config.episodes);
   nlohmann::json doc;
-  const nlohmann::json params = ParamsJson(config.params);
+  const nlohmann::json params = TaskParamsJson(config.params);
   MUVLA_CHECK(config.eval_mode == "receding" || config.eval_mode == "chunk",
               "RunBenchmark: eval_mode must be 'receding' or 'chunk', got '{}'", config.eval_mode);
   const std::string sha = config.checkpoint.is_object()
@@ -190,8 +190,8 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
       e["length"] = r.length;
       e["first_success"] = r.first_success;
       e["return"] = r.episode_return;
-      e["info"] = ParamsJson(r.info);
-      if (!r.outcome.empty()) e["outcome"] = ParamsJson(r.outcome);
+      e["info"] = TaskParamsJson(r.info);
+      if (!r.outcome.empty()) e["outcome"] = TaskParamsJson(r.outcome);
       t["episodes"].push_back(e);
       successes += r.success_once ? 1 : 0;
       ++finished;

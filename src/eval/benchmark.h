@@ -64,6 +64,8 @@ struct BenchmarkConfig {
 // True when the results file at `path` exists and holds `episodes` episodes for every task.
 bool BenchmarkComplete(const std::string& path, const std::vector<std::string>& tasks,
                        int episodes);
+// Task parameters as a results file records them ("params": {"cue_steps": "2", ...}).
+nlohmann::json TaskParamsJson(const sim::TaskParams& params);
 
 // Runs (or resumes) the benchmark and returns the results document described above.
 nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy);

@@ -147,8 +147,12 @@ nlohmann::json CheckpointConfigJson(const train::LoadedCheckpoint& checkpoint) {
 namespace {
 
 // A JSON file of the training run directory (the checkpoint's parent), or null when absent.
+// `name` of the run that `checkpoint` belongs to: beside the weights in a released run (which is
+// its own run directory), else in the run directory above the step folder.
 nlohmann::json RunDirJson(const train::LoadedCheckpoint& checkpoint, const std::string& name) {
-  const std::string file = (std::filesystem::path(checkpoint.dir).parent_path() / name).string();
+  std::string file = (std::filesystem::path(checkpoint.dir) / name).string();
+  if (!core::FileExists(file))
+    file = (std::filesystem::path(checkpoint.dir).parent_path() / name).string();
   if (!core::FileExists(file)) return nullptr;
   try {
     return nlohmann::json::parse(core::ReadFile(file));

@@ -54,7 +54,7 @@ nlohmann::json CheckpointJson(const train::LoadedCheckpoint& checkpoint, const s
 // The checkpoint's resolved config.json as JSON.
 nlohmann::json CheckpointConfigJson(const train::LoadedCheckpoint& checkpoint);
 // The training run's run_config.json (written by `muvla train` into the run directory, the
-// checkpoint's parent), or null when there is none.
+// checkpoint's parent; beside the weights in a released run), or null when there is none.
 nlohmann::json CheckpointRunConfigJson(const train::LoadedCheckpoint& checkpoint);
 // The training run's cost.json (wall time, peak memory, samples: cli/train_runner.h), or null.
 nlohmann::json CheckpointTrainingCostJson(const train::LoadedCheckpoint& checkpoint);
