@@ -6,12 +6,16 @@
 //   Checks the release: hashes, sizes, results against the manifest, init chains, and that
 //   every model loads and answers one query with a finite action. Exit 1 naming each problem.
 // muvla release --list [--models models]
-//   One line per released run: name, step, scores.
+//   One line per released run: name, step, scores, and the privileged auxiliary signals its
+//   chain trained with (perception: object places, heatmaps; answer: the cue, the goal).
 // Layout and manifest: cli/release.h, docs/FORMATS.md "Released runs".
 #include <chrono>
 #include <cstdio>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include "cli/commands.h"
 #include "cli/preset.h"
@@ -46,8 +50,20 @@ void RunList(const Release& release) {
                               t.value().get<double>());
       scores += fmt::format(" ({} episodes)", e["results"].value("episodes_per_task", 0));
     }
-    std::printf("%-28s step %-6lld %s\n", it.key().c_str(),
-                (long long)e["training"].value("steps", int64_t(0)), scores.c_str());
+    const nlohmann::json& aux = e["auxiliary"]["chain"];
+    std::string signals;
+    for (const char* kind : {"perception", "answer"}) {
+      std::vector<std::string> names;
+      for (const nlohmann::json& k : aux.value(kind, nlohmann::json::array())) {
+        std::string n = k.get<std::string>();
+        names.push_back(n.substr(0, n.find("_loss_weight")));
+      }
+      if (!names.empty())
+        signals += fmt::format("{}{} {}", signals.empty() ? "" : "; ", kind, fmt::join(names, "+"));
+    }
+    std::printf("%-28s step %-6lld %s [privileged: %s]\n", it.key().c_str(),
+                (long long)e["training"].value("steps", int64_t(0)), scores.c_str(),
+                signals.empty() ? "none" : signals.c_str());
   }
 }
 

@@ -1,7 +1,7 @@
 // muvla reproduce --preset quick|full|synthetic|recall|recall-family|table1|FILE.toml --out DIR
 //                 [--conditions a,b]
 //                 [--steps N] [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST]
-//                 [--set k=v] [--parallel N] [--plan] [--models DIR] [--retrain]
+//                 [--set k=v] [--parallel N] [--plan] [--models DIR] [--retrain] [--reevaluate]
 // The paper's pipeline at our scale, in stages, each skipped when already finished:
 //   1. collect  scripted-expert demonstrations per task  -> DIR/data/<task>/ep_<seed>.safetensors
 //               (resumes per episode; a finished task leaves DIR/stages/collect-<task>.json)
@@ -19,7 +19,8 @@
 // from the release's directory, and the release's results.json is taken when it covers the
 // evaluation asked for. So a preset whose runs are all released only evaluates what has no
 // results, and a chain whose head is released trains only what follows it. --retrain trains
-// everything again.
+// everything again; --reevaluate evaluates released runs again and says whether the new results
+// agree with the released ones.
 // One progress line per stage on stdout ("[reproduce 3/8] train muvla-k2 ... done in 12m3s").
 //
 // Preset file (configs/presets/<name>.toml; paths relative to the preset file):
@@ -89,7 +90,24 @@ struct ReproduceArgs {
   bool plan = false;
   std::string models = "models";  // the released runs (cli/release.h)
   bool retrain = false;           // train even what the release has
+  bool reevaluate = false;        // evaluate released runs again instead of taking their results
 };
+
+// Compares a fresh evaluation with the released results of the same run: "agrees with" when every
+// task has the same success rate, else the first task that differs.
+std::string CompareWithRelease(const nlohmann::json& doc, const std::string& released) {
+  const nlohmann::json rel = nlohmann::json::parse(core::ReadFile(released));
+  for (auto it = rel.at("tasks").begin(); it != rel.at("tasks").end(); ++it) {
+    const double want = it.value().at("success_rate").get<double>();
+    const double have = doc.at("tasks").contains(it.key())
+                            ? doc["tasks"][it.key()].at("success_rate").get<double>()
+                            : -1.0;
+    if (have != want)
+      return fmt::format("DIFFERS from {}: {} {:.3f} now, {:.3f} released", released, it.key(),
+                         have, want);
+  }
+  return "agrees with " + released;
+}
 
 // Where each condition's run comes from: its own run directory under DIR/runs, or the release
 // (a released run that matches what the preset trains, MatchingRelease). A condition uses the
@@ -413,6 +431,12 @@ void RunReproduce(const ReproduceArgs& args) {
         std::printf("  eval    %s: none (eval = false)\n", c.name.c_str());
         continue;
       }
+      if (released.count(c.name) != 0 && !args.reevaluate &&
+          ReleasedResultsFit(run_dir(c.name) + "/results.json", p, c)) {
+        std::printf("  eval    %s: from the release %s/results.json\n", c.name.c_str(),
+                    run_dir(c.name).c_str());
+        continue;
+      }
       std::string tasks;
       for (const std::string& t : c.eval_tasks) tasks += (tasks.empty() ? "" : ",") + t;
       std::printf("  eval    %s: --chunk %d on %s -> %s/results/%s.json\n", c.name.c_str(),
@@ -525,8 +549,9 @@ void RunReproduce(const ReproduceArgs& args) {
       continue;
     }
     const std::string released_results = source + "/results.json";
-    if (released.count(c.name) != 0 && !core::FileExists(path) &&
-        ReleasedResultsFit(released_results, p, c)) {
+    const bool release_has_results =
+        released.count(c.name) != 0 && ReleasedResultsFit(released_results, p, c);
+    if (release_has_results && !core::FileExists(path) && !args.reevaluate) {
       core::MakeDirs(out + "/results");
       core::WriteFileAtomic(path, core::ReadFile(released_results));
       log.End("from the release " + released_results + " -> " + path);
@@ -553,7 +578,10 @@ void RunReproduce(const ReproduceArgs& args) {
     bc.eval_mode = c.chunk > 1 ? "chunk" : "receding";
     bc.chunk = c.chunk;
     const nlohmann::json doc = eval::RunBenchmark(bc, &policy);
-    log.End(fmt::format("mean SR {:.3f} -> {}", doc["mean_success_rate"].get<double>(), path));
+    log.End(fmt::format("mean SR {:.3f} -> {}{}", doc["mean_success_rate"].get<double>(), path,
+                        release_has_results
+                            ? "; " + CompareWithRelease(doc, released_results)
+                            : std::string()));
   }
 
   // 4. table
@@ -605,6 +633,9 @@ void AddReproduceCommand(CLI::App& app) {
                   "with the config and data the preset asks for, is not trained again")
       ->capture_default_str();
   cmd->add_flag("--retrain", args->retrain, "Train every condition, even those the release has");
+  cmd->add_flag("--reevaluate", args->reevaluate,
+                "Evaluate released runs again (and compare with their released results) instead "
+                "of taking those results");
   cmd->add_flag("--plan", args->plan, "Print the stages and their commands, run nothing");
   cmd->callback([args] {
     ReproduceArgs a = *args;

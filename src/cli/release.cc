@@ -12,6 +12,7 @@
 #include "cli/run_config.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "eval/benchmark.h"
 #include "eval/vla_policy.h"
 #include "sim/task.h"
@@ -22,14 +23,6 @@ namespace muvla::cli {
 namespace fs = std::filesystem;
 
 namespace {
-
-nlohmann::json ParseJsonFile(const std::string& path) {
-  try {
-    return nlohmann::json::parse(core::ReadFile(path));
-  } catch (const nlohmann::json::exception& e) {
-    MUVLA_FAIL("{}: not valid JSON: {}", path, e.what());
-  }
-}
 
 // A train config as JSON with what does not change what is trained left out: the output and
 // init paths and the thread count; the data directories reduced to their task names.
@@ -57,6 +50,29 @@ nlohmann::json CollectRequests(const Preset& p, const Condition& c) {
   nlohmann::json data = nlohmann::json::object();
   for (const std::string& t : TrainTasks(p, c)) data[t] = CollectRequest(p, t);
   return data;
+}
+
+// The privileged auxiliary losses a train config trains with (weight > 0), by what the simulator
+// tells them: "perception" (where the objects are: object places, keypoint heatmaps) or
+// "answer" (what to remember: the cue class, the goal's place).
+nlohmann::json AuxiliarySignals(const nlohmann::json& train) {
+  nlohmann::json aux = {{"perception", nlohmann::json::array()},
+                        {"answer", nlohmann::json::array()}};
+  const std::pair<const char*, const char*> losses[] = {{"object_loss_weight", "perception"},
+                                                         {"heatmap_loss_weight", "perception"},
+                                                         {"cue_loss_weight", "answer"},
+                                                         {"goal_loss_weight", "answer"}};
+  for (const auto& [key, kind] : losses)
+    if (train.value(key, 0.0) > 0) aux[kind].push_back(key);
+  return aux;
+}
+
+// `a` with the entries of `b` it lacks, per kind.
+nlohmann::json UnionSignals(nlohmann::json a, const nlohmann::json& b) {
+  for (const char* kind : {"perception", "answer"})
+    for (const nlohmann::json& k : b.value(kind, nlohmann::json::array()))
+      if (std::find(a[kind].begin(), a[kind].end(), k) == a[kind].end()) a[kind].push_back(k);
+  return a;
 }
 
 std::string ModelSha(const nlohmann::json& entry) {
@@ -97,7 +113,7 @@ Release Release::Load(const std::string& dir) {
                    {"runs", nlohmann::json::object()}};
     return r;
   }
-  r.manifest_ = ParseJsonFile(path);
+  r.manifest_ = core::ReadJsonFile(path);
   MUVLA_CHECK(r.manifest_.is_object() && r.manifest_.value("format", "") == kManifestFormat,
               "{}: not a release manifest (format '{}' expected)", path, kManifestFormat);
   MUVLA_CHECK(r.manifest_.value("format_version", 0) == kManifestVersion,
@@ -107,7 +123,8 @@ Release Release::Load(const std::string& dir) {
               "{}: 'runs' must be an object of run entries", path);
   for (auto it = r.manifest_["runs"].begin(); it != r.manifest_["runs"].end(); ++it) {
     const nlohmann::json& e = it.value();
-    for (const char* key : {"preset", "condition", "files", "init", "results", "data", "training"})
+    for (const char* key :
+         {"preset", "condition", "files", "init", "results", "data", "training", "auxiliary"})
       MUVLA_CHECK(e.is_object() && e.contains(key), "{}: run '{}' lacks '{}'", path, it.key(), key);
     MUVLA_CHECK(e["files"].contains("model.safetensors"),
                 "{}: run '{}' lists no model.safetensors", path, it.key());
@@ -138,7 +155,7 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
               "alters a number docs/RESULTS.md reports)", name, RunDir(name));
   const std::string ck = train::ResolveCheckpoint(run_dir);
   const std::string model_sha = core::Sha256File(ck + "/model.safetensors");
-  const nlohmann::json config = ParseJsonFile(ck + "/config.json");
+  const nlohmann::json config = core::ReadJsonFile(ck + "/config.json");
   const std::string diff = FirstDifference(ExpectedConfig(p, c),
                                            {{"model", config.at("model")},
                                             {"train", TrainIdentity(config.at("train"))}},
@@ -161,13 +178,18 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
                 from, from_sha.substr(0, 12), init_name, ModelSha(*ie).substr(0, 12));
     init = {{"name", init_name}, {"model_sha256", from_sha}};
   }
+  // the run's own privileged signals, and those of its whole chain (its inits' included)
+  const nlohmann::json own = AuxiliarySignals(config.at("train"));
+  nlohmann::json chain = own;
+  if (!init.is_null())
+    chain = UnionSignals(chain, Find(init.at("name"))->at("auxiliary").at("chain"));
 
   nlohmann::json collect = nlohmann::json::object();
   for (const std::string& t : TrainTasks(p, c)) {
     const std::string marker = out + "/stages/collect-" + t + ".json";
     MUVLA_CHECK(core::FileExists(marker), "release {}: {} is missing (how {} was collected)", name,
                 marker, t);
-    collect[t] = ParseJsonFile(marker).at("request");
+    collect[t] = core::ReadJsonFile(marker).at("request");
     MUVLA_CHECK(collect[t] == CollectRequest(p, t),
                 "release {}: {} was collected as {}, the preset asks for {}", name, t,
                 collect[t].dump(), CollectRequest(p, t).dump());
@@ -179,7 +201,7 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
     MUVLA_CHECK(eval::BenchmarkComplete(results_path, c.eval_tasks, p.eval_episodes),
                 "release {}: {} is missing or incomplete ({} episodes on {} wanted)", name,
                 results_path, p.eval_episodes, fmt::join(c.eval_tasks, ", "));
-    results_doc = ParseJsonFile(results_path);
+    results_doc = core::ReadJsonFile(results_path);
     const std::string sha = results_doc.at("checkpoint").value("weights_sha256", "");
     MUVLA_CHECK(sha == model_sha, "release {}: {} evaluated weights {}, the run's are {}", name,
                 results_path, sha.substr(0, 12), model_sha.substr(0, 12));
@@ -203,7 +225,7 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
   core::MakeDirs(tmp);
   for (const char* f : {"model.safetensors", "config.json", "stats.json", "tokenizer.json"})
     fs::copy_file(ck + "/" + f, tmp + "/" + f);
-  const nlohmann::json trainer = ParseJsonFile(ck + "/trainer.json");  // without loader state
+  const nlohmann::json trainer = core::ReadJsonFile(ck + "/trainer.json");  // without loader state
   core::WriteFileAtomic(tmp + "/trainer.json",
                         nlohmann::json({{"format", trainer.at("format")},
                                         {"format_version", trainer.at("format_version")},
@@ -229,8 +251,8 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
                kMaxRunBytes >> 20);
   }
 
-  const nlohmann::json cost = ParseJsonFile(run_dir + "/cost.json");
-  const nlohmann::json provenance = ParseJsonFile(run_dir + "/provenance.json");
+  const nlohmann::json cost = core::ReadJsonFile(run_dir + "/cost.json");
+  const nlohmann::json provenance = core::ReadJsonFile(run_dir + "/provenance.json");
   const nlohmann::json& processes = provenance.at("processes");
   MUVLA_CHECK(processes.is_array() && !processes.empty(), "release {}: {}/provenance.json lists no "
               "process", name, run_dir);
@@ -252,6 +274,7 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
       {"dirty", dirty},
       {"init", init},
       {"data", {{"tasks", TrainTasks(p, c)}, {"collect", collect}}},
+      {"auxiliary", {{"run", own}, {"chain", chain}}},
       {"training",
        {{"steps", steps},
         {"batches", cost.value("batches", int64_t(-1))},
@@ -286,7 +309,7 @@ std::string MatchingRelease(const Release& release, const Preset& p, const Condi
   if (!core::FileExists(dir + "/model.safetensors") ||
       core::Sha256File(dir + "/model.safetensors") != ModelSha(*e))
     return no(fmt::format("{}/model.safetensors is missing or not the manifest's", dir));
-  const nlohmann::json config = ParseJsonFile(dir + "/config.json");
+  const nlohmann::json config = core::ReadJsonFile(dir + "/config.json");
   std::string diff = FirstDifference(ExpectedConfig(p, c),
                                      {{"model", config.at("model")},
                                       {"train", TrainIdentity(config.at("train"))}});
@@ -365,7 +388,7 @@ ReleaseCheck CheckRelease(const Release& release, bool query) {
       if (!core::FileExists(path)) {
         problem(fmt::format("{}: missing (the manifest lists results)", path));
       } else {
-        const nlohmann::json doc = ParseJsonFile(path);
+        const nlohmann::json doc = core::ReadJsonFile(path);
         const std::string sha = doc.at("checkpoint").value("weights_sha256", "");
         if (sha != ModelSha(e))
           problem(fmt::format("{}: evaluated weights {}, the released model is {}", path,

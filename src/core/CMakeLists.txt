@@ -7,7 +7,7 @@ add_custom_target(muvla_build_info
   COMMENT "recording the git commit"
   VERBATIM)
 muvla_add_library(core
-  SOURCES error.cc files.cc image.cc log.cc observation.cc process.cc progress.cc safetensors.cc config.cc
+  SOURCES error.cc files.cc image.cc json_file.cc log.cc observation.cc process.cc progress.cc safetensors.cc config.cc
           ${MUVLA_BUILD_INFO_CC}
   DEPS fmt::fmt nlohmann_json::nlohmann_json tomlplusplus::tomlplusplus PNG::PNG Threads::Threads)
 add_dependencies(muvla_core muvla_build_info)

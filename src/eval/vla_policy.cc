@@ -5,6 +5,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "data/augment.h"
 #include "model/inputs.h"
 
@@ -154,11 +155,7 @@ nlohmann::json RunDirJson(const train::LoadedCheckpoint& checkpoint, const std::
   if (!core::FileExists(file))
     file = (std::filesystem::path(checkpoint.dir).parent_path() / name).string();
   if (!core::FileExists(file)) return nullptr;
-  try {
-    return nlohmann::json::parse(core::ReadFile(file));
-  } catch (const nlohmann::json::exception& e) {
-    MUVLA_FAIL("{}: not valid JSON: {}", file, e.what());
-  }
+  return core::ReadJsonFile(file);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "core/log.h"
 #include "core/progress.h"
 #include "core/safetensors.h"
@@ -486,18 +487,6 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
   SaveCheckpoint();
 }
 
-namespace {
-
-nlohmann::json ReadJson(const std::string& path) {
-  try {
-    return nlohmann::json::parse(core::ReadFile(path));
-  } catch (const nlohmann::json::exception& e) {
-    MUVLA_FAIL("{}: not valid JSON: {}", path, e.what());
-  }
-}
-
-}  // namespace
-
 std::string Trainer::SaveCheckpoint() {
   core::MakeDirs(config_.out);
   const std::string name = fmt::format("step-{:06d}", step_);
@@ -566,7 +555,7 @@ std::string Trainer::SaveCheckpoint() {
 
 void Trainer::Resume(const std::string& path) {
   const std::string dir = ResolveCheckpoint(path);
-  nlohmann::json config = ReadJson(dir + "/config.json");
+  nlohmann::json config = core::ReadJsonFile(dir + "/config.json");
   const model::ModelConfig saved = model::ModelConfig::FromJson(config.at("model").dump(), dir + "/config.json");
   MUVLA_CHECK(saved.ToJson() == model_config_.ToJson(),
               "{}: the checkpoint's model config differs from this run's:\n{}\nvs\n{}", dir,
@@ -592,7 +581,7 @@ void Trainer::Resume(const std::string& path) {
   MUVLA_CHECK(mem.sizes() == memory_.sizes(), "{}/state.safetensors: memory has shape {} but this run "
               "needs {} (batch or memory size changed?)", dir, c10::str(mem.sizes()), c10::str(memory_.sizes()));
   memory_ = mem.to(memory_.options());
-  nlohmann::json trainer = ReadJson(dir + "/trainer.json");
+  nlohmann::json trainer = core::ReadJsonFile(dir + "/trainer.json");
   step_ = trainer.at("step").get<int64_t>();
   const std::string rank_state = fmt::format("{}/loader_rank{}.txt", dir, rank());
   loader_->LoadState(core::FileExists(rank_state) ? core::ReadFile(rank_state)
@@ -617,7 +606,7 @@ std::string ResolveCheckpoint(const std::string& path) {
 LoadedCheckpoint LoadCheckpoint(const std::string& path) {
   LoadedCheckpoint ck;
   ck.dir = ResolveCheckpoint(path);
-  nlohmann::json config = ReadJson(ck.dir + "/config.json");
+  nlohmann::json config = core::ReadJsonFile(ck.dir + "/config.json");
   MUVLA_CHECK(config.contains("model") && config.contains("train"),
               "{}/config.json lacks the 'model' or 'train' section", ck.dir);
   ck.model_config = model::ModelConfig::FromJson(config["model"].dump(), ck.dir + "/config.json");

@@ -9,3 +9,13 @@ set_tests_properties(cli_eval_test PROPERTIES LABELS integration TIMEOUT 300)
 add_test(NAME cli_release_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/release_cli_test.sh
          $<TARGET_FILE:muvla> ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_release_test PROPERTIES LABELS integration TIMEOUT 300)
+# the repository's released runs (models/): hashes, sizes, results, one query per model; their
+# size over the git history; and the docs' tables against the released results they cite
+add_test(NAME release_check COMMAND muvla release --check --models models
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+add_test(NAME release_history_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/release_history_test.sh
+         ${PROJECT_SOURCE_DIR})
+add_test(NAME docs_tables_check COMMAND muvla table --check-doc docs/RESULTS.md README.md
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(release_check release_history_test docs_tables_check
+                     PROPERTIES LABELS integration TIMEOUT 120)

@@ -70,6 +70,10 @@ ft, head = m["runs"]["chain/ft"], m["runs"]["chain/head"]
 assert ft["init"]["name"] == "chain/head", ft["init"]
 assert ft["init"]["model_sha256"] == head["files"]["model.safetensors"]["sha256"]
 assert head["init"] is None and head["results"] is None
+# synthetic-k2 trains with no privileged signal (a recall perception stage would list
+# object_loss_weight and heatmap_loss_weight under "perception")
+assert ft["auxiliary"] == {"run": {"perception": [], "answer": []},
+                           "chain": {"perception": [], "answer": []}}, ft["auxiliary"]
 assert ft["data"]["tasks"] == ["DelayedCue3-v0"], ft["data"]
 assert ft["data"]["collect"]["DelayedCue3-v0"]["episodes"] == 6, ft["data"]["collect"]
 assert ft["training"]["steps"] == 2 and ft["training"]["threads"] >= 1, ft["training"]
@@ -86,7 +90,7 @@ PY
 "$MUVLA" release --preset "$P" --from "$WORK/a" --conditions ft --models "$M" > "$WORK/r2.txt" 2>&1
 grep -q "release chain/ft: already released with these weights" "$WORK/r2.txt" || fail "re-release"
 "$MUVLA" release --list --models "$M" > "$WORK/list.txt"
-grep -q "^chain/ft .*step 2 .*DelayedCue3-v0 .* (3 episodes)" "$WORK/list.txt" || fail "list: $(cat "$WORK/list.txt")"
+grep -q "^chain/ft .*step 2 .*DelayedCue3-v0 .* (3 episodes) \[privileged: none\]" "$WORK/list.txt" || fail "list: $(cat "$WORK/list.txt")"
 # an unfinished run is refused
 sed 's|^set = \["train.steps=2"|set = ["train.steps=5"|' "$P" > "$WORK/longer.toml"
 if "$MUVLA" release --preset "$WORK/longer.toml" --from "$WORK/a" --conditions solo --models "$M" \
@@ -145,6 +149,13 @@ grep -q "\] train ft: from the release $M/chain/ft (step 2)" "$WORK/b.txt" || fa
 grep -q "\] eval ft: from the release $M/chain/ft/results.json" "$WORK/b.txt" || fail "eval ft: $(cat "$WORK/b.txt")"
 [ -e "$WORK/b/runs" ] && fail "reproduce trained a released run: $(ls "$WORK/b/runs")"
 cmp -s "$WORK/b/results/ft.json" "$M/chain/ft/results.json" || fail "ft results not the release's"
+grep -q "eval    ft: from the release $M/chain/ft/results.json" "$WORK/bplan.txt" || fail "plan: eval ft"
+# --reevaluate: the released run is evaluated again, and agrees with its released results
+"$MUVLA" reproduce --preset "$P" --out "$WORK/b2" --models "$M" --conditions ft --reevaluate \
+  > "$WORK/b2.txt" 2>&1 || fail "--reevaluate: $(tail -3 "$WORK/b2.txt")"
+grep -q "\] eval ft: mean SR .* -> $WORK/b2/results/ft.json; agrees with $M/chain/ft/results.json" \
+  "$WORK/b2.txt" || fail "--reevaluate: $(cat "$WORK/b2.txt")"
+[ -e "$WORK/b2/runs" ] && fail "--reevaluate trained"
 
 # a released chain head: only what follows it trains, from the released weights, and ends with
 # the weights the chain had from scratch (same seed, same result)
@@ -177,4 +188,28 @@ grep -q -- "--from DIR" "$WORK/err2.txt" || fail "no --from message"
 if "$MUVLA" release --preset "$P" --from "$WORK/nothing" --models "$WORK/m2" --conditions solo \
   2> "$WORK/err3.txt"; then fail "an empty --from accepted"; fi
 grep -q "nothing/runs/solo holds no run" "$WORK/err3.txt" || fail "empty --from: $(cat "$WORK/err3.txt")"
+# a document's marked tables are regenerated from the released results and checked against them
+printf '# Doc\n\ntext\n<!-- muvla table --measured models/chain/ft/results.json -->\nold\n<!-- end muvla table -->\ntail\n' \
+  > "$WORK/doc.md"
+if "$MUVLA" table --check-doc "$WORK/doc.md" --root "$WORK" > /dev/null 2> "$WORK/err4.txt"; then
+  fail "a stale table passed the check"
+fi
+grep -q "doc.md:4: the table differs from its results files at line 5: 'old' in the document" \
+  "$WORK/err4.txt" || fail "stale table message: $(cat "$WORK/err4.txt")"
+"$MUVLA" table --update-doc "$WORK/doc.md" --root "$WORK" > /dev/null || fail "--update-doc"
+"$MUVLA" table --check-doc "$WORK/doc.md" --root "$WORK" > "$WORK/doc.txt" || fail "--check-doc after update"
+grep -q "doc.md: 1 table, all match their results files" "$WORK/doc.txt" || fail "$(cat "$WORK/doc.txt")"
+(cd "$WORK" && "$MUVLA" table --measured models/chain/ft/results.json) > "$WORK/direct.md"
+sed -n '/^<!-- muvla table/,/^<!-- end muvla table/p' "$WORK/doc.md" | sed '1d;$d' > "$WORK/block.md"
+cmp -s "$WORK/direct.md" "$WORK/block.md" || fail "the doc table is not what muvla table prints"
+[ "$(head -3 "$WORK/doc.md" | tail -1)" = text ] && [ "$(tail -1 "$WORK/doc.md")" = tail ] \
+  || fail "--update-doc changed the text around the table"
+sed -i 's/^| DelayedCue3 | \([0-9.]*\) |$/| DelayedCue3 | 0.99 |/' "$WORK/doc.md"
+if "$MUVLA" table --check-doc "$WORK/doc.md" --root "$WORK" > /dev/null 2> "$WORK/err5.txt"; then
+  fail "an edited cell passed the check"
+fi
+grep -q "'| DelayedCue3 | 0.99 |' in the document" "$WORK/err5.txt" || fail "edited cell: $(cat "$WORK/err5.txt")"
+printf '<!-- muvla table models/chain/ft/results.json -->\n| a |\n' > "$WORK/open.md"
+if "$MUVLA" table --check-doc "$WORK/open.md" --root "$WORK" 2> "$WORK/err6.txt"; then fail "unclosed"; fi
+grep -q "open.md:1: the table is not closed" "$WORK/err6.txt" || fail "unclosed: $(cat "$WORK/err6.txt")"
 echo "release CLI OK"
