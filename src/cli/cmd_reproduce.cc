@@ -68,6 +68,7 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "core/progress.h"
 #include "eval/benchmark.h"
 #include "eval/collect.h"
@@ -96,7 +97,7 @@ struct ReproduceArgs {
 // Compares a fresh evaluation with the released results of the same run: "agrees with" when every
 // task has the same success rate, else the first task that differs.
 std::string CompareWithRelease(const nlohmann::json& doc, const std::string& released) {
-  const nlohmann::json rel = nlohmann::json::parse(core::ReadFile(released));
+  const nlohmann::json rel = core::ReadJsonFile(released);
   for (auto it = rel.at("tasks").begin(); it != rel.at("tasks").end(); ++it) {
     const double want = it.value().at("success_rate").get<double>();
     const double have = doc.at("tasks").contains(it.key())
@@ -137,7 +138,7 @@ std::map<std::string, std::string> ReleasedSources(const Preset& p, const Releas
 // with the episode count, and the same chunk, mode and task parameters.
 bool ReleasedResultsFit(const std::string& path, const Preset& p, const Condition& c) {
   if (!eval::BenchmarkComplete(path, c.eval_tasks, p.eval_episodes)) return false;
-  const nlohmann::json doc = nlohmann::json::parse(core::ReadFile(path));
+  const nlohmann::json doc = core::ReadJsonFile(path);
   return doc.value("chunk", 1) == c.chunk &&
          doc.value("eval_mode", "") == (c.chunk > 1 ? "chunk" : "receding") &&
          doc.value("params", nlohmann::json()) == eval::TaskParamsJson(p.task_params);
@@ -455,7 +456,7 @@ void RunReproduce(const ReproduceArgs& args) {
     const std::string marker = stage_dir + "/collect-" + task + ".json";
     const nlohmann::json want = CollectRequest(p, task);
     if (core::FileExists(marker)) {
-      const nlohmann::json have = nlohmann::json::parse(core::ReadFile(marker));
+      const nlohmann::json have = core::ReadJsonFile(marker);
       if (have.value("request", nlohmann::json()) == want) {
         log.End("skipped (finished earlier)");
         continue;
@@ -534,7 +535,7 @@ void RunReproduce(const ReproduceArgs& args) {
     auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(source));
     if (core::FileExists(path)) {
       // results of an older checkpoint of this run (trained further since) are set aside
-      const nlohmann::json old = nlohmann::json::parse(core::ReadFile(path));
+      const nlohmann::json old = core::ReadJsonFile(path);
       const nlohmann::json old_ck = old.value("checkpoint", nlohmann::json());
       const std::string old_sha = old_ck.is_object() ? old_ck.value("weights_sha256", "") : "";
       if (old_sha != ck->weights_sha256) {
