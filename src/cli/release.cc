@@ -223,6 +223,14 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
   const std::string tmp = fmt::format("{}.tmp.{}", dest, getpid());
   fs::remove_all(tmp);
   core::MakeDirs(tmp);
+  // the partial copy goes when anything below fails (after the rename there is none left)
+  struct RemoveOnExit {
+    std::string path;
+    ~RemoveOnExit() {
+      std::error_code ec;
+      fs::remove_all(path, ec);
+    }
+  } const guard{tmp};
   for (const char* f : {"model.safetensors", "config.json", "stats.json", "tokenizer.json"})
     fs::copy_file(ck + "/" + f, tmp + "/" + f);
   const nlohmann::json trainer = core::ReadJsonFile(ck + "/trainer.json");  // without loader state
@@ -245,11 +253,8 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
     files[f.path().filename().string()] = {{"sha256", core::Sha256File(f.path().string())},
                                            {"bytes", n}};
   }
-  if (bytes > kMaxRunBytes) {
-    fs::remove_all(tmp);
-    MUVLA_FAIL("release {}: {} bytes, over the {} MiB a released run may have", name, bytes,
-               kMaxRunBytes >> 20);
-  }
+  MUVLA_CHECK(bytes <= kMaxRunBytes, "release {}: {} bytes, over the {} MiB a released run may have",
+              name, bytes, kMaxRunBytes >> 20);
 
   const nlohmann::json cost = core::ReadJsonFile(run_dir + "/cost.json");
   const nlohmann::json provenance = core::ReadJsonFile(run_dir + "/provenance.json");

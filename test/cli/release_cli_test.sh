@@ -96,6 +96,13 @@ sed 's|^set = \["train.steps=2"|set = ["train.steps=5"|' "$P" > "$WORK/longer.to
 if "$MUVLA" release --preset "$WORK/longer.toml" --from "$WORK/a" --conditions solo --models "$M" \
   2> "$WORK/err1.txt"; then fail "an unfinished run was released"; fi
 grep -q "is not finished (checkpoint at step 2 of 5)" "$WORK/err1.txt" || fail "unfinished: $(cat "$WORK/err1.txt")"
+# a release that fails half-way (a run file gone) leaves neither a partial folder nor an entry
+cp -r "$WORK/a" "$WORK/a_broken" && rm "$WORK/a_broken/runs/solo/cost.json"
+if "$MUVLA" release --preset "$P" --from "$WORK/a_broken" --conditions solo --models "$M" \
+  2> "$WORK/err1b.txt"; then fail "a run without cost.json was released"; fi
+grep -q "a_broken/runs/solo/cost.json is missing" "$WORK/err1b.txt" || fail "missing file: $(cat "$WORK/err1b.txt")"
+ls "$M/chain" | grep -q solo && fail "a failed release left $(ls "$M/chain")"
+grep -q "chain/solo" "$M/manifest.json" && fail "a failed release left an entry"
 
 # check: passes, and answers one query per model
 "$MUVLA" release --check --models "$M" > "$WORK/c1.txt" 2>&1 || fail "check: $(cat "$WORK/c1.txt")"
