@@ -1,7 +1,7 @@
 # muvla_train: write rules (TBPTT, EMA), the training loop, schedule, checkpoints and resume,
 # data parallelism (c10d/Gloo when libgloo-dev is installed).
 muvla_add_library(train
-  SOURCES train_config.cc trainer.cc distributed.cc
+  SOURCES train_config.cc train_batch.cc loss_terms.cc trainer.cc distributed.cc
   DEPS muvla::core muvla::data muvla::model)
 find_package(Gloo CONFIG QUIET)
 if(Gloo_FOUND)

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -189,18 +190,18 @@ TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
   TbpttRule rule(2);
   auto step = [&](float goal_weight, torch::Tensor weight) {
     TrainBatch b = batch;
-    b.goal_loss_weight = goal_weight;
+    b.loss_weights["goal"] = goal_weight;
     b.weight = weight;
     torch::Tensor memory = vla->InitialMemory(4).detach();
     return ForwardStep(*vla, rule, b, memory);
   };
   RecurrentStep plain = step(0, torch::ones({4}));
-  EXPECT_FALSE(plain.goal_loss.defined());
+  EXPECT_FALSE(plain.Term("goal").defined());
   RecurrentStep with_goal = step(0.7f, torch::ones({4}));
-  ASSERT_TRUE(with_goal.goal_loss.defined());
-  EXPECT_GT(with_goal.goal_loss.item<double>(), 0.0);
+  ASSERT_TRUE(with_goal.Term("goal").defined());
+  EXPECT_GT(with_goal.Term("goal").item<double>(), 0.0);
   EXPECT_NEAR(with_goal.loss.item<double>() - plain.loss.item<double>(),
-              0.7 * with_goal.goal_loss.item<double>(), 1e-5);
+              0.7 * with_goal.Term("goal").item<double>(), 1e-5);
   const torch::Tensor w = torch::tensor({3.f, 1.f, 1.f, 0.5f});
   RecurrentStep weighted = step(0, w);
   const torch::Tensor real = batch.mask.sum(-1);  // real chunk steps per sample
@@ -214,7 +215,7 @@ TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
   tc.onset_weight = 4;
   std::vector<double> goal_losses;
   Trainer t(mc, tc, pool, stats, tok);
-  t.Run(0, [&](const StepMetrics& m) { goal_losses.push_back(m.loss_goal); });
+  t.Run(0, [&](const StepMetrics& m) { goal_losses.push_back(m.terms.at("goal")); });
   ASSERT_EQ(goal_losses.size(), 2u);
   EXPECT_GT(goal_losses[0], 0.0);
   fs::remove_all(out);
@@ -275,23 +276,23 @@ TEST(Trainer, ObjectLossInTheStep) {
   TbpttRule rule(2);
   auto step = [&](float weight) {
     TrainBatch b = batch;
-    b.object_loss_weight = weight;
+    b.loss_weights["objects"] = weight;
     torch::Tensor memory = vla->InitialMemory(4).detach();
     return ForwardStep(*vla, rule, b, memory);
   };
   RecurrentStep plain = step(0), with_obj = step(0.5f);
-  EXPECT_FALSE(plain.object_loss.defined());
-  ASSERT_TRUE(with_obj.object_loss.defined());
-  EXPECT_GT(with_obj.object_loss.item<double>(), 0.0);
+  EXPECT_FALSE(plain.Term("objects").defined());
+  ASSERT_TRUE(with_obj.Term("objects").defined());
+  EXPECT_GT(with_obj.Term("objects").item<double>(), 0.0);
   EXPECT_NEAR(with_obj.loss.item<double>() - plain.loss.item<double>(),
-              0.5 * with_obj.object_loss.item<double>(), 1e-5);
+              0.5 * with_obj.Term("objects").item<double>(), 1e-5);
   {  // action_loss_weight 0: only the object loss remains
     TrainBatch b = batch;
-    b.object_loss_weight = 0.5f;
-    b.action_loss_weight = 0;
+    b.loss_weights["objects"] = 0.5f;
+    b.loss_weights["action"] = 0;
     torch::Tensor memory = vla->InitialMemory(4).detach();
     RecurrentStep only = ForwardStep(*vla, rule, b, memory);
-    EXPECT_NEAR(only.loss.item<double>(), 0.5 * only.object_loss.item<double>(), 1e-6);
+    EXPECT_NEAR(only.loss.item<double>(), 0.5 * only.Term("objects").item<double>(), 1e-6);
   }
 
   const std::string out = TempDir("objects");
@@ -300,9 +301,39 @@ TEST(Trainer, ObjectLossInTheStep) {
   tc.object_loss_weight = 1;
   std::vector<double> losses;
   Trainer t(mc, tc, pool, stats, tok);
-  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_objects); });
+  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.terms.at("objects")); });
   ASSERT_EQ(losses.size(), 2u);
   EXPECT_GT(losses[0], 0.0);
+  // the terms are logged apart, and the objective is their weighted sum (weights 1 and 0.25)
+  {
+    tc.action_loss_weight = 0.25f;
+    const std::string out2 = TempDir("objects-terms");
+    tc.out = out2;
+    Trainer t2(mc, tc, pool, stats, tok);
+    std::vector<StepMetrics> ms;
+    t2.Run(0, [&](const StepMetrics& m) { ms.push_back(m); });
+    std::ifstream in(out2 + "/metrics.jsonl");
+    std::string line;
+    size_t n = 0;
+    double worst = 0;
+    for (; std::getline(in, line); ++n) {
+      ASSERT_LT(n, ms.size());
+      const nlohmann::json j = nlohmann::json::parse(line);
+      ASSERT_TRUE(j.contains("loss_action") && j.contains("loss_objects")) << line;
+      EXPECT_FALSE(j.contains("loss_goal") || j.contains("loss_cue")) << line;  // weight 0
+      EXPECT_DOUBLE_EQ(j["loss_action"].get<double>(), ms[n].terms.at("action"));
+      EXPECT_DOUBLE_EQ(j["loss_objects"].get<double>(), ms[n].terms.at("objects"));
+      worst = std::max(worst, std::abs(j["loss"].get<double>() -
+                                       (0.25 * j["loss_action"].get<double>() +
+                                        j["loss_objects"].get<double>())));
+      EXPECT_GT(std::abs(j["loss"].get<double>() - j["loss_action"].get<double>()), 1e-4) << line;
+    }
+    EXPECT_EQ(n, ms.size());
+    EXPECT_LT(worst, 1e-5) << "worst |loss - Σ weight · term| = " << worst;
+    fs::remove_all(out2);
+    tc.action_loss_weight = 1;
+    tc.out = out;
+  }
   fs::remove_all(out);
   EXPECT_THROW(Trainer(TinyModel(), tc, pool, stats, tok), core::Error);  // no object head
   auto none = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(2, 100));
@@ -427,7 +458,7 @@ void TrainObjectHead(model::ModelConfig mc, std::vector<data::Episode> eps, int 
   std::vector<double> losses;
   torch::manual_seed(2);
   Trainer t(mc, tc, pool, stats, tok);
-  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_objects); });
+  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.terms.at("objects")); });
   fs::remove_all(out);
   double last = 0;
   for (size_t i = losses.size() - 30; i < losses.size(); ++i) last += losses[i] / 30;
@@ -485,7 +516,7 @@ TEST(Trainer, HeatmapLossTeachesMapZeroTheSquare) {
   std::vector<double> losses;
   torch::manual_seed(2);
   Trainer t(mc, tc, pool, stats, tok);
-  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.loss_heatmap); });
+  t.Run(0, [&](const StepMetrics& m) { losses.push_back(m.terms.at("heatmap")); });
   fs::remove_all(out);
   ASSERT_EQ(losses.size(), 150u);
   // map 0's (x, y) on fresh batches of the eval path against the square's projected centre
@@ -615,7 +646,7 @@ double EmptyStepCueAccuracy(int memory_tokens, const std::string& name, double* 
   torch::manual_seed(3);
   Trainer t(mc, tc, pool, stats, tok);
   t.Run(0, [&](const StepMetrics& m) {
-    losses.push_back(m.loss_cue);
+    losses.push_back(m.terms.at("cue"));
     all.push_back(m.cue_accuracy);
     unseen_log.push_back(m.cue_accuracy_unseen);
   });
@@ -694,15 +725,15 @@ TEST(Trainer, CueLossReadsTheCueOutOfMemory) {
   TbpttRule rule(2);
   auto step = [&](float weight) {
     TrainBatch b = batch;
-    b.cue_loss_weight = weight;
+    b.loss_weights["cue"] = weight;
     torch::Tensor memory = vla->InitialMemory(4).detach();
     return ForwardStep(*vla, rule, b, memory);
   };
   RecurrentStep plain = step(0), with_cue = step(0.5f);
-  EXPECT_FALSE(plain.cue_loss.defined());
-  ASSERT_TRUE(with_cue.cue_loss.defined());
+  EXPECT_FALSE(plain.Term("cue").defined());
+  ASSERT_TRUE(with_cue.Term("cue").defined());
   EXPECT_NEAR(with_cue.loss.item<double>() - plain.loss.item<double>(),
-              0.5 * with_cue.cue_loss.item<double>(), 1e-5);
+              0.5 * with_cue.Term("cue").item<double>(), 1e-5);
   EXPECT_EQ(with_cue.cue_hits.size(0), 4);
 
   const std::string out = TempDir("cue");
