@@ -27,7 +27,9 @@ namespace {
 // A train config as JSON with what does not change what is trained left out: the output and
 // init paths and the thread count; the data directories reduced to their task names.
 nlohmann::json TrainIdentity(nlohmann::json train) {
-  for (const char* key : {"out", "init", "threads"}) train.erase(key);
+  // where a run starts from and its threads are not what it trains; init_fresh only says how
+  // the init loads (runs released before it existed loaded the same way without it)
+  for (const char* key : {"out", "init", "init_fresh", "threads"}) train.erase(key);
   if (train.contains("data") && train["data"].is_array()) {
     for (nlohmann::json& d : train["data"]) {
       fs::path path(d.get<std::string>());

@@ -65,7 +65,11 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     kp_conv3_ = register_module("kp_conv3", torch::nn::Conv2d(Conv2dOptions(ch, c.keypoints, 3).padding(1)));
     kp_tok1_ = register_module("kp_tok1", LoraLinear(Lin(c.keypoint_inputs(), D, 0, a)));
     kp_tok2_ = register_module("kp_tok2", LoraLinear(Lin(D, D, 0, a)));
-    kp_id_ = register_parameter("kp_id", torch::randn({c.keypoint_tokens(), D}) * 0.02);
+    // one id per (live camera, map); R3's first frame (a base-camera frame) shares camera 0's
+    // ids plus one learned offset, so a perception stage without the first frame loads whole
+    kp_id_ = register_parameter("kp_id", torch::randn({c.num_cameras * c.keypoints, D}) * 0.02);
+    if (c.first_frame)
+      kp_first_id_ = register_parameter("kp_first_id", torch::zeros({1, D}));
     kp_log_temp_ = register_parameter(
         "kp_log_temp", torch::full({c.keypoints}, std::log(double(c.keypoint_temperature))));
     kp_norm_ = register_module("kp_norm", RmsNorm(D, c.norm_eps));
@@ -120,7 +124,9 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
   if (c.object_slots > 0) {
     if (c.keypoints > 0 && !c.object_tied_keypoints) {  // one MLP from all keypoints and the
       // proprio state to every place
-      head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.keypoint_tokens() + D, D, 0, a)));
+      // (the live cameras' keypoints: a place is where an object is now, not in R3's first frame)
+      head_obj1_ = register_module(
+          "head_obj1", LoraLinear(Lin(2 * c.num_cameras * c.keypoints + D, D, 0, a)));
       head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3 * c.object_slots, 0, a)));
     } else {  // one MLP per slot from its (u, v) in every image and the proprio state
       if (!c.object_tied_keypoints) {  // the slot's (u, v) from scores over each image's tokens
@@ -135,7 +141,8 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
         torch::Tensor v = centre.view({g, 1}).expand({g, g});
         grid_uv_ = torch::stack({u.reshape({-1}), v.reshape({-1})}, 1);  // a constant, not state
       }
-      head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_images() + D, D, 0, a)));
+      // the live cameras' (u, v), as above: the same shapes with and without R3's first frame
+      head_obj1_ = register_module("head_obj1", LoraLinear(Lin(2 * c.num_cameras + D, D, 0, a)));
       head_obj2_ = register_module("head_obj2", LoraLinear(Lin(D, 3, 0, a)));
     }
   }
@@ -279,7 +286,10 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   if (kp_conv1_) {
     torch::Tensor features = Keypoints(in.images.to(fopts), &kp_log_probs);
     kp_tokens = kp_tok2_(torch::gelu(kp_tok1_(features))).reshape({B, c.keypoint_tokens(), D});
-    kp_tokens = kp_norm_(kp_tokens + kp_id_);
+    torch::Tensor ids = kp_id_;
+    if (kp_first_id_.defined())
+      ids = torch::cat({kp_id_, kp_id_.slice(0, 0, c.keypoints) + kp_first_id_}, 0);
+    kp_tokens = kp_norm_(kp_tokens + ids);
     keypoints = features.slice(3, 0, 2);
     if (c.keypoint_presence) out_presence = features.select(3, 2);
     vision = torch::cat({vision, kp_tokens}, 1);
@@ -323,7 +333,8 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
   torch::Tensor feats = hidden.gather(1, read_idx).reshape({B, c.chunk, c.action_dim * D});
   if (head_obj1_ && keypoints.defined() && !c.object_tied_keypoints) {
     const int64_t P = c.prefix_tokens();
-    torch::Tensor feats = torch::cat({keypoints.reshape({B, -1}), hidden.select(1, P - 1)}, -1);
+    torch::Tensor live = keypoints.slice(1, 0, c.num_cameras);
+    torch::Tensor feats = torch::cat({live.reshape({B, -1}), hidden.select(1, P - 1)}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).view({B, c.object_slots, 3});
     out.objects = out.objects.to(torch::kFloat32);
   } else if (head_obj1_) {  // per slot: its (u, v) in every image and the proprio token's state
@@ -342,7 +353,8 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     }
     out.object_keypoints = uv.to(torch::kFloat32);
     torch::Tensor self = hidden.select(1, P - 1).unsqueeze(1).expand({B, K, D});
-    torch::Tensor feats = torch::cat({uv.reshape({B, K, 2 * N}), self}, -1);
+    torch::Tensor live = uv.slice(2, 0, c.num_cameras);
+    torch::Tensor feats = torch::cat({live.reshape({B, K, 2 * int64_t(c.num_cameras)}), self}, -1);
     out.objects = head_obj2_(torch::gelu(head_obj1_(feats))).to(torch::kFloat32);
   }
   torch::Tensor pooled;  // (B, D) the mean action-placeholder state: the goal and cue heads' input

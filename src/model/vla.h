@@ -101,7 +101,8 @@ class VlaImpl : public torch::nn::Module {
   // keypoint tokens (config.keypoints > 0)
   torch::nn::Conv2d kp_conv1_{nullptr}, kp_conv2_{nullptr}, kp_conv3_{nullptr};
   LoraLinear kp_tok1_{nullptr}, kp_tok2_{nullptr};
-  torch::Tensor kp_id_;        // (N·C, D)
+  torch::Tensor kp_id_;        // (num_cameras·C, D)
+  torch::Tensor kp_first_id_;  // (1, D), R3 only: the first frame's offset to camera 0's ids
   torch::Tensor kp_log_temp_;  // (C) log inverse temperature per map
   RmsNorm kp_norm_{nullptr};
   // proprio, text, memory

@@ -41,13 +41,13 @@ torch::ScalarType ToScalar(core::DType d) {
   }
 }
 
+}  // namespace
+
 std::string ShapeStr(const std::vector<int64_t>& s) {
   std::string out = "(";
   for (size_t i = 0; i < s.size(); ++i) out += (i ? ", " : "") + std::to_string(s[i]);
   return out + ")";
 }
-
-}  // namespace
 
 core::TensorData ToTensorData(const torch::Tensor& t) {
   torch::Tensor c = t.detach().to(torch::kCPU).contiguous();

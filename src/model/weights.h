@@ -20,6 +20,9 @@ std::map<std::string, torch::Tensor> NamedState(torch::nn::Module& module);
 void SaveModule(torch::nn::Module& module, const std::string& path,
                 const std::map<std::string, std::string>& metadata = {});
 
+// "(2, 3)": a shape as the load errors print it.
+std::string ShapeStr(const std::vector<int64_t>& shape);
+
 struct LoadOptions {
   bool allow_missing_lora = false;  // --init from a base checkpoint into a LoRA model
   // Tensors the condition adds to its base (--init of a memory model from a memoryless or

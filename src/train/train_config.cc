@@ -15,7 +15,7 @@ namespace muvla::train {
   X(heatmap_loss_weight) X(heatmap_sigma) X(cue_loss_weight) X(action_loss_weight)            \
   X(ema_alpha) X(steps) X(grad_accum) X(lr) X(schedule) X(warmup_steps) X(warmup_start)         \
   X(lr_min_ratio) X(decay_step) X(weight_decay) X(beta1) X(beta2) X(adam_eps) X(grad_clip)      \
-  X(log_every) X(checkpoint_every) X(threads) X(out) X(init)
+  X(log_every) X(checkpoint_every) X(threads) X(out) X(init) X(init_fresh)
 
 void TrainConfig::Validate() const {
   MUVLA_CHECK(loss == "l1" || loss == "mse", "train config: loss must be l1 or mse, got '{}'", loss);

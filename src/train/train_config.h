@@ -73,6 +73,14 @@ struct TrainConfig {
   int threads = 0;                   // intra-op threads (0 = leave libtorch's default)
   std::string out = "runs/default";
   std::string init;                  // checkpoint to fine-tune from (--init)
+  // Tensors of the model (a name, or a module prefix such as "head_goal2") that may start at
+  // their fresh initialisation when `init` has them with another shape (e.g. the goal head's
+  // last layer when model.goal_pointer turns 3 outputs into object_slots logits). Any other
+  // shape mismatch is an error naming every such tensor. memory_init is always allowed: the
+  // memory count (m) is what a control changes. Tensors that the init lacks start fresh when
+  // they belong to a module the condition adds (the auxiliary heads, the keypoint encoder,
+  // vision_norm); the fresh ones go to the log and to trainer.json ("init").
+  std::vector<std::string> init_fresh;
 
   int window() const { return write_rule == "ema" ? 1 : tbptt_k; }  // batches per backward
   void Validate() const;

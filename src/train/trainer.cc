@@ -8,6 +8,7 @@
 
 #include <unistd.h>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -54,6 +55,55 @@ RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const Tr
   return s;
 }
 
+namespace {
+// `name` is `entry` or inside the module `entry` ("head_goal2" covers "head_goal2.weight")
+bool Covers(const std::string& entry, const std::string& name) {
+  return name == entry || (name.size() > entry.size() && name.compare(0, entry.size(), entry) == 0 &&
+                           name[entry.size()] == '.');
+}
+}  // namespace
+
+std::vector<std::string> InitFrom(model::VlaImpl& model, const std::string& dir,
+                                  const std::vector<std::string>& allow_fresh, bool lora) {
+  const std::string path = dir + "/model.safetensors";
+  const core::SafetensorsFile file = core::ReadSafetensors(path);
+  for (const std::string& entry : allow_fresh) {
+    bool any = false;
+    for (const auto& p : model.named_parameters()) any = any || Covers(entry, p.key());
+    MUVLA_CHECK(any, "train.init_fresh names '{}', which is no tensor or module of the model",
+                entry);
+  }
+  model::LoadOptions lo;
+  lo.allow_missing_lora = lora;
+  std::vector<std::string> refused;
+  for (const auto& p : model.named_parameters()) {
+    const std::string& name = p.key();
+    auto it = file.tensors.find(name);
+    if (it == file.tensors.end()) {  // a module this condition adds to its init
+      if (name.rfind("head_goal", 0) == 0 || name.rfind("head_obj", 0) == 0 ||
+          name.rfind("head_cue", 0) == 0 || name.rfind("vision_norm", 0) == 0 ||
+          name.rfind("kp_", 0) == 0 || name == "memory_init")
+        lo.fresh_if_mismatched.push_back(name);
+      continue;  // anything else missing: LoadModule names it
+    }
+    if (it->second.shape == p.value().sizes().vec()) continue;
+    const bool allowed = name == "memory_init" ||
+                         std::any_of(allow_fresh.begin(), allow_fresh.end(),
+                                     [&](const std::string& e) { return Covers(e, name); });
+    if (allowed)
+      lo.fresh_if_mismatched.push_back(name);
+    else
+      refused.push_back(fmt::format("{} (file {}, model {})", name,
+                                    model::ShapeStr(it->second.shape),
+                                    model::ShapeStr(p.value().sizes().vec())));
+  }
+  MUVLA_CHECK(refused.empty(), "--init {}: {} tensor(s) have another shape in the init than in "
+              "this model: {}. Loading would start them fresh and lose what the init learned. "
+              "If that is intended, list them (or their modules) in train.init_fresh",
+              path, refused.size(), fmt::join(refused, "; "));
+  return model::LoadModule(model, file, path, lo);
+}
+
 Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& config,
                  std::shared_ptr<const data::EpisodePool> pool, const data::NormStats& stats,
                  const model::Tokenizer& tokenizer, std::unique_ptr<DataParallel> dp)
@@ -68,18 +118,10 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   model_ = model::Vla(model_config_);
   if (!config_.init.empty()) {
     const std::string dir = ResolveCheckpoint(config_.init);
-    model::LoadOptions lo;
-    lo.allow_missing_lora = model_config_.lora_rank > 0;
-    lo.fresh_if_mismatched = {"memory_init"};  // a base with another memory count (m = 0)
-    for (const auto& p : model_->named_parameters())  // a base without the auxiliary heads,
-                                                      // the vision norm or the keypoints
-      if (p.key().rfind("head_goal", 0) == 0 || p.key().rfind("head_obj", 0) == 0 ||
-          p.key().rfind("head_cue", 0) == 0 ||
-          p.key().rfind("vision_norm", 0) == 0 || p.key().rfind("kp_", 0) == 0)
-        lo.fresh_if_mismatched.push_back(p.key());
-    const std::vector<std::string> fresh = model::LoadModule(*model_, dir + "/model.safetensors", lo);
+    init_fresh_ = InitFrom(*model_, dir, config_.init_fresh, model_config_.lora_rank > 0);
+    init_from_ = dir;
     LOG_INF("initialised weights from {}", dir);
-    for (const std::string& f : fresh) LOG_INF("  kept at its fresh initialisation: {}", f);
+    for (const std::string& f : init_fresh_) LOG_INF("  kept at its fresh initialisation: {}", f);
   }
   model_->to(device_, model_config_.dtype == "bfloat16" ? torch::kBFloat16 : torch::kFloat32);
   model_->ConfigureTrainable();
@@ -314,6 +356,7 @@ std::string Trainer::SaveCheckpoint() {
   trainer["format_version"] = kCheckpointVersion;
   trainer["step"] = step_;
   trainer["loader_state"] = loader_->SaveState();
+  if (!init_from_.empty()) trainer["init"] = {{"from", init_from_}, {"fresh", init_fresh_}};
   core::WriteFileAtomic(tmp + "/trainer.json", trainer.dump(2));
   nlohmann::json config;
   config["model"] = nlohmann::json::parse(model_config_.ToJson());
@@ -363,6 +406,10 @@ void Trainer::Resume(const std::string& path) {
   memory_ = mem.to(memory_.options());
   nlohmann::json trainer = core::ReadJsonFile(dir + "/trainer.json");
   step_ = trainer.at("step").get<int64_t>();
+  if (trainer.contains("init") && trainer["init"].is_object()) {  // what the run started from
+    init_from_ = trainer["init"].value("from", "");
+    init_fresh_ = trainer["init"].value("fresh", std::vector<std::string>{});
+  }
   const std::string rank_state = fmt::format("{}/loader_rank{}.txt", dir, rank());
   loader_->LoadState(core::FileExists(rank_state) ? core::ReadFile(rank_state)
                                                   : trainer.at("loader_state").get<std::string>());

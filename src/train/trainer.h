@@ -63,6 +63,14 @@ struct RecurrentStep {
 RecurrentStep ForwardStep(model::VlaImpl& model, const WriteRule& rule, const TrainBatch& batch,
                           torch::Tensor& memory);
 
+// Loads the weights of checkpoint `dir` into `model` for --init. A tensor whose shape differs
+// between the file and the model is an error naming each one, unless it is memory_init or
+// `allow_fresh` (TrainConfig::init_fresh) covers it; a tensor the file lacks starts fresh when it
+// belongs to a module a condition adds (auxiliary heads, keypoint encoder, vision_norm,
+// memory_init). Returns the tensors left fresh, each as "name (file shape / absent, model shape)".
+std::vector<std::string> InitFrom(model::VlaImpl& model, const std::string& dir,
+                                  const std::vector<std::string>& allow_fresh, bool lora);
+
 class Trainer {
  public:
   // Data parallel when `dp` is given, or when WORLD_SIZE > 1 in the environment.
@@ -84,6 +92,7 @@ class Trainer {
   model::Vla& model() { return model_; }
   int64_t step() const { return step_; }
   const TrainConfig& config() const { return config_; }
+  const std::vector<std::string>& init_fresh() const { return init_fresh_; }
   torch::Tensor memory() const { return memory_; }
   int rank() const { return dp_ ? dp_->rank() : 0; }
   int world() const { return dp_ ? dp_->world() : 1; }
@@ -103,6 +112,8 @@ class Trainer {
   std::unique_ptr<torch::optim::AdamW> optimizer_;
   std::vector<torch::Tensor> trainable_;
   std::vector<std::string> trainable_names_;
+  std::string init_from_;                // the --init checkpoint dir ("" without one)
+  std::vector<std::string> init_fresh_;  // its tensors left fresh (InitFrom), for trainer.json
   torch::Tensor memory_;  // (B, m, D) carried across batches
   int64_t step_ = 0;
 };

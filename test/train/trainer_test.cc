@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "core/rng.h"
 #include "model/weights.h"
 #include "synthetic_episodes.h"
@@ -936,6 +937,277 @@ TEST(TrainConfig, BadValuesAreRefused) {
   c = TrainConfig();
   c.onset_weight = -2;
   EXPECT_THROW(c.Validate(), core::Error);
+}
+
+
+// --init under the strict rule (InitFrom): a tensor whose shape differs is an error naming it
+// unless train.init_fresh covers it (or it is memory_init); a module the condition adds starts
+// fresh; the fresh ones are returned and land in trainer.json. R3 (first_frame) loads a
+// perception model trained without the first frame whole: its keypoint ids and object head
+// keep their shapes, only the first frame's id offset (kp_first_id, zero) is new.
+TEST(Trainer, InitRefusesShapeMismatchesUnlessAllowed) {
+  model::ModelConfig base = TinyModel();
+  base.keypoints = 3;
+  base.keypoint_channels = 4;
+  base.object_slots = 3;
+  base.object_tied_keypoints = true;
+  base.goal_head = true;
+  torch::manual_seed(3);
+  model::Vla perception(base);
+  const std::string dir = TempDir("init_strict");
+  fs::create_directories(dir);
+  model::SaveModule(*perception, dir + "/model.safetensors");
+
+  model::ModelConfig more_maps = base;
+  more_maps.keypoints = 4;  // kp_conv3 (maps), kp_id, kp_log_temp change shape
+  {
+    model::Vla m(more_maps);
+    try {
+      InitFrom(*m, dir, {}, false);
+      ADD_FAILURE() << "a shape mismatch loaded without train.init_fresh";
+    } catch (const core::Error& e) {
+      const std::string msg = e.what();
+      for (const char* name : {"kp_conv3.weight", "kp_id", "kp_log_temp"})
+        EXPECT_NE(msg.find(name), std::string::npos) << "the error does not name " << name << ": " << msg;
+      EXPECT_NE(msg.find("train.init_fresh"), std::string::npos) << msg;
+      EXPECT_EQ(msg.find("vit_pos"), std::string::npos) << "names a tensor that matches: " << msg;
+    }
+    EXPECT_THROW(InitFrom(*m, dir, {"kp_conv3", "kp_id", "kp_log_temp", "no_such"}, false),
+                 core::Error);  // an entry that names nothing
+    const std::vector<std::string> fresh =
+        InitFrom(*m, dir, {"kp_conv3", "kp_id", "kp_log_temp"}, false);
+    EXPECT_EQ(fresh.size(), 4u);  // kp_conv3.weight, kp_conv3.bias, kp_id, kp_log_temp
+    for (const std::string& f : fresh) EXPECT_EQ(f.rfind("kp_", 0), 0u) << f;
+  }
+  {  // m = 0 from an m = 2 base: memory_init needs no listing
+    model::ModelConfig m0 = base;
+    m0.memory_tokens = 0;
+    model::Vla m(m0);
+    const std::vector<std::string> fresh = InitFrom(*m, dir, {}, false);
+    ASSERT_EQ(fresh.size(), 1u);
+    EXPECT_EQ(fresh[0].rfind("memory_init", 0), 0u) << fresh[0];
+  }
+  {  // R3 from the perception model: everything loads but the new first-frame id offset
+    model::ModelConfig r3 = base;
+    r3.first_frame = true;
+    model::Vla m(r3);
+    const std::vector<std::string> fresh = InitFrom(*m, dir, {}, false);
+    ASSERT_EQ(fresh.size(), 1u) << fresh[0];
+    EXPECT_EQ(fresh[0].rfind("kp_first_id", 0), 0u) << fresh[0];
+    auto loaded = model::NamedState(*m), source = model::NamedState(*perception);
+    for (const char* name : {"kp_id", "kp_conv1.weight", "head_obj1.weight", "head_goal2.weight"})
+      EXPECT_TRUE(torch::equal(loaded.at(name), source.at(name))) << name << " was not loaded";
+  }
+  {  // through the Trainer: the fresh list in the log's place, trainer.json
+    std::vector<data::Episode> eps = DelayedCueEpisodes(4, 100);
+    auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
+    const data::NormStats stats = pool->ComputeStats(false, "test");
+    std::vector<std::string> texts;
+    for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
+    const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+    model::ModelConfig m0 = base;
+    m0.memory_tokens = 0;
+    const std::string out = TempDir("init_strict_run");
+    TrainConfig tc = TinyTrain(out);
+    tc.steps = 1;
+    tc.init = dir;
+    Trainer t(m0, tc, pool, stats, tok);
+    ASSERT_EQ(t.init_fresh().size(), 1u);
+    t.Run();
+    const nlohmann::json tj = core::ReadJsonFile(out + "/step-000001/trainer.json");
+    ASSERT_TRUE(tj.contains("init")) << tj.dump();
+    EXPECT_EQ(tj["init"]["from"].get<std::string>(), dir);
+    EXPECT_EQ(tj["init"]["fresh"].size(), 1u);
+    tc.init_fresh = {"vit_pos"};  // allowed but unneeded: fine
+    EXPECT_NO_THROW(Trainer(m0, tc, pool, stats, tok));
+    model::ModelConfig wide = m0;
+    wide.keypoints = 4;
+    tc.init_fresh = {};
+    EXPECT_THROW(Trainer(wide, tc, pool, stats, tok), core::Error);
+    fs::remove_all(out);
+  }
+  fs::remove_all(dir);
+}
+
+// The window of Trainer::TrainStep, through TrainStep itself. Over three optimizer steps its
+// gradients must equal a reference that runs the same batches (a second loader, same options)
+// through ForwardStep with the graph carried inside each window of K batches and cut between
+// windows (weights copied from the trainer before each step). A trainer that never detaches
+// fails at step 2 (backward through step 1's freed graph); one that detaches after every batch,
+// or counts K ± 1 batches per window, gives other gradients: the test computes those three
+// wrong references too and checks that each is farther from the right one than the tolerance.
+namespace {
+
+using Grads = std::map<std::string, torch::Tensor>;
+
+data::LoaderOptions TrainerLoaderOptions(const model::ModelConfig& mc, const TrainConfig& tc) {
+  data::LoaderOptions lo;  // as the Trainer builds it for an action-loss-only config
+  lo.batch = tc.batch;
+  lo.chunk = mc.chunk;
+  lo.seed = tc.seed;
+  lo.image.out_size = mc.image_size;
+  lo.augment = tc.augment;
+  lo.onset_weight = tc.onset_weight;
+  lo.goal_until_onset = tc.goal_steps == "until_onset";
+  return lo;
+}
+
+void CopyWeights(model::Vla& from, model::Vla& to) {
+  torch::NoGradGuard g;
+  auto src = model::NamedState(*from);
+  for (auto& [name, t] : model::NamedState(*to)) t.copy_(src.at(name));
+}
+
+Grads GradsOf(model::Vla& m) {
+  Grads g;
+  for (const auto& p : m->named_parameters())
+    if (p.value().grad().defined()) g[p.key()] = p.value().grad().clone();
+  return g;
+}
+
+// max |a − b| over every tensor, relative to max |b|
+double RelDiff(const Grads& a, const Grads& b) {
+  double worst = 0, scale = 0;
+  for (const auto& [name, t] : b) {
+    scale = std::max(scale, t.abs().max().item<double>());
+    auto it = a.find(name);
+    worst = std::max(worst, it == a.end() ? t.abs().max().item<double>()
+                                          : (it->second - t).abs().max().item<double>());
+  }
+  return worst / std::max(scale, 1e-30);
+}
+
+// One reference optimizer step's gradients: `batches` loader batches through ForwardStep, the
+// memory detached after every `window` of them, the loss of each batch divided by `denom`.
+Grads ReferenceStep(model::Vla& m, data::Loader& loader, const model::Tokenizer& tok,
+                    const model::ModelConfig& mc, const TrainConfig& tc,
+                    const torch::Tensor& dims, int batches, int window, double denom,
+                    torch::Tensor& memory) {
+  m->zero_grad();
+  TbpttRule rule(window);
+  torch::Tensor acc;
+  for (int k = 0; k < batches; ++k) {
+    TrainBatch b = MakeTrainBatch(loader.Next(), tok, mc, torch::kCPU);
+    b.action_dims = dims;
+    b.loss_weights = LossWeightsOf(tc);
+    RecurrentStep r = ForwardStep(*m, rule, b, memory);
+    acc = acc.defined() ? acc + r.loss / denom : r.loss / denom;
+    if ((k + 1) % window == 0 || k + 1 == batches) {
+      acc.backward();
+      acc = torch::Tensor();
+      memory = memory.detach();
+    }
+  }
+  return GradsOf(m);
+}
+
+}  // namespace
+
+TEST(Trainer, TbpttWindowOfTrainStepMatchesAnExplicitWindowedReference) {
+  Fixture f = MakeFixture();
+  const model::ModelConfig mc = TinyModel();
+  const int K = 3;
+  const std::string out = TempDir("window");
+  TrainConfig tc = TinyTrain(out);
+  tc.tbptt_k = K;
+  tc.augment = false;
+  tc.lr = 3e-3;
+  Trainer t(mc, tc, f.pool, f.stats, f.tokenizer);
+  const torch::Tensor dims = LossActionDims(f.stats, torch::kCPU);
+  struct Variant {
+    const char* what;
+    int batches, window;
+    std::unique_ptr<data::Loader> loader;
+    torch::Tensor memory;
+    double worst = 0;  // max over steps of RelDiff against the right reference
+  };
+  std::vector<Variant> variants;
+  variants.push_back({"right: K batches, one window", K, K, nullptr, {}});
+  variants.push_back({"detach after every batch", K, 1, nullptr, {}});
+  variants.push_back({"K - 1 batches per window", K - 1, K - 1, nullptr, {}});
+  variants.push_back({"K + 1 batches per window", K + 1, K + 1, nullptr, {}});
+  model::Vla ref(mc);
+  for (Variant& v : variants) {
+    v.loader = data::MakeEpisodicStreams(f.pool, f.stats, TrainerLoaderOptions(mc, tc));
+    v.memory = ref->InitialMemory(tc.batch).detach().clone();
+  }
+  double worst_right = 0;
+  for (int step = 0; step < 3; ++step) {
+    Grads right;
+    for (Variant& v : variants) {
+      CopyWeights(t.model(), ref);
+      Grads g = ReferenceStep(ref, *v.loader, f.tokenizer, mc, tc, dims, v.batches, v.window,
+                              double(v.batches), v.memory);
+      if (right.empty()) right = g;
+      else v.worst = std::max(v.worst, RelDiff(g, right));
+    }
+    t.TrainStep();
+    const double d = RelDiff(GradsOf(t.model()), right);
+    worst_right = std::max(worst_right, d);
+    EXPECT_LT(d, 1e-5) << "step " << step + 1 << ": TrainStep's gradients differ from the "
+                       << "reference with windows of K = " << K << " by " << d << " (relative)";
+  }
+  for (size_t i = 1; i < variants.size(); ++i)
+    EXPECT_GT(variants[i].worst, 1e-3)
+        << "the reference '" << variants[i].what << "' is only " << variants[i].worst
+        << " from the right one: this test could not tell that bug apart";
+  std::printf("worst relative gradient error of TrainStep: %.2e; wrong windows differ by %.2e, "
+              "%.2e, %.2e\n", worst_right, variants[1].worst, variants[2].worst, variants[3].worst);
+  fs::remove_all(out);
+}
+
+// A window as long as the episode is full BPTT: with every episode T steps long and K = T, each
+// window of every stream is one whole episode, and TrainStep's gradients equal those of an
+// explicit unroll from M_init (no ApplyReset, no write rule): M ← M_init; for t < T:
+// â_t, M ← Vla(o_t, M); loss = Σ_t L1(â_t, a_t) / T.
+TEST(Trainer, WindowAsLongAsTheEpisodeIsFullBptt) {
+  const int T = 4;
+  std::vector<data::Episode> eps = DelayedCueEpisodes(6, 300);
+  for (data::Episode& ep : eps) {
+    ASSERT_GE(ep.length(), T);
+    ep.Truncate(T);
+  }
+  auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  std::vector<std::string> texts;
+  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
+  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  const model::ModelConfig mc = TinyModel();
+  const std::string out = TempDir("full_bptt");
+  TrainConfig tc = TinyTrain(out);
+  tc.tbptt_k = T;
+  tc.augment = false;
+  tc.lr = 3e-3;
+  Trainer t(mc, tc, pool, stats, tok);
+  const torch::Tensor dims = LossActionDims(stats, torch::kCPU);
+  auto loader = data::MakeEpisodicStreams(pool, stats, TrainerLoaderOptions(mc, tc));
+  model::Vla ref(mc);
+  double worst = 0;
+  for (int step = 0; step < 3; ++step) {
+    CopyWeights(t.model(), ref);
+    ref->zero_grad();
+    torch::Tensor memory = ref->InitialMemory(tc.batch);
+    torch::Tensor loss = torch::zeros({});
+    for (int s = 0; s < T; ++s) {
+      TrainBatch b = MakeTrainBatch(loader->Next(), tok, mc, torch::kCPU);
+      const int64_t firsts = b.is_first.sum().item<int64_t>();
+      ASSERT_EQ(firsts, s == 0 ? tc.batch : 0) << "window " << step << " step " << s
+                                               << ": the episodes are not aligned with it";
+      model::VlaInput in = b.input;
+      in.memory = memory;
+      model::VlaOutput o = ref->forward(in);
+      loss = loss + MaskedL1(o.actions, b.target, b.mask, nullptr, dims) / double(T);
+      memory = o.memory;
+    }
+    loss.backward();
+    const Grads want = GradsOf(ref);
+    t.TrainStep();
+    const double d = RelDiff(GradsOf(t.model()), want);
+    worst = std::max(worst, d);
+    EXPECT_LT(d, 1e-5) << "step " << step + 1 << ": K = T differs from full BPTT by " << d;
+  }
+  std::printf("K = T against full BPTT: worst relative gradient error %.2e\n", worst);
+  fs::remove_all(out);
 }
 
 }  // namespace

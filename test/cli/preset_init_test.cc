@@ -1,0 +1,66 @@
+// Every preset's init chains load under the strict --init rule (train::InitFrom): a condition's
+// model takes the weights of the condition it starts from with no shape mismatch other than
+// memory_init and what its own train.init_fresh lists. R3 conditions (model.first_frame) keep
+// the whole perception stage: no keypoint or object-head tensor starts fresh.
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "cli/preset.h"
+#include "cli/run_config.h"
+#include "core/error.h"
+#include "model/vla.h"
+#include "model/weights.h"
+#include "train/trainer.h"
+
+namespace muvla::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(Presets, EveryInitChainLoadsUnderTheStrictRule) {
+  const std::string presets = std::string(MUVLA_SOURCE_DIR) + "/configs/presets";
+  const std::string dir =
+      (fs::temp_directory_path() / ("muvla_preset_init_" + std::to_string(getpid()))).string();
+  fs::create_directories(dir);
+  int pairs = 0, r3 = 0;
+  for (const auto& entry : fs::directory_iterator(presets)) {
+    if (entry.path().extension() != ".toml") continue;
+    PresetRequest request;
+    request.preset = entry.path().string();
+    const Preset p = LoadPreset(request);
+    for (const Condition& c : p.conditions) {
+      if (c.init.empty()) continue;
+      const Condition* init = FindByName(p.conditions, c.init);
+      ASSERT_NE(init, nullptr) << p.name << "/" << c.name;
+      const RunConfig from = LoadRunConfig(init->config, TrainOverrides(p, *init, dir));
+      const RunConfig to = LoadRunConfig(c.config, TrainOverrides(p, c, dir));
+      torch::manual_seed(0);
+      model::Vla source(from.model);
+      model::SaveModule(*source, dir + "/model.safetensors");
+      model::Vla target(to.model);
+      std::vector<std::string> fresh;
+      try {
+        fresh = train::InitFrom(*target, dir, to.train.init_fresh, to.model.lora_rank > 0);
+      } catch (const core::Error& e) {
+        ADD_FAILURE() << p.name << "/" << c.name << " from " << c.init << ": " << e.what();
+        continue;
+      }
+      ++pairs;
+      if (!to.model.first_frame) continue;
+      ++r3;
+      for (const std::string& f : fresh)
+        EXPECT_TRUE(f.rfind("kp_first_id", 0) == 0 || f.rfind("memory_init", 0) == 0 ||
+                    f.rfind("head_goal", 0) == 0 || f.rfind("head_cue", 0) == 0)
+            << p.name << "/" << c.name << " (R3) loses its perception stage: " << f
+            << " starts fresh";
+    }
+  }
+  fs::remove_all(dir);
+  EXPECT_GT(pairs, 20) << "the presets hold fewer init chains than expected";
+  EXPECT_GT(r3, 0) << "no R3 condition with an init: the R3 check ran on nothing";
+}
+
+}  // namespace
+}  // namespace muvla::cli
