@@ -3,6 +3,7 @@
 // memory_init and what its own train.init_fresh lists. R3 conditions (model.first_frame) keep
 // the whole perception stage: no keypoint or object-head tensor starts fresh.
 #include <filesystem>
+#include <map>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -60,6 +61,24 @@ TEST(Presets, EveryInitChainLoadsUnderTheStrictRule) {
   fs::remove_all(dir);
   EXPECT_GT(pairs, 20) << "the presets hold fewer init chains than expected";
   EXPECT_GT(r3, 0) << "no R3 condition with an init: the R3 check ran on nothing";
+}
+
+// `full` (Table 1 at our scale) gives every condition the same data: steps × window × gradient
+// accumulation loader batches, the window being K for TBPTT and 1 for EMA.
+TEST(Presets, FullGivesEveryConditionTheSameBatches) {
+  PresetRequest request;
+  request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/full.toml";
+  const Preset p = LoadPreset(request);
+  ASSERT_GE(p.conditions.size(), 10u);
+  std::map<std::string, int64_t> batches;
+  for (const Condition& c : p.conditions) {
+    const RunConfig rc = LoadRunConfig(c.config, TrainOverrides(p, c, "/nonexistent"));
+    batches[c.name] = rc.train.steps * rc.train.window() * rc.train.grad_accum;
+  }
+  for (const auto& [name, n] : batches)
+    EXPECT_EQ(n, batches.begin()->second) << name << " trains on " << n << " batches, "
+                                          << batches.begin()->first << " on "
+                                          << batches.begin()->second;
 }
 
 }  // namespace
