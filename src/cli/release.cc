@@ -17,6 +17,7 @@
 #include "eval/vla_policy.h"
 #include "sim/task.h"
 #include "train/checkpoint.h"
+#include "train/loss_terms.h"
 
 namespace muvla::cli {
 
@@ -55,17 +56,14 @@ nlohmann::json CollectRequests(const Preset& p, const Condition& c) {
 }
 
 // The privileged auxiliary losses a train config trains with (weight > 0), by what the simulator
-// tells them: "perception" (where the objects are: object places, keypoint heatmaps) or
-// "answer" (what to remember: the cue class, the goal's place).
+// tells them (train::LossTermDef::privileged): "perception" (where the objects are: object
+// places, keypoint heatmaps) or "answer" (what to remember: the goal's place, the cue class).
 nlohmann::json AuxiliarySignals(const nlohmann::json& train) {
   nlohmann::json aux = {{"perception", nlohmann::json::array()},
                         {"answer", nlohmann::json::array()}};
-  const std::pair<const char*, const char*> losses[] = {{"object_loss_weight", "perception"},
-                                                         {"heatmap_loss_weight", "perception"},
-                                                         {"cue_loss_weight", "answer"},
-                                                         {"goal_loss_weight", "answer"}};
-  for (const auto& [key, kind] : losses)
-    if (train.value(key, 0.0) > 0) aux[kind].push_back(key);
+  for (const train::LossTermDef& t : train::LossTerms())
+    if (t.privileged != nullptr && train.value(t.weight_key, 0.0) > 0)
+      aux[t.privileged].push_back(t.weight_key);
   return aux;
 }
 

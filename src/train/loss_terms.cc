@@ -160,19 +160,20 @@ torch::Tensor CueValue(const model::VlaOutput& out, const TrainBatch& batch, Ter
 const std::vector<LossTermDef>& LossTerms() {
   static const std::vector<LossTermDef> terms = {
       {"action", "L1", "action_loss_weight", &TrainConfig::action_loss_weight,
-       "actions; target, mask, weight (onset), action_dims", nullptr, nullptr, nullptr,
+       "actions; target, mask, weight (onset), action_dims", nullptr, nullptr, nullptr, nullptr,
        ActionValue},
       {"goal", "goal", "goal_loss_weight", &TrainConfig::goal_loss_weight,
-       "goal (model.goal_head); goal, goal_mask", "goal_x", "a goal", ConfigureGoal, GoalValue},
+       "goal (model.goal_head); goal, goal_mask", "answer", "goal_x", "a goal", ConfigureGoal,
+       GoalValue},
       {"objects", "obj", "object_loss_weight", &TrainConfig::object_loss_weight,
-       "objects (model.object_slots); objects, objects_mask", "object0_x", "object places",
-       ConfigureObjects, ObjectsValue},
+       "objects (model.object_slots); objects, objects_mask", "perception", "object0_x",
+       "object places", ConfigureObjects, ObjectsValue},
       {"heatmap", "heat", "heatmap_loss_weight", &TrainConfig::heatmap_loss_weight,
-       "keypoint_log_probs (model.keypoints); object_uv, object_uv_mask", "object0_x",
-       "object places", ConfigureHeatmap, HeatmapValue},
+       "keypoint_log_probs (model.keypoints); object_uv, object_uv_mask", "perception",
+       "object0_x", "object places", ConfigureHeatmap, HeatmapValue},
       {"cue", "cue-class", "cue_loss_weight", &TrainConfig::cue_loss_weight,
-       "cue_logits (model.cue_classes or model.goal_pointer); cue, cue_mask", "target", "a cue",
-       ConfigureCue, CueValue},
+       "cue_logits (model.cue_classes or model.goal_pointer); cue, cue_mask", "answer", "target",
+       "a cue", ConfigureCue, CueValue},
   };
   return terms;
 }

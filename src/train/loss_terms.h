@@ -68,6 +68,10 @@ struct LossTermDef {
   const char* weight_key;  // train.<weight_key>, the TrainConfig field `weight`
   float TrainConfig::*weight;
   const char* reads;       // the batch fields and model outputs it reads (for docs and errors)
+  // What the simulator tells the term that a deployed policy does not see: "perception" (where
+  // things are), "answer" (what to remember), or null (the demonstrations' actions only).
+  // Released runs list their privileged terms by this (docs/FORMATS.md §7).
+  const char* privileged;
   // Some episode of train.data must record info.<info_key> (null: none needed), `info_what`
   // says what that is in the error.
   const char* info_key;
