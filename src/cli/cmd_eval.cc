@@ -2,7 +2,9 @@
 //            [--out FILE] [--trace STEPS.csv]
 // muvla eval --checkpoint RUN_OR_CKPT [--chunk N] --tasks ...: a trained VLA (receding horizon by
 // default; --chunk N executes N actions open-loop per query).
-// Success rates under the benchmark protocol (episode i seeded 4242424242 + i, success_once).
+// Success rates under the benchmark protocol (episode i seeded 4242424242 + i, success_once);
+// --validation seeds the validation range 3000000000 + i instead (for recipe decisions: the
+// file records seed_base, and `muvla release` refuses such results).
 // --task NAME is the repeatable single-task form of --tasks. Environments step in parallel
 // threads (--env-threads) and the policy answers all --num-envs of them in one batched call.
 // With --out the results JSON is written after every episode and an interrupted run resumes
@@ -40,6 +42,7 @@ struct EvalArgs {
   int chunk = 1;
   bool hard_goal = false;
   int threads = 0;
+  bool validation = false;
 };
 
 void RunEval(const EvalArgs& args) {
@@ -49,6 +52,7 @@ void RunEval(const EvalArgs& args) {
   task_args.insert(task_args.end(), args.task_list.begin(), args.task_list.end());
   config.tasks = eval::ResolveTaskList(task_args);
   config.episodes = args.episodes;
+  config.seed_base = args.validation ? eval::kValidationSeedBase : eval::kEvalSeedBase;
   config.out_path = args.out;
   config.trace_path = args.trace;
   config.num_envs = args.num_envs;
@@ -132,6 +136,9 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_flag("--hard-goal", args->hard_goal,
                 "Goal pointer: steer to its most likely object, not the softmax blend of places");
   cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward");
+  cmd->add_flag("--validation", args->validation,
+                "Seed episode i 3000000000 + i (the validation range, for recipe decisions) "
+                "instead of the protocol's 4242424242 + i");
   cmd->callback([args, tasks, task] {
     if (tasks->count() == 0 && task->count() == 0)
       throw CLI::RequiredError("--tasks or --task");

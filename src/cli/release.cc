@@ -202,6 +202,11 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
                 "release {}: {} is missing or incomplete ({} episodes on {} wanted)", name,
                 results_path, p.eval_episodes, fmt::join(c.eval_tasks, ", "));
     results_doc = core::ReadJsonFile(results_path);
+    MUVLA_CHECK(results_doc.value("seed_base", uint64_t(0)) == eval::kEvalSeedBase,
+                "release {}: {} was evaluated on seeds from {}, not the protocol's {} + i "
+                "(validation results are for recipe decisions; evaluate again without "
+                "--validation)", name, results_path, results_doc.value("seed_base", uint64_t(0)),
+                eval::kEvalSeedBase);
     const std::string sha = results_doc.at("checkpoint").value("weights_sha256", "");
     MUVLA_CHECK(sha == model_sha, "release {}: {} evaluated weights {}, the run's are {}", name,
                 results_path, sha.substr(0, 12), model_sha.substr(0, 12));

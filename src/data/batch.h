@@ -28,6 +28,11 @@ struct StepBatch {
   // move); 0 and mask 0 for episodes without one.
   std::vector<float> goal;          // B × 3
   std::vector<float> goal_mask;     // B
+  // With LoaderOptions::end_goal: the episode's last tcp place (proprio x, y, z of its final
+  // step, m) and 1 at the decision steps and after (t >= onset - 1; with goal_until_onset also
+  // t <= onset), 0 elsewhere and in episodes whose expert never moves. Empty otherwise.
+  std::vector<float> end_goal;      // B × 3
+  std::vector<float> end_goal_mask; // B
   // Per-sample loss weight: LoaderOptions::onset_weight on the decision steps (the step of the
   // expert's first move and the one before it), 1 elsewhere.
   std::vector<float> weight;        // B

@@ -94,6 +94,7 @@ class SlotFiller {
         if (std::abs(a[0]) > 1e-6f || std::abs(a[1]) > 1e-6f || std::abs(a[2]) > 1e-6f) g.onset = t;
       }
       g.has_goal = InfoPoint(ep.info, "goal_", &g.goal);
+      if (ep.length() > 0) std::copy_n(ep.proprio.back().begin(), 3, g.end.begin());
       const auto from = ep.info.find("goal_from");
       if (from != ep.info.end()) g.from = from->second;
       const auto target = ep.info.find("target");
@@ -140,6 +141,8 @@ class SlotFiller {
     batch->goal.resize(size_t(B) * 3);
     batch->goal_mask.resize(B);
     batch->weight.resize(B);
+    batch->end_goal.resize(options_.end_goal ? size_t(B) * 3 : 0);
+    batch->end_goal_mask.resize(options_.end_goal ? size_t(B) : 0);
     batch->objects.resize(size_t(B) * options_.object_slots * 3);
     batch->objects_mask.resize(size_t(B) * options_.object_slots);
     const size_t uv = options_.object_pixels ? size_t(B) * options_.object_slots * num_cameras_ : 0;
@@ -185,6 +188,12 @@ class SlotFiller {
     batch->goal_mask[b] = visible ? 1.0f : 0.0f;
     batch->weight[b] =
         g.onset >= 0 && (t == g.onset || t == g.onset - 1) ? options_.onset_weight : 1.0f;
+    if (options_.end_goal) {
+      const bool decided = g.onset >= 0 && t >= g.onset - 1 &&
+                           (!options_.goal_until_onset || t <= g.onset);
+      std::copy(g.end.begin(), g.end.end(), batch->end_goal.begin() + ptrdiff_t(b) * 3);
+      batch->end_goal_mask[b] = decided ? 1.0f : 0.0f;
+    }
     const int K = options_.object_slots;
     for (int k = 0; k < K; ++k) {
       const size_t i = size_t(b) * K + k;
@@ -249,12 +258,14 @@ class SlotFiller {
   }
 
   // Per episode, derived once: the onset (first step whose action translates, or -1), the
-  // privileged goal of info.goal_* (zeros without one; visible from info.goal_from, else t = 0)
+  // privileged goal of info.goal_* (zeros without one; visible from info.goal_from, else t = 0),
+  // the demonstration's final tcp place,
   // the object places of info.object<k>_* (visible from the same step) and the cue class.
   struct EpisodeGoal {
     int onset = -1;
     bool has_goal = false;
     std::array<float, 3> goal{};
+    std::array<float, 3> end{};  // the tcp place of the last step's proprio
     double from = 0;
     std::vector<std::array<float, 3>> objects;  // LoaderOptions::object_slots entries
     std::vector<bool> object_known;

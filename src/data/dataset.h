@@ -59,6 +59,11 @@ struct LoaderOptions {
   // StepBatch::goal_mask only up to that first move (t <= onset): the steps where the goal can
   // only come from perception, not from where the arm is already heading.
   bool goal_until_onset = false;
+  // StepBatch::end_goal: the demonstration's own final gripper place (the tcp of its last
+  // step's proprio), with end_goal_mask 1 from the step before the first move on (with
+  // goal_until_onset only that step and the first move). Read from the demonstration's
+  // proprio and actions alone: no simulator state (the hindsight loss, train/loss_terms.h).
+  bool end_goal = false;
   // K: StepBatch::objects carries info.object<k>_* for k < K (0 = none).
   int object_slots = 0;
   // StepBatch::object_uv: where each of those objects lands in each camera's transformed image

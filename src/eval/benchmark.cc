@@ -75,10 +75,10 @@ bool BenchmarkComplete(const std::string& path, const std::vector<std::string>& 
   return true;
 }
 
-std::vector<uint64_t> BenchmarkSeeds(int episodes) {
+std::vector<uint64_t> BenchmarkSeeds(int episodes, uint64_t base) {
   MUVLA_CHECK(episodes >= 0, "BenchmarkSeeds: episodes {} < 0", episodes);
   std::vector<uint64_t> seeds(episodes);
-  for (int i = 0; i < episodes; ++i) seeds[i] = kEvalSeedBase + uint64_t(i);
+  for (int i = 0; i < episodes; ++i) seeds[i] = base + uint64_t(i);
   return seeds;
 }
 
@@ -86,6 +86,12 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
   MUVLA_CHECK(policy != nullptr, "RunBenchmark: no policy");
   MUVLA_CHECK(!config.tasks.empty(), "RunBenchmark: no tasks");
   MUVLA_CHECK(config.episodes >= 1, "RunBenchmark: episodes {} < 1", config.episodes);
+  MUVLA_CHECK(config.seed_base == kEvalSeedBase || config.seed_base == kValidationSeedBase,
+              "RunBenchmark: seed_base {} is neither the protocol's ({}) nor the validation "
+              "range's ({})", config.seed_base, kEvalSeedBase, kValidationSeedBase);
+  MUVLA_CHECK(uint64_t(config.episodes) <= kReservedSeedSpan,
+              "RunBenchmark: {} episodes exceed the {} seeds of a reserved range",
+              config.episodes, kReservedSeedSpan);
   nlohmann::json doc;
   const nlohmann::json params = TaskParamsJson(config.params);
   MUVLA_CHECK(config.eval_mode == "receding" || config.eval_mode == "chunk",
@@ -107,6 +113,7 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
                   value.dump());
     };
     expect("format", "muvla-eval");
+    expect("seed_base", config.seed_base);
     const nlohmann::json file_ck = doc.value("checkpoint", nlohmann::json());
     const std::string file_sha = file_ck.is_object()
                                      ? file_ck.value("weights_sha256", std::string())
@@ -136,14 +143,14 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
     doc["config"] = config.config;
     doc["run_config"] = config.run_config;
     doc["simulator"] = std::string("MuJoCo ") + mj_versionString();
-    doc["seed_base"] = kEvalSeedBase;
+    doc["seed_base"] = config.seed_base;
     doc["episodes_per_task"] = config.episodes;
     doc["params"] = params;
     doc["tasks"] = nlohmann::json::object();
   }
   // informational (the run may have been trained further): the latest record wins
   if (!config.training_cost.is_null()) doc["training_cost"] = config.training_cost;
-  const std::vector<uint64_t> all_seeds = BenchmarkSeeds(config.episodes);
+  const std::vector<uint64_t> all_seeds = BenchmarkSeeds(config.episodes, config.seed_base);
   int64_t total = int64_t(config.tasks.size()) * config.episodes, done = 0;
   core::Progress progress("eval " + policy->name(), total);
   std::string trace =

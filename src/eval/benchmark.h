@@ -34,13 +34,19 @@
 namespace muvla::eval {
 
 constexpr uint64_t kEvalSeedBase = 4242424242ULL;
+// The validation range (`muvla eval --validation`): episode i seeded 3000000000 + i, disjoint
+// from the protocol's seeds and from collection's (muvla collect refuses both ranges). Recipe
+// decisions are made here; the protocol seeds are for reporting once.
+constexpr uint64_t kValidationSeedBase = 3000000000ULL;
+constexpr uint64_t kReservedSeedSpan = 100000;  // each range's length
 
-// Seeds 4242424242 + i, i = 0…episodes-1.
-std::vector<uint64_t> BenchmarkSeeds(int episodes);
+// Seeds base + i, i = 0…episodes-1 (the protocol's by default).
+std::vector<uint64_t> BenchmarkSeeds(int episodes, uint64_t base = kEvalSeedBase);
 
 struct BenchmarkConfig {
   std::vector<std::string> tasks;  // registry ids
   int episodes = 50;
+  uint64_t seed_base = kEvalSeedBase;  // kEvalSeedBase (protocol) or kValidationSeedBase
   sim::TaskParams params;          // applied to every task
   int num_envs = 1;
   int env_threads = 0;             // threads stepping the environments (0 = min(num_envs, cores))

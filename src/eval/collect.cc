@@ -17,13 +17,14 @@ namespace muvla::eval {
 CollectStats CollectDemonstrations(const CollectConfig& config) {
   MUVLA_CHECK(config.episodes >= 1, "collect: --episodes {} < 1", config.episodes);
   MUVLA_CHECK(!config.out_dir.empty(), "collect: no output directory");
-  const uint64_t eval_end = kEvalSeedBase + 100000;
   const int max_attempts =
       config.max_attempts > 0 ? config.max_attempts : 4 * config.episodes + 100;
-  MUVLA_CHECK(config.seed + uint64_t(max_attempts) <= kEvalSeedBase || config.seed >= eval_end,
-              "collect: seeds {}…{} overlap the evaluation seeds starting at {}; pick another "
-              "--seed",
-              config.seed, config.seed + max_attempts, kEvalSeedBase);
+  for (const auto& [base, what] : {std::pair{kEvalSeedBase, "evaluation"},
+                                   std::pair{kValidationSeedBase, "validation"}})
+    MUVLA_CHECK(config.seed + uint64_t(max_attempts) <= base ||
+                    config.seed >= base + kReservedSeedSpan,
+                "collect: seeds {}…{} overlap the {} seeds starting at {}; pick another --seed",
+                config.seed, config.seed + max_attempts, what, base);
   const std::string task_name = sim::FindTask(config.task).name;
   const std::string dir = config.out_dir + "/" + task_name;
   core::MakeDirs(dir);

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/progress.h"
+#include "eval/benchmark.h"
 #include "eval/splits.h"
 
 namespace muvla::eval {
@@ -64,6 +65,8 @@ TableColumn LoadTableColumn(const std::string& path) {
   col.source = path;
   col.title = doc.value("condition", "");
   if (col.title.empty()) col.title = std::filesystem::path(path).stem().string();
+  // validation-range results (muvla eval --validation) never pass for protocol numbers
+  if (doc.value("seed_base", kEvalSeedBase) != kEvalSeedBase) col.title += " (validation seeds)";
   col.episodes = doc.value("episodes_per_task", 0);
   for (const auto& [task, t] : doc["tasks"].items()) {
     MUVLA_CHECK(t.is_object() && t.contains("success_rate") && t["success_rate"].is_number(),

@@ -106,6 +106,20 @@ torch::Tensor GoalValue(const model::VlaOutput& out, const TrainBatch& batch, Te
   return GoalLoss(out.goal, batch.goal, batch.goal_mask);
 }
 
+void ConfigureHindsight(const model::ModelConfig& m, const TrainConfig& t,
+                        data::LoaderOptions& lo) {
+  MUVLA_CHECK(m.goal_head, "train.hindsight_loss_weight = {} needs model.goal_head = true",
+              t.hindsight_loss_weight);
+  lo.end_goal = true;
+}
+
+torch::Tensor HindsightValue(const model::VlaOutput& out, const TrainBatch& batch, TermExtras&) {
+  MUVLA_CHECK(out.goal.defined(), "train.hindsight_loss_weight > 0 needs model.goal_head = true");
+  MUVLA_CHECK(batch.end_goal.defined(),
+              "train.hindsight_loss_weight > 0: the batch carries no end_goal");
+  return GoalLoss(out.goal, batch.end_goal, batch.end_goal_mask);
+}
+
 void ConfigureObjects(const model::ModelConfig& m, const TrainConfig& t, data::LoaderOptions& lo) {
   MUVLA_CHECK(m.object_slots > 0, "train.object_loss_weight = {} needs model.object_slots > 0",
               t.object_loss_weight);
@@ -165,6 +179,9 @@ const std::vector<LossTermDef>& LossTerms() {
       {"goal", "goal", "goal_loss_weight", &TrainConfig::goal_loss_weight,
        "goal (model.goal_head); goal, goal_mask", "answer", "goal_x", "a goal", ConfigureGoal,
        GoalValue},
+      {"hindsight", "hind", "hindsight_loss_weight", &TrainConfig::hindsight_loss_weight,
+       "goal (model.goal_head); end_goal, end_goal_mask", nullptr, nullptr, nullptr,
+       ConfigureHindsight, HindsightValue},
       {"objects", "obj", "object_loss_weight", &TrainConfig::object_loss_weight,
        "objects (model.object_slots); objects, objects_mask", "perception", "object0_x",
        "object places", ConfigureObjects, ObjectsValue},

@@ -52,6 +52,13 @@ TrainBatch MakeTrainBatch(const data::StepBatch& b, const model::Tokenizer& toke
     t.goal_mask = model::TensorFromBuffer(b.goal_mask, {B}).to(device);
     t.weight = model::TensorFromBuffer(b.weight, {B}).to(device);
   }
+  if (!b.end_goal.empty() || !b.end_goal_mask.empty()) {
+    MUVLA_CHECK(b.end_goal.size() == size_t(B) * 3 && b.end_goal_mask.size() == size_t(B),
+                "batch of {}: end_goal has {} values (want {}) and end_goal_mask {} (want {})", B,
+                b.end_goal.size(), B * 3, b.end_goal_mask.size(), B);
+    t.end_goal = model::TensorFromBuffer(b.end_goal, {B, 3}).to(device);
+    t.end_goal_mask = model::TensorFromBuffer(b.end_goal_mask, {B}).to(device);
+  }
   if (!b.objects.empty() || !b.objects_mask.empty()) {
     const int64_t K = int64_t(b.objects_mask.size()) / std::max<int64_t>(B, 1);
     MUVLA_CHECK(K > 0 && b.objects_mask.size() == size_t(B * K) &&

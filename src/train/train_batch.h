@@ -30,6 +30,8 @@ struct TrainBatch {
   torch::Tensor goal;         // (B, 3) privileged goal, m
   torch::Tensor goal_mask;    // (B) 1 where the goal is known and visible
   torch::Tensor weight;       // (B) per-sample action-loss weight (LoaderOptions::onset_weight)
+  torch::Tensor end_goal;       // (B, 3) the demonstration's final tcp place, m (LoaderOptions::end_goal)
+  torch::Tensor end_goal_mask;  // (B) 1 at the decision steps
   torch::Tensor objects;       // (B, K, 3) every object's place, m (K = LoaderOptions::object_slots)
   torch::Tensor objects_mask;  // (B, K) 1 where object k exists and is visible
   torch::Tensor object_uv;       // (B, K, N_img, 2) object k in image n (LoaderOptions::object_pixels)

@@ -13,6 +13,7 @@ namespace muvla::train {
   X(data) X(loader) X(batch) X(seed) X(augment) X(gripper_normalized) X(write_rule) X(tbptt_k)  \
   X(loss_dims) X(loss) X(goal_loss_weight) X(goal_steps) X(onset_weight) X(object_loss_weight)         \
   X(heatmap_loss_weight) X(heatmap_sigma) X(cue_loss_weight) X(action_loss_weight)            \
+  X(hindsight_loss_weight)                                                                      \
   X(ema_alpha) X(steps) X(grad_accum) X(lr) X(schedule) X(warmup_steps) X(warmup_start)         \
   X(lr_min_ratio) X(decay_step) X(weight_decay) X(beta1) X(beta2) X(adam_eps) X(grad_clip)      \
   X(log_every) X(checkpoint_every) X(threads) X(out) X(init) X(init_fresh)
@@ -49,11 +50,14 @@ void TrainConfig::Validate() const {
               "train config: heatmap_sigma must be finite and > 0, got {}", heatmap_sigma);
   MUVLA_CHECK(std::isfinite(cue_loss_weight) && cue_loss_weight >= 0,
               "train config: cue_loss_weight must be finite and >= 0, got {}", cue_loss_weight);
+  MUVLA_CHECK(std::isfinite(hindsight_loss_weight) && hindsight_loss_weight >= 0,
+              "train config: hindsight_loss_weight must be finite and >= 0, got {}",
+              hindsight_loss_weight);
   MUVLA_CHECK(action_loss_weight > 0 || goal_loss_weight > 0 || object_loss_weight > 0 ||
-                  heatmap_loss_weight > 0 || cue_loss_weight > 0,
+                  heatmap_loss_weight > 0 || cue_loss_weight > 0 || hindsight_loss_weight > 0,
               "train config: action_loss_weight = 0 needs an auxiliary loss (goal_loss_weight, "
-              "object_loss_weight, heatmap_loss_weight or cue_loss_weight > 0), else nothing is "
-              "trained");
+              "object_loss_weight, heatmap_loss_weight, cue_loss_weight or hindsight_loss_weight "
+              "> 0), else nothing is trained");
   MUVLA_CHECK(std::isfinite(onset_weight) && onset_weight >= 0,
               "train config: onset_weight must be finite and >= 0, got {}", onset_weight);
   MUVLA_CHECK(warmup_steps >= 0 && lr_min_ratio >= 0 && lr_min_ratio <= 1,

@@ -34,6 +34,11 @@ struct TrainConfig {
   // visible: every step from the reveal on; until_onset: only up to the expert's first move,
   // where the goal cannot be read off the arm's own motion (docs/RESULTS.md, session 6).
   std::string goal_steps = "visible";
+  // hindsight_loss_weight · GoalLoss of the goal head against the demonstration's own final
+  // tcp place, from the step before the expert's first move on (goal_steps = until_onset: that
+  // step and the first move only). Unlike goal_loss_weight it reads no simulator state: the
+  // target is where the demonstration ends, the sum of its remaining actions.
+  float hindsight_loss_weight = 0.0f;
   float onset_weight = 1.0f;
   // object_loss_weight · ObjectLoss: the object head (model.object_slots) predicts every
   // object's place (info.object<k>_*) from the vision tokens at the steps where it is visible.

@@ -103,6 +103,15 @@ if "$MUVLA" release --preset "$P" --from "$WORK/a_broken" --conditions solo --mo
 grep -q "a_broken/runs/solo/cost.json is missing" "$WORK/err1b.txt" || fail "missing file: $(cat "$WORK/err1b.txt")"
 ls "$M/chain" | grep -q solo && fail "a failed release left $(ls "$M/chain")"
 grep -q "chain/solo" "$M/manifest.json" && fail "a failed release left an entry"
+# results on the validation seeds (muvla eval --validation) are for recipe decisions, not releases
+cp -r "$WORK/a" "$WORK/a_val" && rm "$WORK/a_val/results/solo.json"
+"$MUVLA" eval --checkpoint "$WORK/a_val/runs/solo" --tasks DelayedCue3-v0 --episodes 3 --num-envs 3 \
+  --validation --threads 1 --out "$WORK/a_val/results/solo.json" > "$WORK/val.txt" 2>&1 \
+  || fail "eval --validation: $(tail -3 "$WORK/val.txt")"
+grep -q '"seed_base": 3000000000' "$WORK/a_val/results/solo.json" || fail "validation seed_base"
+if "$MUVLA" release --preset "$P" --from "$WORK/a_val" --conditions solo --models "$M" \
+  2> "$WORK/err1c.txt"; then fail "validation results were released"; fi
+grep -q "was evaluated on seeds from 3000000000" "$WORK/err1c.txt" || fail "validation: $(cat "$WORK/err1c.txt")"
 
 # check: passes, and answers one query per model
 "$MUVLA" release --check --models "$M" > "$WORK/c1.txt" 2>&1 || fail "check: $(cat "$WORK/c1.txt")"

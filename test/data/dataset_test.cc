@@ -188,6 +188,51 @@ TEST(EpisodicStreamsTest, GoalMaskAndOnsetWeight) {
   EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
 }
 
+// The hindsight goal: the demonstration's last tcp place, counted from the step before the
+// first move (and up to that move with goal_until_onset); read from proprio and actions only.
+TEST(EpisodicStreamsTest, EndGoalIsTheDemonstrationsFinalTcpFromTheDecisionOn) {
+  // episode 0: still for t < 4, first move at t = 4; episode 1 moves from t = 0; episode 2
+  // never moves (no decision step, mask 0 throughout)
+  std::vector<Episode> eps = {MakeEpisode(0, 9), MakeEpisode(1, 6), MakeEpisode(2, 5)};
+  for (int t = 0; t < 4; ++t) eps[0].actions[size_t(t)] = {0, 0, 0, 0.3f, 0, 0, 1};
+  for (auto& a : eps[2].actions) a = {0, 0, 0, 0.2f, 0, 0, 1};
+  std::vector<std::array<float, 3>> last;
+  for (const Episode& ep : eps) last.push_back({ep.proprio.back()[0], ep.proprio.back()[1],
+                                                ep.proprio.back()[2]});
+  const int onset[3] = {4, 0, -1};
+  auto pool = EpisodePool::FromEpisodes(std::move(eps));
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options(3, 4);
+  {  // off by default: no fields
+    StepBatch b = MakeEpisodicStreams(pool, stats, opt)->Next();
+    EXPECT_TRUE(b.end_goal.empty());
+    EXPECT_TRUE(b.end_goal_mask.empty());
+  }
+  for (const bool until : {false, true}) {
+    opt.end_goal = true;
+    opt.goal_until_onset = until;
+    auto loader = MakeEpisodicStreams(pool, stats, opt);
+    int counted = 0, seen2 = 0;
+    for (int n = 0; n < 60; ++n) {
+      StepBatch b = loader->Next();
+      ASSERT_EQ(b.end_goal.size(), 9u);
+      ASSERT_EQ(b.end_goal_mask.size(), 3u);
+      for (int s = 0; s < 3; ++s) {
+        const int e = int(b.episode[s]), t = b.step[s];
+        const std::string where = "until_onset " + std::to_string(until) + " episode " +
+                                  std::to_string(e) + " t " + std::to_string(t);
+        for (int d = 0; d < 3; ++d) EXPECT_EQ(b.end_goal[s * 3 + d], last[e][d]) << where;
+        const bool expect = onset[e] >= 0 && t >= onset[e] - 1 && (!until || t <= onset[e]);
+        EXPECT_EQ(b.end_goal_mask[s], expect ? 1.0f : 0.0f) << where;
+        counted += expect;
+        seen2 += e == 2;
+      }
+    }
+    EXPECT_GT(counted, 5);
+    EXPECT_GT(seen2, 5);
+  }
+}
+
 TEST(EpisodicStreamsTest, ObjectPlacesByIdentity) {
   // episode 0 records objects 0 and 1 (visible from t = 2); episode 1 records none
   std::vector<Episode> eps = {MakeEpisode(0, 7), MakeEpisode(1, 5)};

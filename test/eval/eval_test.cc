@@ -21,6 +21,7 @@
 #include "eval/contact_sheet.h"
 #include "eval/policies.h"
 #include "eval/rollout.h"
+#include "eval/table.h"
 #include "sim/task.h"
 
 namespace muvla::eval {
@@ -35,6 +36,37 @@ TEST(BenchmarkTest, SeedsFollowTheProtocol) {
   const auto seeds = BenchmarkSeeds(100);
   EXPECT_EQ(seeds[0], 4242424242ULL);
   EXPECT_EQ(seeds[99], 4242424341ULL);  // beyond int32, kept as uint64
+}
+
+// The validation range: its own seeds, recorded in the file; a resume across ranges is refused,
+// as is any other base; the table marks the column.
+TEST(BenchmarkTest, ValidationSeedsAreDisjointAndRecorded) {
+  const auto val = BenchmarkSeeds(3, kValidationSeedBase);
+  EXPECT_EQ(val[0], 3000000000ULL);
+  EXPECT_EQ(val[2], 3000000002ULL);
+  EXPECT_TRUE(kValidationSeedBase + kReservedSeedSpan <= kEvalSeedBase);
+  const std::string out = TempDir("bench_val") + "/results.json";
+  ZeroPolicy zero;
+  BenchmarkConfig config;
+  config.tasks = {"DelayedCue3-v0"};
+  config.episodes = 2;
+  config.out_path = out;
+  config.progress = false;
+  config.seed_base = kValidationSeedBase;
+  const nlohmann::json doc = RunBenchmark(config, &zero);
+  EXPECT_EQ(doc["seed_base"].get<uint64_t>(), 3000000000ULL);
+  EXPECT_EQ(doc["tasks"]["DelayedCue3-v0"]["episodes"][1]["seed"].get<uint64_t>(), 3000000001ULL);
+  EXPECT_EQ(LoadTableColumn(out).title, "results (validation seeds)");
+  config.seed_base = kEvalSeedBase;
+  try {
+    RunBenchmark(config, &zero);
+    FAIL() << "a protocol run resumed a validation file";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("seed_base"), std::string::npos) << e.what();
+  }
+  config.out_path.clear();
+  config.seed_base = 7;
+  EXPECT_THROW(RunBenchmark(config, &zero), core::Error);
 }
 
 TEST(RolloutTest, BatchedRolloutMatchesSingleEnv) {
@@ -226,9 +258,12 @@ TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
   const CollectStats again = CollectDemonstrations(config);
   EXPECT_EQ(again.kept, 2);
   EXPECT_EQ(again.resumed, 2);
-  // evaluation seeds are refused
-  config.seed = kEvalSeedBase;
-  EXPECT_THROW(CollectDemonstrations(config), core::Error);
+  // evaluation and validation seeds are refused, also when only the attempts reach them
+  for (const uint64_t seed : {kEvalSeedBase, kValidationSeedBase, kValidationSeedBase - 10,
+                              kValidationSeedBase + kReservedSeedSpan - 1}) {
+    config.seed = seed;
+    EXPECT_THROW(CollectDemonstrations(config), core::Error) << "seed " << seed;
+  }
 }
 
 // --hold N keeps N steps past the first success: the same episode as the cut one, continued

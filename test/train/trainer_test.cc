@@ -2,6 +2,7 @@
 // refusal with clear messages, the learning-rate schedule.
 #include "train/trainer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -224,6 +225,89 @@ TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
   auto no_goals = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(2, 100));
   EXPECT_THROW(Trainer(mc, tc, no_goals, stats, tok), core::Error);  // no goal recorded
   tc.goal_loss_weight = -1;
+  EXPECT_THROW(tc.Validate(), core::Error);
+}
+
+// The hindsight term: the goal head against the demonstration's own last tcp place (no info
+// key at all in these episodes), at the steps from the one before the first move; checked
+// against an explicit loop over the pool's episodes, logged apart, and not privileged.
+TEST(Trainer, HindsightLossIsTheGoalHeadAgainstTheDemonstrationsEnd) {
+  auto pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(6, 100));
+  const data::NormStats stats = pool->ComputeStats(false, "test");
+  std::vector<std::string> texts;
+  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
+  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  model::ModelConfig mc = TinyModel();
+  mc.goal_head = true;
+  torch::manual_seed(1);
+  model::Vla vla(mc);
+  data::LoaderOptions lo = EvalLoaderOptions(mc, 4);
+  lo.end_goal = true;
+  auto loader = data::MakeEpisodicStreams(pool, stats, lo);
+  TbpttRule rule(1);
+  int checked = 0;
+  double worst = 0;
+  for (int n = 0; n < 40; ++n) {
+    const data::StepBatch sb = loader->Next();
+    TrainBatch b = MakeTrainBatch(sb, tok, mc, torch::kCPU);
+    b.loss_weights["hindsight"] = 0.6f;
+    torch::Tensor memory = vla->InitialMemory(4).detach();
+    model::VlaInput in = b.input;
+    in.memory = memory;
+    torch::Tensor goal;
+    {
+      torch::NoGradGuard no_grad;
+      goal = vla->forward(in).goal;
+    }
+    RecurrentStep r = ForwardStep(*vla, rule, b, memory);
+    ASSERT_TRUE(r.Term("hindsight").defined());
+    double sum = 0;
+    int count = 0;
+    for (int s = 0; s < 4; ++s) {
+      const data::Episode& ep = pool->episodes()[size_t(sb.episode[s])];
+      int onset = -1;
+      for (int t = 0; t < ep.length() && onset < 0; ++t) {
+        const core::Action& a = ep.actions[size_t(t)];
+        if (std::abs(a[0]) > 1e-6f || std::abs(a[1]) > 1e-6f || std::abs(a[2]) > 1e-6f) onset = t;
+      }
+      if (onset < 0 || sb.step[s] < onset - 1) continue;
+      ++count;
+      for (int d = 0; d < 3; ++d)
+        sum += std::fabs(goal[s][d].item<double>() - 10.0 * ep.proprio.back()[size_t(d)]);
+    }
+    const double expect = count > 0 ? sum / (3.0 * count) : 0.0;
+    worst = std::max(worst, std::fabs(r.Term("hindsight").item<double>() - expect));
+    checked += count;
+    RecurrentStep plain = [&] {
+      TrainBatch p = b;
+      p.loss_weights.erase("hindsight");
+      torch::Tensor m0 = vla->InitialMemory(4).detach();
+      return ForwardStep(*vla, rule, p, m0);
+    }();
+    EXPECT_FALSE(plain.Term("hindsight").defined());
+    EXPECT_NEAR(r.loss.item<double>() - plain.loss.item<double>(),
+                0.6 * r.Term("hindsight").item<double>(), 1e-5);
+  }
+  EXPECT_GT(checked, 10);
+  EXPECT_LT(worst, 1e-5) << "worst |hindsight term - explicit loop| " << worst;
+
+  const std::string out = TempDir("hindsight");
+  TrainConfig tc = TinyTrain(out);
+  tc.steps = 2;
+  tc.hindsight_loss_weight = 1;
+  int logged = 0;
+  Trainer t(mc, tc, pool, stats, tok);  // no episode records info.goal_*: none needed
+  t.Run(0, [&](const StepMetrics& m) { logged += m.terms.count("hindsight"); });
+  EXPECT_EQ(logged, 2);
+  fs::remove_all(out);
+  EXPECT_THROW(Trainer(TinyModel(), tc, pool, stats, tok), core::Error);  // no goal head
+  const auto& terms = LossTerms();
+  const auto it = std::find_if(terms.begin(), terms.end(), [](const LossTermDef& d) {
+    return std::string(d.name) == "hindsight";
+  });
+  ASSERT_NE(it, terms.end());
+  EXPECT_EQ(it->privileged, nullptr) << "the demonstration's end is not simulator state";
+  tc.hindsight_loss_weight = -1;
   EXPECT_THROW(tc.Validate(), core::Error);
 }
 
