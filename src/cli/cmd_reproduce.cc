@@ -1,7 +1,8 @@
 // muvla reproduce --preset quick|full|synthetic|recall|recall-family|table1|FILE.toml --out DIR
 //                 [--conditions a,b]
 //                 [--steps N] [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST]
-//                 [--set k=v] [--parallel N] [--plan] [--models DIR] [--retrain] [--reevaluate]
+//                 [--set k=v] [--parallel N] [--threads N] [--plan] [--models DIR] [--retrain]
+//                 [--reevaluate]
 // The paper's pipeline at our scale, in stages, each skipped when already finished:
 //   1. collect  scripted-expert demonstrations per task  -> DIR/data/<task>/ep_<seed>.safetensors
 //               (resumes per episode; a finished task leaves DIR/stages/collect-<task>.json)
@@ -628,6 +629,10 @@ void AddReproduceCommand(CLI::App& app) {
                   "Run-file override for every condition, e.g. --set train.batch=8 (repeatable)");
   cmd->add_option("--parallel", args->preset.parallel,
                   "Conditions trained at once in child processes (train.parallel)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--threads", args->preset.threads,
+                  "Intra-op threads of the training stage, shared by the conditions trained at "
+                  "once (train.threads; e.g. 1 beside another job on 2 cores)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--models", args->models,
                   "Released runs (a manifest.json folder): a condition whose run is released, "

@@ -77,6 +77,7 @@ Preset LoadPreset(const PresetRequest& args) {
   const std::string config_dir = (base / cfg.GetString("train.config_dir", "..")).string();
   const std::vector<std::string> common_set = cfg.GetStrings("train.set", {});
   p.train_threads = int(cfg.GetInt("train.threads", 0));
+  if (args.threads > 0) p.train_threads = args.threads;
   p.train_parallel = int(cfg.GetInt("train.parallel", 1));
   if (args.parallel > 0) p.train_parallel = args.parallel;
   MUVLA_CHECK(p.train_parallel >= 1, "{}: [train] parallel = {} (must be >= 1)", p.source,

@@ -26,6 +26,7 @@ struct PresetRequest {
   std::vector<std::string> eval_tasks;  // split or task list
   std::vector<std::string> set;         // run-file overrides for every condition
   int parallel = 0;
+  int threads = 0;                      // training intra-op threads, shared (train.threads)
 };
 
 struct Condition {

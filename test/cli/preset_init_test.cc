@@ -81,5 +81,34 @@ TEST(Presets, FullGivesEveryConditionTheSameBatches) {
                                           << batches.begin()->second;
 }
 
+// The ablation of issue 25 compares RememberColor5 chains at equal data: every evaluated rc5
+// policy (stage 2 from the perception run, then its fine-tune) sees the recipe's batches.
+// `--threads` overrides the preset's training threads.
+TEST(Presets, RecallAblationChainsTrainOnTheSameBatches) {
+  PresetRequest request;
+  request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
+  request.threads = 1;
+  const Preset p = LoadPreset(request);
+  EXPECT_EQ(p.train_threads, 1);
+  std::map<std::string, const Condition*> by_name;
+  for (const Condition& c : p.conditions) by_name[c.name] = &c;
+  auto batches = [&](const Condition& c) {
+    const RunConfig rc = LoadRunConfig(c.config, TrainOverrides(p, c, "/nonexistent"));
+    return rc.train.steps * rc.train.window() * rc.train.grad_accum;
+  };
+  const int64_t recipe = batches(*by_name.at("rc5-k2-ft")) + batches(*by_name.at("rc5-k2"));
+  int chains = 0;
+  for (const Condition& c : p.conditions) {
+    if (c.name.rfind("rc5-", 0) != 0 || !c.evaluate) continue;
+    ASSERT_TRUE(by_name.count(c.init)) << c.name << " starts from '" << c.init << "'";
+    const Condition& stage2 = *by_name.at(c.init);
+    EXPECT_EQ(stage2.init, "rc5-perception") << c.name;
+    EXPECT_EQ(batches(c) + batches(stage2), recipe)
+        << c.name << ": " << batches(stage2) << " + " << batches(c) << " batches after perception";
+    ++chains;
+  }
+  EXPECT_GE(chains, 10);
+}
+
 }  // namespace
 }  // namespace muvla::cli
