@@ -4,6 +4,8 @@
 // a held-out third of the samples (docs/RESULTS.md, "Still open"):
 //   1. ridge regression from the memory read at the first free step (written during the empty
 //      phase, so the colour can only have been carried) to the one-hot cue colour: accuracy;
+//      the same from the pooled action-placeholder state there (the goal pointer's input: has
+//      the colour reached the read side?), and the pointer's top slot against the cue;
 //   2. ridge regression from the final hidden states at chunk step 0's read-out positions to
 //      the normalised dx target, against the model's own head (R², both on the same samples);
 //   3. the head's dx error at the first free step (the decisive one) against predicting 0;
@@ -61,6 +63,11 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
   const int64_t A = ck.model_config.action_dim;
   std::vector<torch::Tensor> mem_x, read_x, dx, head_dx;
   std::vector<int64_t> colour;
+  // at the reveal: the pooled action-placeholder state (the goal and cue heads' input) and its
+  // episode's cue; the goal pointer's top slot against the cue (RememberColor: slot = object)
+  std::vector<torch::Tensor> pooled_x;
+  std::vector<int64_t> pooled_colour;
+  int64_t pointer_hits = 0, pointer_n = 0;
   constexpr int kFirstRel = -4, kRels = 10;
   const int64_t H = ck.model_config.chunk;
   std::vector<double> grid_err(size_t(kRels * H)), grid_zero(size_t(kRels * H)),
@@ -120,6 +127,15 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
         mem_x.push_back(in.memory[b].reshape({-1}));
         colour.push_back(int64_t(info.at(cue_key)));
       }
+      if (rel == 0) {
+        const int64_t ctx = out.context_length[b].item<int64_t>(), HA = H * A;
+        pooled_x.push_back(out.hidden[b].slice(0, ctx, ctx + HA).mean(0));
+        pooled_colour.push_back(int64_t(info.at(cue_key)));
+        if (out.goal_weights.defined()) {
+          pointer_hits += out.goal_weights[b].argmax().item<int64_t>() == int64_t(info.at(cue_key));
+          pointer_n += 1;
+        }
+      }
       for (int64_t k = 0; k < H && rel >= kFirstRel && rel < kFirstRel + kRels; ++k) {
         if (mask[b][k] == 0.0f) continue;
         const size_t cell = size_t((rel - kFirstRel) * H + k);
@@ -130,22 +146,31 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
     }
     memory = rule.Next(out.memory, in.memory);
   }
-  if (!mem_x.empty()) {
-    const int64_t n = int64_t(mem_x.size()), train = n * 2 / 3;
-    torch::Tensor x = Standardise(torch::stack(mem_x), train);
-    const int64_t classes = *std::max_element(colour.begin(), colour.end()) + 1;
+  // held-out accuracy of a ridge one-hot classifier from xs to labels (first 2/3 train)
+  auto probe_class = [](const char* what, const std::vector<torch::Tensor>& xs,
+                        const std::vector<int64_t>& labels) {
+    const int64_t n = int64_t(xs.size()), train = n * 2 / 3;
+    torch::Tensor x = Standardise(torch::stack(xs), train);
+    const int64_t classes = *std::max_element(labels.begin(), labels.end()) + 1;
     torch::Tensor y = torch::zeros({n, classes});
-    for (int64_t i = 0; i < n; ++i) y[i][colour[size_t(i)]] = 1.0f;
+    for (int64_t i = 0; i < n; ++i) y[i][labels[size_t(i)]] = 1.0f;
     torch::Tensor pred = x.slice(0, train).mm(Ridge(x, y, train, 1.0)).argmax(1);
     int64_t correct = 0;
-    for (int64_t i = train; i < n; ++i) correct += pred[i - train].item<int64_t>() == colour[size_t(i)];
-    std::printf("memory at the first free step -> cue colour: held-out accuracy %.3f "
-                "(%lld train, %lld test samples; chance %.3f)\n",
-                double(correct) / double(n - train), (long long)train, (long long)(n - train),
-                1.0 / double(classes));
-  } else {
+    for (int64_t i = train; i < n; ++i) correct += pred[i - train].item<int64_t>() == labels[size_t(i)];
+    std::printf("%s -> cue colour: held-out accuracy %.3f (%lld train, %lld test samples; "
+                "chance %.3f)\n", what, double(correct) / double(n - train), (long long)train,
+                (long long)(n - train), 1.0 / double(classes));
+  };
+  if (!mem_x.empty())
+    probe_class("memory at the first free step", mem_x, colour);
+  else
     std::printf("memory probe skipped: the model has no memory tokens\n");
-  }
+  if (!pooled_x.empty())
+    probe_class("pooled action-placeholder state at the first free step (the pointer's input)",
+                pooled_x, pooled_colour);
+  if (pointer_n > 0)
+    std::printf("goal pointer's top slot at the first free step is the cue's object: %.3f "
+                "(%lld samples)\n", double(pointer_hits) / double(pointer_n), (long long)pointer_n);
   const int64_t n = int64_t(read_x.size()), train = n * 2 / 3;
   torch::Tensor x = Standardise(torch::stack(read_x), train), y = torch::stack(dx).view({n, 1});
   torch::Tensor probe = x.slice(0, train).mm(Ridge(x, y, train, 1.0));

@@ -16,7 +16,7 @@ namespace muvla::model {
   X(keypoint_stride) X(keypoint_temperature) X(keypoint_presence) X(keypoint_features)        \
   X(width) X(layers) X(heads) X(mlp_hidden) X(rope_theta) X(norm_eps)                         \
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
-  X(action_queries) X(goal_head) X(goal_pointer) X(goal_to_action) X(cue_classes) X(readout_norm) X(object_slots) X(object_tied_keypoints)    \
+  X(action_queries) X(goal_head) X(goal_pointer) X(goal_to_action) X(goal_reads_memory) X(cue_classes) X(readout_norm) X(object_slots) X(object_tied_keypoints)    \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
   X(dtype) X(device)
 
@@ -73,6 +73,9 @@ void ModelConfig::Validate() const {
               "model config: goal_pointer needs goal_head = true and object_slots > 0 (got "
               "goal_head {}, object_slots {})", goal_head, object_slots);
   MUVLA_CHECK(!goal_to_action || goal_head, "model config: goal_to_action needs goal_head = true");
+  MUVLA_CHECK(!goal_reads_memory || (goal_head && memory_tokens > 0),
+              "model config: goal_reads_memory needs goal_head = true and memory_tokens > 0 (got "
+              "goal_head = {}, memory_tokens = {})", goal_head, memory_tokens);
   MUVLA_CHECK(cue_classes >= 0 && cue_classes != 1,
               "model config: cue_classes must be 0 (no cue head) or >= 2, got {}", cue_classes);
   MUVLA_CHECK(vit_stem == "patch" || vit_stem == "conv",
@@ -213,6 +216,7 @@ double ForwardFlops(const ModelConfig& c, int64_t text_tokens) {
   flops += c.chunk * (c.action_dim * D * D + c.head_blocks * D * D + D * c.action_dim);
   if (c.goal_head) flops += D * D + (c.goal_pointer ? c.object_slots : 3) * D;
   if (c.goal_to_action) flops += (3 + c.proprio_dim) * c.action_dim * D;
+  if (c.goal_reads_memory) flops += c.memory_tokens * D * D;
   if (c.cue_classes > 0) flops += D * D + c.cue_classes * D;
   if (c.object_slots > 0 && c.keypoints > 0 && !c.object_tied_keypoints) {  // one MLP, all maps
     flops += (2.0 * c.keypoint_tokens() + D) * D + D * 3 * c.object_slots;

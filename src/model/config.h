@@ -109,6 +109,12 @@ struct ModelConfig {
   // state: Linear(3 + P, A·D) of [goal (dm), proprio] is added to every chunk step's read-out
   // before the MLPResNet, so the head can steer to the goal. Needs goal_head.
   bool goal_to_action = false;
+  // goal_reads_memory: the goal head also reads the memory this step read (in.memory, m × D)
+  // directly: LayerNorm(D) per token → Linear(m·D, D), added to the pooled action-placeholder
+  // state before the head's norm. Zero-initialised, so a model loaded without it starts as
+  // before. A read path for the pointer that does not need the action tokens to learn to attend
+  // to memory first (docs/RESULTS.md, issue 25). Needs goal_head and memory_tokens > 0.
+  bool goal_reads_memory = false;
   // Auxiliary cue head (training aid, not in the paper): C = cue_classes logits from the same
   // pooled action-placeholder states as the goal head (LayerNorm → Linear(D, D) → GELU →
   // Linear(D, C)), classifying the episode's cue (info.target, TrainConfig::cue_loss_weight) at

@@ -155,6 +155,15 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     head_cue1_ = register_module("head_cue1", LoraLinear(Lin(D, D, 0, a)));
     head_cue2_ = register_module("head_cue2", LoraLinear(Lin(D, c.cue_classes, 0, a)));
   }
+  if (c.goal_reads_memory) {  // after the cue head, for the same reason; zero: a no-op at first
+    head_goal_mem_norm_ = register_module(
+        "head_goal_mem_norm", torch::nn::LayerNorm(torch::nn::LayerNormOptions({D})));
+    head_goal_mem_ = register_module(
+        "head_goal_mem", LoraLinear(Lin(int64_t(c.memory_tokens) * D, D, 0, a)));
+    torch::NoGradGuard no_grad;
+    head_goal_mem_->weight.zero_();
+    if (head_goal_mem_->bias.defined()) head_goal_mem_->bias.zero_();
+  }
   ConfigureTrainable();
 }
 
@@ -363,7 +372,10 @@ VlaOutput VlaImpl::forward(const VlaInput& in) {
     pooled = hidden.gather(1, act_idx).mean(1);
   }
   if (head_goal1_) {  // after the object head: goal_pointer reads its places
-    torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, pooled);
+    torch::Tensor read = pooled;
+    if (head_goal_mem_)  // goal_reads_memory: the memory this step read, token by token normalised
+      read = read + head_goal_mem_(head_goal_mem_norm_(in.memory.to(fopts)).reshape({B, -1}));
+    torch::Tensor z = ReadoutNorm(head_goal_norm_, head_goal_bn_, read);
     out.goal = head_goal2_(torch::gelu(head_goal1_(z))).to(torch::kFloat32);
     if (c.goal_pointer) {
       out.cue_logits = out.goal;

@@ -127,6 +127,8 @@ class VlaImpl : public torch::nn::Module {
   torch::nn::LayerNorm head_goal_norm_{nullptr};
   torch::nn::BatchNorm1d head_goal_bn_{nullptr};
   LoraLinear head_goal1_{nullptr}, head_goal2_{nullptr};
+  torch::nn::LayerNorm head_goal_mem_norm_{nullptr};  // config.goal_reads_memory
+  LoraLinear head_goal_mem_{nullptr};
   LoraLinear head_goal_in_{nullptr};  // config.goal_to_action
   // cue head (config.cue_classes)
   torch::nn::LayerNorm head_cue_norm_{nullptr};

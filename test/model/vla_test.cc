@@ -269,9 +269,9 @@ TEST(Vla, ActionQueriesFillThePlaceholdersOnly) {
 
 // The worst error of `pred` (B, ·) against the explicit MLP head `<head>_norm` (LayerNorm) →
 // `<head>1` → GELU → `<head>2` of the mean action-placeholder final state of each sample
-// (recomputed from out.hidden, with the sample's own text length).
+// (recomputed from out.hidden, with the sample's own text length), plus `add` (B, D) when given.
 double PooledHeadError(Vla& vla, const VlaOutput& out, const std::string& head,
-                       const torch::Tensor& pred) {
+                       const torch::Tensor& pred, const torch::Tensor& add = {}) {
   auto param = [&](const std::string& name) {
     const torch::Tensor* t = vla->named_parameters().find(name);
     EXPECT_NE(t, nullptr) << name;
@@ -283,6 +283,7 @@ double PooledHeadError(Vla& vla, const VlaOutput& out, const std::string& head,
   for (int64_t s = 0; s < pred.size(0); ++s) {
     const int64_t start = out.context_length[s].item<int64_t>();
     torch::Tensor pooled = out.hidden[s].slice(0, start, start + HA).mean(0).detach();
+    if (add.defined()) pooled = pooled + add[s];
     torch::Tensor z = torch::layer_norm(pooled, {c.width}, param(head + "_norm.weight"),
                                         param(head + "_norm.bias"));
     z = torch::gelu(torch::matmul(param(head + "1.weight"), z) + param(head + "1.bias"));
@@ -316,6 +317,58 @@ TEST(Vla, GoalHeadReadsThePlaceholdersAndLeavesActionsAlone) {
   b.goal.sum().backward();
   ExpectGradient(with_goal, "vit_patch_embed.weight", true);
   ExpectGradient(with_goal, "head_out.weight", false);
+}
+
+// goal_reads_memory: zero-initialised, the goal, actions and memory are those of the model
+// without it; with its weights set, the goal head's input is the pooled placeholder state plus
+// Linear(m·D, D) of the per-token LayerNorm of the memory read (explicit reference), its
+// gradient reaches that layer, and the memory read alone changes the goal.
+TEST(Vla, GoalReadsMemoryAddsTheMemoryReadToTheGoalHeadsInput) {
+  ModelConfig c = Tiny(MaskMode::kCustom);
+  c.goal_head = true;
+  torch::manual_seed(9);
+  Vla plain(c);
+  c.goal_reads_memory = true;
+  c.Validate();
+  torch::manual_seed(9);
+  Vla with_mem(c);
+  torch::manual_seed(10);
+  VlaInput in = RandomInput(with_mem, 2, {3, 5});
+  VlaOutput a = plain->forward(in), b = with_mem->forward(in);
+  EXPECT_TRUE(torch::equal(a.goal, b.goal) && torch::equal(a.actions, b.actions) &&
+              torch::equal(a.memory, b.memory))
+      << "zero-initialised, the memory read changed the model";
+  auto param = [&](const std::string& name) { return *with_mem->named_parameters().find(name); };
+  {
+    torch::NoGradGuard no_grad;
+    param("head_goal_mem.weight").normal_(0, 0.05);
+    param("head_goal_mem.bias").normal_(0, 0.1);
+    param("head_goal_mem_norm.weight").normal_(1, 0.2);
+  }
+  VlaOutput o = with_mem->forward(in);
+  const int64_t D = c.width;
+  torch::Tensor add = torch::stack(
+      {torch::matmul(param("head_goal_mem.weight").detach(),
+                     torch::layer_norm(in.memory[0], {D}, param("head_goal_mem_norm.weight").detach(),
+                                       param("head_goal_mem_norm.bias").detach())
+                         .reshape({-1})) + param("head_goal_mem.bias").detach(),
+       torch::matmul(param("head_goal_mem.weight").detach(),
+                     torch::layer_norm(in.memory[1], {D}, param("head_goal_mem_norm.weight").detach(),
+                                       param("head_goal_mem_norm.bias").detach())
+                         .reshape({-1})) + param("head_goal_mem.bias").detach()});
+  const double worst = PooledHeadError(with_mem, o, "head_goal", o.goal, add);
+  EXPECT_LT(worst, 1e-5) << "goal head with the memory read against the explicit reference, worst "
+                         << worst;
+  EXPECT_GT((o.goal - a.goal).abs().max().item<double>(), 1e-4);
+  EXPECT_TRUE(torch::equal(o.actions, a.actions)) << "the goal's memory read changed the actions";
+  o.goal.sum().backward();
+  ExpectGradient(with_mem, "head_goal_mem.weight", true);
+  ModelConfig bad = c;
+  bad.memory_tokens = 0;
+  EXPECT_THROW(bad.Validate(), core::Error);
+  bad = c;
+  bad.goal_head = false;
+  EXPECT_THROW(bad.Validate(), core::Error);
 }
 
 // goal_pointer: the goal is the softmax-weighted mean of the object head's places under the
