@@ -41,6 +41,19 @@ nlohmann::json TrainIdentity(nlohmann::json train) {
   return train;
 }
 
+// {"model": ..., "train": TrainIdentity(...)} of a run's config.json. A field the run's config
+// lacks (its muvla predates the option) counts at the option's default: options are added with
+// the default that keeps the earlier behaviour, so the run trained as with that default.
+nlohmann::json RunIdentity(const nlohmann::json& config) {
+  nlohmann::json model = nlohmann::json::parse(model::ModelConfig().ToJson());
+  nlohmann::json train = nlohmann::json::parse(train::TrainConfig().ToJson());
+  for (auto it = config.at("model").begin(); it != config.at("model").end(); ++it)
+    model[it.key()] = it.value();
+  for (auto it = config.at("train").begin(); it != config.at("train").end(); ++it)
+    train[it.key()] = it.value();
+  return {{"model", model}, {"train", TrainIdentity(train)}};
+}
+
 // {"model": ..., "train": TrainIdentity(...)} of what the preset trains for `c` now.
 nlohmann::json ExpectedConfig(const Preset& p, const Condition& c) {
   const RunConfig rc = LoadRunConfig(c.config, TrainOverrides(p, c, "data"));
@@ -156,10 +169,8 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
   const std::string ck = train::ResolveCheckpoint(run_dir);
   const std::string model_sha = core::Sha256File(ck + "/model.safetensors");
   const nlohmann::json config = core::ReadJsonFile(ck + "/config.json");
-  const std::string diff = FirstDifference(ExpectedConfig(p, c),
-                                           {{"model", config.at("model")},
-                                            {"train", TrainIdentity(config.at("train"))}},
-                                           "", "preset", "run");
+  const std::string diff =
+      FirstDifference(ExpectedConfig(p, c), RunIdentity(config), "", "preset", "run");
   MUVLA_CHECK(diff.empty(), "release {}: {} was trained with another config than the preset's: {}",
               name, run_dir, diff);
 
@@ -320,9 +331,7 @@ std::string MatchingRelease(const Release& release, const Preset& p, const Condi
       core::Sha256File(dir + "/model.safetensors") != ModelSha(*e))
     return no(fmt::format("{}/model.safetensors is missing or not the manifest's", dir));
   const nlohmann::json config = core::ReadJsonFile(dir + "/config.json");
-  std::string diff = FirstDifference(ExpectedConfig(p, c),
-                                     {{"model", config.at("model")},
-                                      {"train", TrainIdentity(config.at("train"))}});
+  std::string diff = FirstDifference(ExpectedConfig(p, c), RunIdentity(config));
   if (!diff.empty()) return no("config " + diff);
   diff = FirstDifference(CollectRequests(p, c), e->at("data").at("collect"));
   if (!diff.empty()) return no("demonstrations " + diff);

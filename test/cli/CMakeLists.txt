@@ -17,7 +17,9 @@ add_test(NAME release_history_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/release_h
          ${PROJECT_SOURCE_DIR})
 add_test(NAME docs_tables_check COMMAND muvla table --check-doc docs/RESULTS.md README.md
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-set_tests_properties(release_check release_history_test docs_tables_check
+add_test(NAME release_presets_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/release_presets_test.sh
+         $<TARGET_FILE:muvla> ${PROJECT_SOURCE_DIR})
+set_tests_properties(release_check release_history_test docs_tables_check release_presets_test
                      PROPERTIES LABELS integration TIMEOUT 120)
 # every preset's init chain under the strict --init rule (a few seconds: models built, not trained)
 muvla_add_test(cli_preset_init_test SOURCES preset_init_test.cc LIBS muvla_cli)

@@ -103,6 +103,18 @@ if "$MUVLA" release --preset "$P" --from "$WORK/a_broken" --conditions solo --mo
 grep -q "a_broken/runs/solo/cost.json is missing" "$WORK/err1b.txt" || fail "missing file: $(cat "$WORK/err1b.txt")"
 ls "$M/chain" | grep -q solo && fail "a failed release left $(ls "$M/chain")"
 grep -q "chain/solo" "$M/manifest.json" && fail "a failed release left an entry"
+# a run whose muvla predates an option (its config.json lacks the key) counts at the option's
+# default: it trained as that default does
+cp -r "$WORK/a" "$WORK/a_old"
+python3 - "$WORK/a_old/runs/solo" <<'PY' || fail "strip"
+import json, pathlib, sys
+for f in pathlib.Path(sys.argv[1]).rglob("config.json"):
+    c = json.loads(f.read_text())
+    del c["model"]["goal_reads_memory"], c["train"]["hindsight_loss_weight"]
+    f.write_text(json.dumps(c))
+PY
+"$MUVLA" release --preset "$P" --from "$WORK/a_old" --conditions solo --models "$WORK/m_old" \
+  > "$WORK/old.txt" 2>&1 || fail "a run predating an option: $(cat "$WORK/old.txt")"
 # results on the validation seeds (muvla eval --validation) are for recipe decisions, not releases
 cp -r "$WORK/a" "$WORK/a_val" && rm "$WORK/a_val/results/solo.json"
 "$MUVLA" eval --checkpoint "$WORK/a_val/runs/solo" --tasks DelayedCue3-v0 --episodes 3 --num-envs 3 \
