@@ -47,10 +47,8 @@ nlohmann::json TrainIdentity(nlohmann::json train) {
 nlohmann::json RunIdentity(const nlohmann::json& config) {
   nlohmann::json model = nlohmann::json::parse(model::ModelConfig().ToJson());
   nlohmann::json train = nlohmann::json::parse(train::TrainConfig().ToJson());
-  for (auto it = config.at("model").begin(); it != config.at("model").end(); ++it)
-    model[it.key()] = it.value();
-  for (auto it = config.at("train").begin(); it != config.at("train").end(); ++it)
-    train[it.key()] = it.value();
+  model.update(config.at("model"));  // the run's own values over the defaults
+  train.update(config.at("train"));
   return {{"model", model}, {"train", TrainIdentity(train)}};
 }
 
@@ -213,11 +211,11 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
                 "release {}: {} is missing or incomplete ({} episodes on {} wanted)", name,
                 results_path, p.eval_episodes, fmt::join(c.eval_tasks, ", "));
     results_doc = core::ReadJsonFile(results_path);
-    MUVLA_CHECK(results_doc.value("seed_base", uint64_t(0)) == eval::kEvalSeedBase,
+    const uint64_t seed_base = results_doc.value("seed_base", uint64_t(0));
+    MUVLA_CHECK(seed_base == eval::kEvalSeedBase,
                 "release {}: {} was evaluated on seeds from {}, not the protocol's {} + i "
                 "(validation results are for recipe decisions; evaluate again without "
-                "--validation)", name, results_path, results_doc.value("seed_base", uint64_t(0)),
-                eval::kEvalSeedBase);
+                "--validation)", name, results_path, seed_base, eval::kEvalSeedBase);
     const std::string sha = results_doc.at("checkpoint").value("weights_sha256", "");
     MUVLA_CHECK(sha == model_sha, "release {}: {} evaluated weights {}, the run's are {}", name,
                 results_path, sha.substr(0, 12), model_sha.substr(0, 12));

@@ -71,9 +71,10 @@ struct Fixture {
   model::Tokenizer tokenizer;
 };
 
-Fixture MakeFixture() {
+// The pool of `episodes`, its statistics and a tokenizer of its instructions.
+Fixture MakeFixture(std::vector<data::Episode> episodes = DelayedCueEpisodes(12, 100)) {
   Fixture f;
-  f.pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(12, 100));
+  f.pool = data::EpisodePool::FromEpisodes(std::move(episodes));
   f.stats = f.pool->ComputeStats(false, "test");
   std::vector<std::string> texts;
   for (const auto& e : f.pool->episodes()) texts.push_back(e.instruction);
@@ -175,11 +176,7 @@ TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
     ep.info["goal_z"] = 0.02;
     ep.info["goal_from"] = 1;
   }
-  auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
-  const data::NormStats stats = pool->ComputeStats(false, "test");
-  std::vector<std::string> texts;
-  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
-  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  auto [pool, stats, tok] = MakeFixture(std::move(eps));
   model::ModelConfig mc = TinyModel();
   mc.goal_head = true;
   torch::manual_seed(1);
@@ -232,11 +229,7 @@ TEST(Trainer, GoalLossAndOnsetWeightInTheStep) {
 // key at all in these episodes), at the steps from the one before the first move; checked
 // against an explicit loop over the pool's episodes, logged apart, and not privileged.
 TEST(Trainer, HindsightLossIsTheGoalHeadAgainstTheDemonstrationsEnd) {
-  auto pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(6, 100));
-  const data::NormStats stats = pool->ComputeStats(false, "test");
-  std::vector<std::string> texts;
-  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
-  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  auto [pool, stats, tok] = MakeFixture(DelayedCueEpisodes(6, 100));
   model::ModelConfig mc = TinyModel();
   mc.goal_head = true;
   torch::manual_seed(1);
@@ -343,11 +336,7 @@ TEST(Trainer, ObjectLossInTheStep) {
       eps[i].info[p + "z"] = 0.02;
     }
   }
-  auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
-  const data::NormStats stats = pool->ComputeStats(false, "test");
-  std::vector<std::string> texts;
-  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
-  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  auto [pool, stats, tok] = MakeFixture(std::move(eps));
   model::ModelConfig mc = TinyModel();
   mc.object_slots = 2;
   torch::manual_seed(1);
@@ -1084,11 +1073,7 @@ TEST(Trainer, InitRefusesShapeMismatchesUnlessAllowed) {
   }
   {  // through the Trainer: the fresh list in the log's place, trainer.json
     std::vector<data::Episode> eps = DelayedCueEpisodes(4, 100);
-    auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
-    const data::NormStats stats = pool->ComputeStats(false, "test");
-    std::vector<std::string> texts;
-    for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
-    const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+    auto [pool, stats, tok] = MakeFixture(std::move(eps));
     model::ModelConfig m0 = base;
     m0.memory_tokens = 0;
     const std::string out = TempDir("init_strict_run");
@@ -1251,11 +1236,7 @@ TEST(Trainer, WindowAsLongAsTheEpisodeIsFullBptt) {
     ASSERT_GE(ep.length(), T);
     ep.Truncate(T);
   }
-  auto pool = data::EpisodePool::FromEpisodes(std::move(eps));
-  const data::NormStats stats = pool->ComputeStats(false, "test");
-  std::vector<std::string> texts;
-  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
-  const model::Tokenizer tok = model::Tokenizer::Build(texts, 64);
+  auto [pool, stats, tok] = MakeFixture(std::move(eps));
   const model::ModelConfig mc = TinyModel();
   const std::string out = TempDir("full_bptt");
   TrainConfig tc = TinyTrain(out);
