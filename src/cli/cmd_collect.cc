@@ -19,9 +19,10 @@ void RunCollect(CollectArgs args) {
   args.config.params = sim::ParseTaskParams(args.params);
   const eval::CollectStats s = eval::CollectDemonstrations(args.config);
   std::printf(
-      "collect %s: kept %d (%d already on disk), failed %d, too short %d, attempts %d, "
-      "mean length %.1f, next seed %llu\n",
-      args.config.task.c_str(), s.kept, s.resumed, s.failed, s.too_short, s.attempts, s.mean_length,
+      "collect %s: kept %d (%d already on disk, %d damaged ones collected again), failed %d, "
+      "too short %d, attempts %d, mean length %.1f, next seed %llu\n",
+      args.config.task.c_str(), s.kept, s.resumed, s.recollected, s.failed, s.too_short,
+      s.attempts, s.mean_length,
       static_cast<unsigned long long>(s.next_seed));
 }
 
@@ -32,19 +33,25 @@ void AddCollectCommand(CLI::App& app) {
   eval::CollectConfig& c = args->config;
   CLI::App* cmd = app.add_subcommand("collect", "Record scripted-expert demonstrations");
   cmd->add_option("--task", c.task, "Task id")->required();
-  cmd->add_option("--episodes", c.episodes, "Episodes to keep")->capture_default_str();
-  cmd->add_option("--seed", c.seed, "First seed (seeds s, s+1, ...)")->capture_default_str();
+  cmd->add_option("--episodes", c.episodes, "Episodes to keep")->capture_default_str()
+      ->check(AtLeast(1));
+  cmd->add_option("--seed", c.seed, "First seed (seeds s, s+1, ...)")->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--out", c.out_dir, "Output directory (files in DIR/<task>/)")->required();
   cmd->add_option("--min-length", c.min_length, "Drop kept episodes shorter than this")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--max-attempts", c.max_attempts, "Give up after this many seeds (0 = auto)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--noise", c.noise,
                   "DART: σ of Gaussian noise on the executed translation (labels stay clean)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--hold", c.hold,
                   "Keep this many steps after the first success (the expert at rest; upstream: 0)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--param", args->params, "Task parameter override key=value (repeatable)");
   cmd->callback([args] { RunCollect(*args); });
 }

@@ -114,17 +114,21 @@ void AddEvalCommand(CLI::App& app) {
       "--tasks", args->tasks,
       "Split (train | matched | novel | all) or comma list of task ids and splits");
   CLI::Option* task = cmd->add_option("--task", args->task_list, "Task id (repeatable)");
-  cmd->add_option("--episodes", args->episodes, "Episodes per task")->capture_default_str();
+  cmd->add_option("--episodes", args->episodes, "Episodes per task")->capture_default_str()
+      ->check(AtLeast(1));
   cmd->add_option("--out", args->out, "Results JSON (written incrementally, resumable)");
   cmd->add_option("--trace", args->trace,
                   "Per-step CSV (proprio, executed action, reward, success) of the episodes run");
   cmd->add_option("--num-envs", args->num_envs, "Environments answered per policy call")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(1));
   cmd->add_option("--env-threads", args->env_threads,
                   "Threads stepping the environments (0 = min(num-envs, cores))")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--policy-seed", args->policy_seed, "Seed of the random policy")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--param", args->params, "Task parameter override key=value (repeatable)");
   cmd->add_flag("--json", args->json, "Print the whole results document");
   cmd->add_option("--checkpoint", args->checkpoint,
@@ -132,10 +136,12 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--condition", args->condition,
                   "Column title for `muvla table` (default: the training run's name)");
   cmd->add_option("--chunk", args->chunk,
-                  "VLA: actions executed per query (1 = receding horizon)")->capture_default_str();
+                  "VLA: actions executed per query (1 = receding horizon)")->capture_default_str()
+      ->check(AtLeast(1));
   cmd->add_flag("--hard-goal", args->hard_goal,
                 "Goal pointer: steer to its most likely object, not the softmax blend of places");
-  cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward");
+  cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward")
+      ->check(AtLeast(0));
   cmd->add_flag("--validation", args->validation,
                 "Seed episode i 3000000000 + i (the validation range, for recipe decisions) "
                 "instead of the protocol's 4242424242 + i");

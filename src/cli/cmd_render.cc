@@ -131,12 +131,15 @@ void AddRenderCommand(CLI::App& app) {
   auto args = std::make_shared<RenderArgs>();
   CLI::App* cmd = app.add_subcommand("render", "Contact sheet of one episode (what the policy sees)");
   cmd->add_option("--task", args->task, "Task id (see `muvla tasks`)")->required();
-  cmd->add_option("--seed", args->seed, "Episode seed")->capture_default_str();
+  cmd->add_option("--seed", args->seed, "Episode seed")->capture_default_str()
+      ->check(AtLeast(0));
   cmd->add_option("--out", args->out, "Output PNG")->required();
   cmd->add_option("--policy", args->policy, "expert | random | zero")->capture_default_str();
-  cmd->add_option("--columns", args->columns, "Tiles per row")->capture_default_str();
+  cmd->add_option("--columns", args->columns, "Tiles per row")->capture_default_str()
+      ->check(AtLeast(1));
   cmd->add_option("--downscale", args->downscale, "Shrink camera images by this factor")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(1));
   cmd->add_option("--param", args->params, "Task parameter override key=value (repeatable)");
   cmd->add_option("--checkpoint", args->checkpoint,
                   "A trained VLA acts (checkpoint dir or run dir); the expert's action is listed "
@@ -145,7 +148,8 @@ void AddRenderCommand(CLI::App& app) {
                "With --checkpoint: the expert acts and the VLA's action is listed beside it "
                "(the policy on the demonstrations' states)");
   cmd->add_option("--chunk", args->chunk, "VLA: actions executed per query (1 = receding horizon)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(1));
   cmd->callback([args] { RunRender(*args); });
 }
 

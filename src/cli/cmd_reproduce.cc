@@ -70,6 +70,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_file.h"
+#include "core/process.h"
 #include "core/progress.h"
 #include "eval/benchmark.h"
 #include "eval/collect.h"
@@ -196,8 +197,10 @@ pid_t SpawnTrain(const TrainRequest& req, int threads, const std::string& log_pa
   std::vector<std::string> env;
   for (char** e = environ; *e != nullptr; ++e) {
     const std::string v = *e;
-    if (v.rfind("OMP_NUM_THREADS=", 0) != 0) env.push_back(v);
+    if (v.rfind("OMP_NUM_THREADS=", 0) != 0 && v.rfind("MUVLA_STOP_WITH_PARENT=", 0) != 0)
+      env.push_back(v);
   }
+  env.push_back("MUVLA_STOP_WITH_PARENT=" + std::to_string(getpid()));  // core::StopWithParent
   if (threads > 0) env.push_back("OMP_NUM_THREADS=" + std::to_string(threads));
   std::vector<char*> argv, envp;
   for (std::string& a : args) argv.push_back(a.data());
@@ -228,30 +231,6 @@ std::string LastLogLine(const std::string& path) {
   return text.substr(start == std::string::npos ? 0 : start + 1,
                      end - (start == std::string::npos ? 0 : start + 1) + 1);
 }
-
-// The signal that asked the reproduce process to stop while children train (0: none).
-volatile std::sig_atomic_t g_stop_signal = 0;
-extern "C" void OnStopSignal(int sig) { g_stop_signal = sig; }
-
-// SIGTERM / SIGINT / SIGHUP handlers for the lifetime of the object, the previous ones restored.
-class StopSignals {
- public:
-  StopSignals() {
-    g_stop_signal = 0;
-    struct sigaction sa {};
-    sa.sa_handler = OnStopSignal;
-    sigemptyset(&sa.sa_mask);
-    for (size_t i = 0; i < kSignals.size(); ++i) sigaction(kSignals[i], &sa, &previous_[i]);
-  }
-  ~StopSignals() {
-    for (size_t i = 0; i < kSignals.size(); ++i) sigaction(kSignals[i], &previous_[i], nullptr);
-  }
-  int received() const { return g_stop_signal; }
-
- private:
-  static constexpr std::array<int, 3> kSignals = {SIGTERM, SIGINT, SIGHUP};
-  std::array<struct sigaction, 3> previous_{};
-};
 
 // Trains the pending conditions `parallel` at a time, each in a child process with
 // threads / parallel intra-op threads (at least 1; all `threads` for a job that cannot overlap
@@ -298,7 +277,7 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
   size_t left = pending.size();                          // not started yet
   std::set<std::string> unfinished = Names(pending);  // to train or training
   auto last_report = std::chrono::steady_clock::now();
-  const StopSignals stop;
+  const core::StopSignals stop;
   while (left > 0 || !running.empty()) {
     if (stop.received() != 0) {
       for (const Running& r : running) kill(r.pid, SIGTERM);
@@ -308,9 +287,11 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
         }
         log->Finish(r.stage, "stopped (signal " + std::to_string(stop.received()) + ")");
       }
-      MUVLA_FAIL("reproduce interrupted by signal {}: stopped {} training child process{} (the "
-                 "last checkpoints are kept; rerun to resume)",
-                 int(stop.received()), running.size(), running.size() == 1 ? "" : "es");
+      throw core::Interrupted(
+          fmt::format("reproduce interrupted by signal {}: stopped {} training child process{} "
+                      "(each saved a checkpoint; rerun to resume)",
+                      int(stop.received()), running.size(), running.size() == 1 ? "" : "es"),
+          stop.received());
     }
     while (int(running.size()) < parallel) {  // start what is ready, until nothing changes
       const size_t i = NextReady(pending, started, unfinished);
@@ -618,22 +599,22 @@ void AddReproduceCommand(CLI::App& app) {
   cmd->add_option("--conditions", args->preset.conditions,
                   "Only these conditions of the preset (comma list)");
   cmd->add_option("--steps", args->steps, "Training steps of every condition (train.steps)")
-      ->check(CLI::PositiveNumber);
+      ->check(AtLeast(1));
   cmd->add_option("--episodes", args->preset.episodes, "Evaluation episodes per task")
-      ->check(CLI::PositiveNumber);
+      ->check(AtLeast(1));
   cmd->add_option("--collect-episodes", args->preset.collect_episodes, "Demonstrations per task")
-      ->check(CLI::PositiveNumber);
+      ->check(AtLeast(1));
   cmd->add_option("--eval-tasks", args->preset.eval_tasks,
                   "Split or comma list of task ids to evaluate");
   cmd->add_option("--set", args->preset.set,
                   "Run-file override for every condition, e.g. --set train.batch=8 (repeatable)");
   cmd->add_option("--parallel", args->preset.parallel,
                   "Conditions trained at once in child processes (train.parallel)")
-      ->check(CLI::PositiveNumber);
+      ->check(AtLeast(1));
   cmd->add_option("--threads", args->preset.threads,
                   "Intra-op threads of the training stage, shared by the conditions trained at "
                   "once (train.threads; e.g. 1 beside another job on 2 cores)")
-      ->check(CLI::PositiveNumber);
+      ->check(AtLeast(1));
   cmd->add_option("--models", args->models,
                   "Released runs (a manifest.json folder): a condition whose run is released, "
                   "with the config and data the preset asks for, is not trained again")

@@ -7,6 +7,7 @@
 
 int main(int argc, char** argv) {
   muvla::core::ConfigureProcess();
+  muvla::core::StopWithParent();
   CLI::App app{"muvla: recurrent-memory VLA policies and the MIKASA-Robo-VLA memory benchmark"};
   app.require_subcommand(1);
   muvla::cli::AddTasksCommand(app);
@@ -21,6 +22,9 @@ int main(int argc, char** argv) {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const muvla::core::Interrupted& e) {
+    std::fprintf(stderr, "muvla: %s\n", e.what());
+    return 128 + e.signal();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "muvla: error: %s\n", e.what());
     return 1;

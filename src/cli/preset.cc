@@ -62,23 +62,23 @@ Preset LoadPreset(const PresetRequest& args) {
   p.task_params = sim::ParseTaskParams(cfg.GetStrings("preset.task_params", {}));
 
   p.collect_tasks = eval::ResolveTaskList(cfg.GetStrings("collect.tasks", {"train"}));
-  const int episodes = int(cfg.GetInt("collect.episodes", 50));
+  const int episodes = cfg.GetInteger<int>("collect.episodes", 50);
   for (const std::string& t : p.collect_tasks) {
-    p.collect_episodes[t] = int(cfg.GetInt("collect.episodes_per_task." + t, episodes));
+    p.collect_episodes[t] = cfg.GetInteger<int>("collect.episodes_per_task." + t, episodes);
     if (args.collect_episodes > 0) p.collect_episodes[t] = args.collect_episodes;
   }
-  p.collect_seed = uint64_t(cfg.GetInt("collect.seed", 0));
-  p.collect_min_length = int(cfg.GetInt("collect.min_length", 10));
+  p.collect_seed = cfg.GetInteger<uint64_t>("collect.seed", 0);
+  p.collect_min_length = cfg.GetInteger<int>("collect.min_length", 10);
   p.collect_noise = cfg.GetDouble("collect.noise", 0.0);
-  p.collect_hold = int(cfg.GetInt("collect.hold", 0));
+  p.collect_hold = cfg.GetInteger<int>("collect.hold", 0);
   MUVLA_CHECK(p.collect_hold >= 0, "preset {}: [collect] hold must be >= 0, got {}", p.source,
               p.collect_hold);
 
   const std::string config_dir = (base / cfg.GetString("train.config_dir", "..")).string();
   const std::vector<std::string> common_set = cfg.GetStrings("train.set", {});
-  p.train_threads = int(cfg.GetInt("train.threads", 0));
+  p.train_threads = cfg.GetInteger<int>("train.threads", 0);
   if (args.threads > 0) p.train_threads = args.threads;
-  p.train_parallel = int(cfg.GetInt("train.parallel", 1));
+  p.train_parallel = cfg.GetInteger<int>("train.parallel", 1);
   if (args.parallel > 0) p.train_parallel = args.parallel;
   MUVLA_CHECK(p.train_parallel >= 1, "{}: [train] parallel = {} (must be >= 1)", p.source,
               p.train_parallel);
@@ -94,7 +94,7 @@ Preset LoadPreset(const PresetRequest& args) {
     c.set = common_set;
     for (const std::string& s : cfg.GetStrings(key + "set", {})) c.set.push_back(s);
     for (const std::string& s : args.set) c.set.push_back(s);
-    c.chunk = int(cfg.GetInt(key + "chunk", 1));
+    c.chunk = cfg.GetInteger<int>(key + "chunk", 1);
     c.init = cfg.GetString(key + "init", "");
     c.evaluate = cfg.GetBool(key + "eval", true);
     c.eval_tasks = cfg.GetStrings(key + "eval_tasks", {});
@@ -143,11 +143,11 @@ Preset LoadPreset(const PresetRequest& args) {
                        ? p.eval_tasks
                        : eval::ResolveTaskList(c.eval_tasks);
   }
-  p.eval_episodes = int(cfg.GetInt("eval.episodes", 100));
+  p.eval_episodes = cfg.GetInteger<int>("eval.episodes", 100);
   if (args.episodes > 0) p.eval_episodes = args.episodes;
-  p.eval_num_envs = int(cfg.GetInt("eval.num_envs", 8));
-  p.eval_env_threads = int(cfg.GetInt("eval.env_threads", 0));
-  p.eval_threads = int(cfg.GetInt("eval.threads", 0));
+  p.eval_num_envs = cfg.GetInteger<int>("eval.num_envs", 8);
+  p.eval_env_threads = cfg.GetInteger<int>("eval.env_threads", 0);
+  p.eval_threads = cfg.GetInteger<int>("eval.threads", 0);
   cfg.CheckAllKeysUsed();
 
   // collect only what the chosen conditions train on (all of [collect] tasks without

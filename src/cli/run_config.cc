@@ -1,9 +1,14 @@
 #include "cli/run_config.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <sstream>
 
+#include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
@@ -24,8 +29,15 @@ void ApplyOverride(toml::table& table, const std::string& assignment, const std:
   toml::table parsed;
   try {
     parsed = toml::parse("v = " + value);
-  } catch (const toml::parse_error&) {
-    // bare words are strings: --set train.write_rule=ema
+  } catch (const toml::parse_error& e) {
+    // bare words are strings: --set train.write_rule=ema; anything else must be a TOML value
+    const bool bare_word =
+        !value.empty() && std::all_of(value.begin(), value.end(), [](unsigned char ch) {
+          return std::isalnum(ch) || std::strchr("_-./:+@", ch) != nullptr;
+        });
+    MUVLA_CHECK(bare_word, "--set '{}': the value is not valid TOML ({}, column {}); quote "
+                "strings, e.g. --set 'train.data=[\"dir\"]'", assignment,
+                std::string(e.description()), e.source().begin.column > 4 ? e.source().begin.column - 4 : 1);
     parsed = toml::parse("v = \"" + value + "\"");
   }
   toml::table* t = &table;
@@ -90,7 +102,11 @@ RunConfig LoadRunConfig(const std::string& path, const std::vector<std::string>&
   for (const std::string& o : overrides) ApplyOverride(table, o, path);
   std::ostringstream os;
   os << table;
-  core::Config cfg = core::Config::Parse(os.str(), path);
+  // a value's error names the file, and the --set assignments that may have put it there
+  std::string source = path;
+  if (!overrides.empty())
+    source += fmt::format(" (with --set {})", fmt::join(overrides, ", --set "));
+  core::Config cfg = core::Config::Parse(os.str(), source);
   RunConfig rc;
   rc.source = path;
   rc.name = cfg.GetString("run.name", std::filesystem::path(path).stem().string());

@@ -12,7 +12,8 @@ struct TrainRequest {
   std::string config;            // run file (TOML with [model] and [train])
   std::string out;               // run directory (overrides train.out; "" = the file's)
   int64_t steps = 0;             // overrides train.steps when > 0
-  bool resume = false;           // continue from <out>/latest if it exists
+  bool resume = false;           // continue the run in <out> from its newest checkpoint
+  bool overwrite = false;        // replace the run in <out> (its entries are deleted first)
   std::string init;              // fine-tune from this checkpoint
   std::vector<std::string> set;  // run-file overrides key=value (TOML values)
   int threads = 0;               // intra-op threads (0 = the run file's)
@@ -22,6 +23,11 @@ struct TrainRequest {
 // intra-op threads (0: the run file's): what reproduce starts and what provenance.json records.
 std::vector<std::string> TrainCommandArgs(const TrainRequest& request, int threads);
 
+// A run directory holds exactly one run: training into one that holds a run is refused unless
+// `resume` (continue it from its newest complete checkpoint, also when `latest` is missing) or
+// `overwrite` (delete the old run's entries first; refused when the directory holds anything a
+// run does not write). SIGTERM / SIGINT / SIGHUP save a checkpoint and end with core::Interrupted;
+// a second one ends the process at once.
 // Loads the run file with its overrides, pools the data, fixes statistics and vocabulary (from
 // the run's first checkpoint when resuming, from --init when fine-tuning), trains and writes
 // checkpoints, <out>/cost.json (wall time, peak memory, threads, over every process that trained

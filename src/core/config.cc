@@ -104,6 +104,12 @@ int64_t Config::GetInt(const std::string& key, int64_t fallback) const {
   MUVLA_FAIL("{}: key '{}' must be an integer, got a {}", source_, key, NodeTypeName(*node));
 }
 
+int64_t Config::CheckRange(const std::string& key, int64_t v, int64_t lo, int64_t hi) const {
+  MUVLA_CHECK(v >= lo && v <= hi, "{}: key '{}' = {} is out of range [{}, {}]", source_, key, v,
+              lo, hi);
+  return v;
+}
+
 bool Config::GetBool(const std::string& key, bool fallback) const {
   const toml::node* node = Find(key);
   if (node == nullptr) return fallback;

@@ -2,6 +2,8 @@
 // so unknown keys (typos) are reported with their path instead of being silently ignored.
 #pragma once
 
+#include <cstdint>
+#include <limits>
 #include <set>
 #include <string>
 #include <vector>
@@ -18,6 +20,16 @@ class Config {
   // Typed getters with defaults. A present key of the wrong type -> Error naming key and type.
   double GetDouble(const std::string& key, double fallback) const;
   int64_t GetInt(const std::string& key, int64_t fallback) const;
+  // An integer that must fit T (int, uint64_t, ...): out of range -> Error naming the key, the
+  // value and T's range (a TOML integer is 64-bit signed, so e.g. 4294967300 never wraps to 4).
+  template <class T>
+  T GetInteger(const std::string& key, T fallback) const {
+    if (!Has(key)) return fallback;
+    return T(CheckRange(key, GetInt(key, 0), int64_t(std::numeric_limits<T>::min()),
+                        std::numeric_limits<T>::max() > uint64_t(INT64_MAX)
+                            ? INT64_MAX
+                            : int64_t(std::numeric_limits<T>::max())));
+  }
   bool GetBool(const std::string& key, bool fallback) const;
   std::string GetString(const std::string& key, const std::string& fallback) const;
   std::vector<std::string> GetStrings(const std::string& key,
@@ -29,6 +41,7 @@ class Config {
 
  private:
   const toml::node* Find(const std::string& dotted_key) const;
+  int64_t CheckRange(const std::string& key, int64_t v, int64_t lo, int64_t hi) const;
   toml::table table_;
   std::string source_;
   mutable std::set<std::string> used_;

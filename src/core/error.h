@@ -16,6 +16,17 @@ class Error : public std::runtime_error {
   explicit Error(const std::string& what) : std::runtime_error(what) {}
 };
 
+// A command stopped on request (SIGTERM / SIGINT / SIGHUP, core::StopSignals) after saving what
+// it had: main() exits with 128 + signal, as a shell does for a process the signal killed.
+class Interrupted : public Error {
+ public:
+  Interrupted(const std::string& what, int signal) : Error(what), signal_(signal) {}
+  int signal() const { return signal_; }
+
+ private:
+  int signal_;
+};
+
 // Throws Error("<message> [file:line]").
 [[noreturn]] void Fail(const std::string& message, const char* file, int line);
 

@@ -21,6 +21,8 @@ namespace muvla::core {
 namespace fs = std::filesystem;
 
 std::string ReadFile(const std::string& path) {
+  std::error_code ec;
+  MUVLA_CHECK(!fs::is_directory(path, ec), "'{}' is a directory, not a file", path);
   std::ifstream in(path, std::ios::binary);
   MUVLA_CHECK(in.good(), "cannot open '{}' for reading: {}", path, std::strerror(errno));
   std::ostringstream ss;
@@ -169,102 +171,93 @@ constexpr uint32_t kSha256K[64] = {
 
 inline uint32_t Rotr(uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
 
-class Sha256State {
- public:
-  void Update(const uint8_t* data, size_t size) {
-    total_ += size;
-    while (size > 0) {
-      size_t take = std::min(size, size_t(64) - fill_);
-      std::memcpy(block_ + fill_, data, take);
-      fill_ += take;
-      data += take;
-      size -= take;
-      if (fill_ == 64) {
-        Compress(block_);
-        fill_ = 0;
-      }
-    }
-  }
-
-  std::string HexDigest() {
-    // padding: 0x80, zeros, then the message length in bits as a big-endian uint64
-    uint64_t bits = total_ * 8;
-    uint8_t pad[72] = {0x80};
-    size_t pad_len = (fill_ < 56) ? 56 - fill_ : 120 - fill_;
-    for (int i = 0; i < 8; ++i) pad[pad_len + i] = uint8_t(bits >> (56 - 8 * i));
-    Update(pad, pad_len + 8);
-    static const char* kHex = "0123456789abcdef";
-    std::string out;
-    for (uint32_t v : h_) {
-      for (int i = 7; i >= 0; --i) out += kHex[(v >> (4 * i)) & 0xf];
-    }
-    return out;
-  }
-
- private:
-  void Compress(const uint8_t* p) {
-    uint32_t w[64];
-    for (int i = 0; i < 16; ++i) {
-      w[i] = uint32_t(p[4 * i]) << 24 | uint32_t(p[4 * i + 1]) << 16 | uint32_t(p[4 * i + 2]) << 8 |
-             uint32_t(p[4 * i + 3]);
-    }
-    for (int i = 16; i < 64; ++i) {
-      uint32_t s0 = Rotr(w[i - 15], 7) ^ Rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
-      uint32_t s1 = Rotr(w[i - 2], 17) ^ Rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
-      w[i] = w[i - 16] + s0 + w[i - 7] + s1;
-    }
-    uint32_t a = h_[0], b = h_[1], c = h_[2], d = h_[3];
-    uint32_t e = h_[4], f = h_[5], g = h_[6], h = h_[7];
-    for (int i = 0; i < 64; ++i) {
-      uint32_t s1 = Rotr(e, 6) ^ Rotr(e, 11) ^ Rotr(e, 25);
-      uint32_t ch = (e & f) ^ (~e & g);
-      uint32_t t1 = h + s1 + ch + kSha256K[i] + w[i];
-      uint32_t s0 = Rotr(a, 2) ^ Rotr(a, 13) ^ Rotr(a, 22);
-      uint32_t maj = (a & b) ^ (a & c) ^ (b & c);
-      uint32_t t2 = s0 + maj;
-      h = g;
-      g = f;
-      f = e;
-      e = d + t1;
-      d = c;
-      c = b;
-      b = a;
-      a = t1 + t2;
-    }
-    h_[0] += a;
-    h_[1] += b;
-    h_[2] += c;
-    h_[3] += d;
-    h_[4] += e;
-    h_[5] += f;
-    h_[6] += g;
-    h_[7] += h;
-  }
-
-  uint32_t h_[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
-                    0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
-  uint8_t block_[64] = {};
-  size_t fill_ = 0;
-  uint64_t total_ = 0;
-};
-
 }  // namespace
 
+void Sha256Hasher::Update(const void* bytes, size_t size) {
+  const uint8_t* data = static_cast<const uint8_t*>(bytes);
+  total_ += size;
+  while (size > 0) {
+    size_t take = std::min(size, size_t(64) - fill_);
+    std::memcpy(block_ + fill_, data, take);
+    fill_ += take;
+    data += take;
+    size -= take;
+    if (fill_ == 64) {
+      Compress(block_);
+      fill_ = 0;
+    }
+  }
+}
+
+std::string Sha256Hasher::HexDigest() {
+  // padding: 0x80, zeros, then the message length in bits as a big-endian uint64
+  uint64_t bits = total_ * 8;
+  uint8_t pad[72] = {0x80};
+  size_t pad_len = (fill_ < 56) ? 56 - fill_ : 120 - fill_;
+  for (int i = 0; i < 8; ++i) pad[pad_len + i] = uint8_t(bits >> (56 - 8 * i));
+  Update(pad, pad_len + 8);
+  static const char* kHex = "0123456789abcdef";
+  std::string out;
+  for (uint32_t v : h_) {
+    for (int i = 7; i >= 0; --i) out += kHex[(v >> (4 * i)) & 0xf];
+  }
+  return out;
+}
+
+void Sha256Hasher::Compress(const uint8_t* p) {
+  uint32_t w[64];
+  for (int i = 0; i < 16; ++i) {
+    w[i] = uint32_t(p[4 * i]) << 24 | uint32_t(p[4 * i + 1]) << 16 | uint32_t(p[4 * i + 2]) << 8 |
+           uint32_t(p[4 * i + 3]);
+  }
+  for (int i = 16; i < 64; ++i) {
+    uint32_t s0 = Rotr(w[i - 15], 7) ^ Rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
+    uint32_t s1 = Rotr(w[i - 2], 17) ^ Rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
+    w[i] = w[i - 16] + s0 + w[i - 7] + s1;
+  }
+  uint32_t a = h_[0], b = h_[1], c = h_[2], d = h_[3];
+  uint32_t e = h_[4], f = h_[5], g = h_[6], h = h_[7];
+  for (int i = 0; i < 64; ++i) {
+    uint32_t s1 = Rotr(e, 6) ^ Rotr(e, 11) ^ Rotr(e, 25);
+    uint32_t ch = (e & f) ^ (~e & g);
+    uint32_t t1 = h + s1 + ch + kSha256K[i] + w[i];
+    uint32_t s0 = Rotr(a, 2) ^ Rotr(a, 13) ^ Rotr(a, 22);
+    uint32_t maj = (a & b) ^ (a & c) ^ (b & c);
+    uint32_t t2 = s0 + maj;
+    h = g;
+    g = f;
+    f = e;
+    e = d + t1;
+    d = c;
+    c = b;
+    b = a;
+    a = t1 + t2;
+  }
+  h_[0] += a;
+  h_[1] += b;
+  h_[2] += c;
+  h_[3] += d;
+  h_[4] += e;
+  h_[5] += f;
+  h_[6] += g;
+  h_[7] += h;
+}
+
 std::string Sha256(const std::string& bytes) {
-  Sha256State s;
-  s.Update(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size());
+  Sha256Hasher s;
+  s.Update(bytes.data(), bytes.size());
   return s.HexDigest();
 }
 
 std::string Sha256File(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   MUVLA_CHECK(in.good(), "cannot open '{}' for hashing: {}", path, std::strerror(errno));
-  Sha256State s;
+  Sha256Hasher s;
   std::vector<char> buf(1 << 16);
   while (in) {
     in.read(buf.data(), std::streamsize(buf.size()));
     std::streamsize n = in.gcount();
-    if (n > 0) s.Update(reinterpret_cast<const uint8_t*>(buf.data()), size_t(n));
+    if (n > 0) s.Update(buf.data(), size_t(n));
   }
   MUVLA_CHECK(!in.bad(), "error while reading '{}' for hashing", path);
   return s.HexDigest();

@@ -38,6 +38,21 @@ void MakeDirs(const std::string& path);                       // mkdir -p
 std::vector<std::string> ListFiles(const std::string& dir, const std::string& suffix);
 // As ListFiles, but descends into subdirectories; sorted by full path.
 std::vector<std::string> ListFilesRecursive(const std::string& dir, const std::string& suffix);
+// Incremental SHA-256 (FIPS 180-4): Update with the bytes in order, then HexDigest once.
+class Sha256Hasher {
+ public:
+  void Update(const void* data, size_t size);
+  std::string HexDigest();  // lowercase hex; the hasher is spent afterwards
+
+ private:
+  void Compress(const uint8_t* block);
+  uint32_t h_[8] = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
+                    0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
+  uint8_t block_[64] = {};
+  size_t fill_ = 0;
+  uint64_t total_ = 0;
+};
+
 // Hex SHA-256 of a file's contents (checkpoint hashes in results).
 std::string Sha256File(const std::string& path);
 std::string Sha256(const std::string& bytes);

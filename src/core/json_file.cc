@@ -14,4 +14,20 @@ nlohmann::json ReadJsonFile(const std::string& path) {
   }
 }
 
+namespace detail {
+
+void JsonFieldTypeError(const std::string& source, const std::string& key, const char* want,
+                        const nlohmann::json& got) {
+  std::string shown = got.dump();
+  if (shown.size() > 60) shown = shown.substr(0, 57) + "...";
+  MUVLA_FAIL("{}: field '{}' must be {}, got {} (a {})", source, key, want, shown, got.type_name());
+}
+
+void JsonFieldRangeError(const std::string& source, const std::string& key,
+                         const nlohmann::json& got, const std::string& range) {
+  MUVLA_FAIL("{}: field '{}' = {} is out of range {}", source, key, got.dump(), range);
+}
+
+}  // namespace detail
+
 }  // namespace muvla::core

@@ -7,6 +7,11 @@
 
 #include <dlfcn.h>
 #include <malloc.h>
+#include <sys/prctl.h>
+#include <unistd.h>
+
+#include <array>
+#include <csignal>
 
 namespace muvla::core {
 
@@ -18,6 +23,51 @@ void ConfigureProcess() {
   }
   if (std::getenv("MALLOC_MMAP_THRESHOLD_") == nullptr) mallopt(M_MMAP_THRESHOLD, 32 << 20);
   if (std::getenv("MALLOC_TRIM_THRESHOLD_") == nullptr) mallopt(M_TRIM_THRESHOLD, 256 << 20);
+}
+
+namespace {
+
+constexpr std::array<int, 3> kStopSignals = {SIGTERM, SIGINT, SIGHUP};
+volatile std::sig_atomic_t g_stop_signal = 0;
+int g_stop_depth = 0;  // live StopSignals objects (main thread only)
+std::array<struct sigaction, kStopSignals.size()> g_previous{};
+
+extern "C" void OnStopSignal(int sig) {
+  if (g_stop_signal != 0) {  // the second one: the default action, now
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+    return;
+  }
+  g_stop_signal = sig;
+}
+
+}  // namespace
+
+StopSignals::StopSignals() {
+  if (g_stop_depth++ > 0) return;
+  g_stop_signal = 0;
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  for (size_t i = 0; i < kStopSignals.size(); ++i) sigaction(kStopSignals[i], &sa, &g_previous[i]);
+}
+
+StopSignals::~StopSignals() {
+  if (--g_stop_depth > 0) return;
+  for (size_t i = 0; i < kStopSignals.size(); ++i) sigaction(kStopSignals[i], &g_previous[i], nullptr);
+  g_stop_signal = 0;
+}
+
+int StopSignals::received() { return g_stop_signal; }
+
+void StopWithParent() {
+  const char* v = std::getenv("MUVLA_STOP_WITH_PARENT");
+  if (v == nullptr || *v == '\0') return;
+  char* end = nullptr;
+  const long parent = std::strtol(v, &end, 10);
+  if (end == v || *end != '\0' || parent <= 1) return;
+  ::prctl(PR_SET_PDEATHSIG, SIGTERM);
+  if (::getppid() != pid_t(parent)) std::raise(SIGTERM);  // it died before prctl took effect
 }
 
 int BlasThreads() {

@@ -16,6 +16,28 @@ namespace muvla::core {
 // Idempotent; call it first in main().
 void ConfigureProcess();
 
+// While one is alive, SIGTERM, SIGINT and SIGHUP do not kill the process: the first sets
+// received() and the long command polls it at a safe point (a training step's end, an
+// episode's end), saves what it has and stops with core::Interrupted. A second such signal ends
+// the process at once (the signal's default action). Nested objects share the first one's
+// handlers; the outermost restores the previous ones.
+class StopSignals {
+ public:
+  StopSignals();
+  ~StopSignals();
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  // the first stop signal received since the outermost live object was made (0: none, and
+  // always 0 while no object lives)
+  static int received();
+};
+
+// A child process started with MUVLA_STOP_WITH_PARENT=<the parent's pid> in its environment
+// (muvla reproduce's training children) gets SIGTERM when that parent dies, even of SIGKILL, so
+// that no training outlives the command that started it; it gets one at once when the parent
+// is already gone. A no-op without the variable. Linux only (prctl PR_SET_PDEATHSIG).
+void StopWithParent();
+
 // The threads of OpenBLAS's own pool in this process (openblas_get_num_threads), or -1 when
 // OpenBLAS is not the BLAS loaded. Recorded in a run's cost.json: anything but 1 beside
 // libtorch's intra-op threads oversubscribes the cores.

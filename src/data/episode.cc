@@ -46,6 +46,16 @@ std::string ShapeString(const std::vector<int64_t>& shape) {
   return s + ")";
 }
 
+// SHA-256 over every tensor's bytes in name order (`bytes_of(t)` points at tensor t's bytes):
+// what the file recorded, whatever order the writer laid the tensors out in.
+template <class BytesOf>
+std::string TensorsSha256(const core::SafetensorsFile& file, BytesOf bytes_of) {
+  core::Sha256Hasher h;
+  for (const auto& [name, t] : file.tensors)
+    h.Update(bytes_of(t), size_t(t.numel()) * core::DTypeSize(t.dtype));
+  return h.HexDigest();
+}
+
 // Checks dtype and shape of tensor `name`; -1 in `expect` matches any size.
 const TensorData& CheckTensor(const core::SafetensorsFile& file, const std::string& path,
                               const std::string& name, DType dtype,
@@ -261,10 +271,12 @@ void WriteEpisode(const std::string& path, const Episode& ep) {
   for (const auto& [key, value] : ep.info) {
     file.metadata["info." + key] = fmt::format("{:.17g}", value);
   }
+  file.metadata["data_sha256"] =
+      TensorsSha256(file, [](const TensorData& t) { return t.bytes.data(); });
   core::WriteSafetensors(path, file);
 }
 
-Episode ReadEpisode(const std::string& path, ImageStorage storage) {
+Episode ReadEpisode(const std::string& path, ImageStorage storage, EpisodeCheck check) {
   // every field is checked from the header; the small ones are copied, the frames copied or
   // left in the mapping
   const std::shared_ptr<const core::MappedFile> mapped = core::MappedFile::Open(path);
@@ -287,6 +299,14 @@ Episode ReadEpisode(const std::string& path, ImageStorage storage) {
               "'format_version' is '{}', this build reads version {}; regenerate the dataset "
               "with `muvla collect`",
               path, version, kEpisodeFormatVersion);
+
+  if (check == EpisodeCheck::kChecksum && file.metadata.count("data_sha256") > 0) {
+    const std::string have = TensorsSha256(file, bytes);
+    MUVLA_CHECK(have == file.metadata.at("data_sha256"),
+                "episode '{}': the recorded data do not match their checksum (data_sha256 {}, "
+                "the bytes hash to {}): the file is corrupt", path,
+                file.metadata.at("data_sha256").substr(0, 12), have.substr(0, 12));
+  }
 
   Episode ep;
   ep.task = Meta(file, path, "task");

@@ -11,7 +11,8 @@
 //                                      step t's action (pos 3, row-major cam_xmat 9, fovy deg)
 // Metadata (string -> string): format ("muvla-episode"), format_version ("1"), task,
 //   instruction, seed, cameras (comma list), phase_names (comma list), success_once,
-//   and every entry of `info` as "info.<key>" (e.g. info.cue_steps).
+//   data_sha256 (SHA-256 of the tensors' bytes in name order; absent in older files), and every
+//   entry of `info` as "info.<key>" (e.g. info.cue_steps).
 #pragma once
 
 #include <cstdint>
@@ -92,9 +93,16 @@ struct Episode {
   void Truncate(int n);
 };
 
-// Atomic write; a reader checks format, version, shapes and that all T agree.
+// How much ReadEpisode checks: the structure (format, version, dtypes, shapes, that all T agree)
+// always; with kChecksum also the data against the metadata's data_sha256 (reads every byte:
+// `muvla collect` checks the episodes it resumes over; files written before the checksum
+// existed have none and pass on their structure).
+enum class EpisodeCheck { kStructure, kChecksum };
+
+// Atomic write; records data_sha256, the SHA-256 of every tensor's bytes in name order.
 void WriteEpisode(const std::string& path, const Episode& episode);
 // Reads a file (mapped, see core::MappedFile); throws Error naming the file and the field.
-Episode ReadEpisode(const std::string& path, ImageStorage images = ImageStorage::kMemory);
+Episode ReadEpisode(const std::string& path, ImageStorage images = ImageStorage::kMemory,
+                    EpisodeCheck check = EpisodeCheck::kStructure);
 
 }  // namespace muvla::data

@@ -1,6 +1,7 @@
 #include "eval/benchmark.h"
 
 #include <chrono>
+#include <filesystem>
 #include <map>
 #include <utility>
 
@@ -99,6 +100,11 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
   const std::string sha = config.checkpoint.is_object()
                               ? config.checkpoint.value("weights_sha256", std::string())
                               : std::string();
+  for (const std::string* path : {&config.out_path, &config.trace_path})
+    MUVLA_CHECK(path->empty() || !std::filesystem::is_directory(*path),
+                "'{}' is a directory: the {} must be a file path, e.g. '{}/{}'", *path,
+                path == &config.out_path ? "results (--out)" : "trace (--trace)", *path,
+                path == &config.out_path ? "results.json" : "trace.csv");
   if (!config.out_path.empty() && core::FileExists(config.out_path)) {
     try {
       doc = nlohmann::json::parse(core::ReadFile(config.out_path));

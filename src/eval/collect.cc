@@ -1,11 +1,13 @@
 #include "eval/collect.h"
 
 #include <algorithm>
+#include <filesystem>
 
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/log.h"
 #include "core/progress.h"
 #include "data/episode.h"
 #include "eval/benchmark.h"
@@ -57,18 +59,38 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
   CollectStats stats;
   NoisyExpertPolicy expert(config.noise);  // sigma 0: the plain expert
   core::Progress progress("collect " + task_name, config.episodes);
-  double length_sum = 0;
-  int written = 0;
+  double length_sum = 0;  // over the kept episodes
   RolloutConfig rc{task_name, config.params, 1};
   uint64_t seed = config.seed;
   while (stats.kept < config.episodes && stats.attempts < max_attempts) {
     ++stats.attempts;
     const std::string path = dir + "/ep_" + std::to_string(seed) + ".safetensors";
     if (core::FileExists(path)) {
-      ++stats.kept;
-      ++stats.resumed;
-      ++seed;
-      continue;
+      // an episode a killed run left is complete (atomic write) unless something damaged it
+      // since: it is checked in full, and collected again (the expert is deterministic in the
+      // seed) when it fails
+      std::string problem;
+      int length = 0;
+      try {
+        const data::Episode have =
+            data::ReadEpisode(path, data::ImageStorage::kMapped, data::EpisodeCheck::kChecksum);
+        MUVLA_CHECK(have.task == task_name && have.seed == seed,
+                    "it holds task '{}' seed {}, not task '{}' seed {}", have.task, have.seed,
+                    task_name, seed);
+        length = have.length();
+      } catch (const core::Error& e) {
+        problem = e.what();
+      }
+      if (problem.empty()) {
+        ++stats.kept;
+        ++stats.resumed;
+        length_sum += length;
+        ++seed;
+        continue;
+      }
+      LOG_WRN("collect: {} is damaged ({}); collecting seed {} again", path, problem, seed);
+      std::filesystem::remove(path);
+      ++stats.recollected;
     }
     data::Episode ep;
     ep.task = task_name;
@@ -99,7 +121,6 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
     } else {
       data::WriteEpisode(path, ep);
       ++stats.kept;
-      ++written;
       length_sum += ep.length();
     }
     ++seed;
@@ -109,7 +130,7 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
   }
   if (config.progress) progress.Finish();
   stats.next_seed = seed;
-  stats.mean_length = written ? length_sum / written : 0;
+  stats.mean_length = stats.kept ? length_sum / stats.kept : 0;
   MUVLA_CHECK(stats.kept >= config.episodes,
               "collect: only {} of {} episodes kept after {} attempts ({} failed, {} too short); "
               "the expert is below the bar for {}",

@@ -50,12 +50,13 @@ struct CollectConfig {
 
 struct CollectStats {
   int kept = 0;       // including files already present
-  int resumed = 0;    // of which were already on disk
+  int resumed = 0;    // of which were already on disk (checked: structure, checksum, task, seed)
+  int recollected = 0;  // files on disk that failed that check, deleted and collected again
   int failed = 0;     // no success within the horizon
   int too_short = 0;  // success but shorter than min_length
   int attempts = 0;
   uint64_t next_seed = 0;
-  double mean_length = 0;  // of the episodes written in this run
+  double mean_length = 0;  // of every kept episode, those already on disk included
 };
 
 CollectStats CollectDemonstrations(const CollectConfig& config);

@@ -6,6 +6,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
+#include "core/json_file.h"
 
 namespace muvla::model {
 
@@ -113,16 +114,15 @@ ModelConfig ModelConfig::FromJson(const std::string& text, const std::string& so
   } catch (const std::exception& e) {
     MUVLA_FAIL("{}: model config is not valid JSON: {}", source, e.what());
   }
+  MUVLA_CHECK(j.is_object(), "{}: the model config must be a JSON object, got a {}", source,
+              j.type_name());
   ModelConfig c;
-  try {
-#define X(f) \
-  if (j.contains(#f)) j.at(#f).get_to(c.f);
-    MUVLA_MODEL_FIELDS(X)
+#define X(f) core::ReadJsonField(j, #f, c.f, source);
+  MUVLA_MODEL_FIELDS(X)
 #undef X
-    if (j.contains("mask_mode")) c.mask_mode = MaskModeFromName(j.at("mask_mode").get<std::string>());
-  } catch (const nlohmann::json::exception& e) {
-    MUVLA_FAIL("{}: bad model config field: {}", source, e.what());
-  }
+  std::string mask_mode = MaskModeName(c.mask_mode);
+  core::ReadJsonField(j, "mask_mode", mask_mode, source);
+  c.mask_mode = MaskModeFromName(mask_mode);
   for (auto it = j.begin(); it != j.end(); ++it) {
     bool known = it.key() == "mask_mode";
 #define X(f) known = known || it.key() == #f;
@@ -136,7 +136,7 @@ ModelConfig ModelConfig::FromJson(const std::string& text, const std::string& so
 
 namespace {
 void Read(const core::Config& cfg, const std::string& key, int& v) {
-  v = int(cfg.GetInt(key, v));
+  v = cfg.GetInteger<int>(key, v);
 }
 void Read(const core::Config& cfg, const std::string& key, float& v) {
   v = float(cfg.GetDouble(key, v));

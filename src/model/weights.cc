@@ -122,7 +122,18 @@ std::vector<std::string> LoadModule(torch::nn::Module& module, const core::Safet
     MUVLA_CHECK(ToScalar(d.dtype) == t.scalar_type(),
                 "{}: tensor '{}' has dtype {} in the file but {} in the model", source, name,
                 core::DTypeName(d.dtype), c10::toString(t.scalar_type()));
-    t.copy_(FromTensorData(d).to(t.device()));
+    const torch::Tensor value = FromTensorData(d);
+    if (value.is_floating_point()) {
+      const torch::Tensor bad = torch::logical_not(torch::isfinite(value));
+      const int64_t n_bad = bad.sum().item<int64_t>();
+      if (n_bad > 0) {
+        const int64_t first = bad.flatten().nonzero()[0][0].item<int64_t>();
+        MUVLA_FAIL("{}: tensor '{}' holds {} non-finite value{} (the first at flat index {}: {}); "
+                   "the checkpoint is corrupt or training diverged", source, name, n_bad,
+                   n_bad > 1 ? "s" : "", first, value.flatten()[first].item<double>());
+      }
+    }
+    t.copy_(value.to(t.device()));
   }
   return fresh;
 }

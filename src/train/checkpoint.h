@@ -37,6 +37,8 @@ struct LoadedCheckpoint {
 
 // Resolves a path that is either a checkpoint dir or a run dir with a "latest" file.
 std::string ResolveCheckpoint(const std::string& path);
+// The checkpoint directory <path>/latest names when it is complete (model.safetensors), else "".
+std::string ResolveCheckpointOrEmpty(const std::string& path);
 // Loads weights + metadata for inference (model in eval mode, no grad). Errors name the file.
 LoadedCheckpoint LoadCheckpoint(const std::string& path);
 

@@ -6,6 +6,7 @@
 
 #include "core/config.h"
 #include "core/error.h"
+#include "core/json_file.h"
 
 namespace muvla::train {
 
@@ -76,25 +77,27 @@ std::string TrainConfig::ToJson() const {
 }
 
 TrainConfig TrainConfig::FromJson(const std::string& text, const std::string& source) {
-  TrainConfig c;
+  nlohmann::json j;
   try {
-    auto j = nlohmann::json::parse(text);
-#define X(f) \
-  if (j.contains(#f)) j.at(#f).get_to(c.f);
-    MUVLA_TRAIN_FIELDS(X)
-#undef X
-  } catch (const std::exception& e) {
-    MUVLA_FAIL("{}: bad train config: {}", source, e.what());
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    MUVLA_FAIL("{}: train config is not valid JSON: {}", source, e.what());
   }
+  MUVLA_CHECK(j.is_object(), "{}: the train config must be a JSON object, got a {}", source,
+              j.type_name());
+  TrainConfig c;
+#define X(f) core::ReadJsonField(j, #f, c.f, source);
+  MUVLA_TRAIN_FIELDS(X)
+#undef X
   c.Validate();
   return c;
 }
 
 namespace {
-void Read(const core::Config& cfg, const std::string& k, int& v) { v = int(cfg.GetInt(k, v)); }
+void Read(const core::Config& cfg, const std::string& k, int& v) { v = cfg.GetInteger<int>(k, v); }
 void Read(const core::Config& cfg, const std::string& k, int64_t& v) { v = cfg.GetInt(k, v); }
 void Read(const core::Config& cfg, const std::string& k, uint64_t& v) {
-  v = uint64_t(cfg.GetInt(k, int64_t(v)));
+  v = cfg.GetInteger<uint64_t>(k, v);
 }
 void Read(const core::Config& cfg, const std::string& k, float& v) {
   v = float(cfg.GetDouble(k, v));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +16,7 @@
 #include "core/files.h"
 #include "core/json_file.h"
 #include "core/log.h"
+#include "core/process.h"
 #include "core/progress.h"
 #include "core/safetensors.h"
 #include "model/inputs.h"
@@ -302,11 +304,29 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
       n_window = 0;
     }
     if (on_step) on_step(m);
+    if (const int sig = StopRequested()) {
+      if (lead) metrics.flush();
+      const std::string dir = SaveCheckpoint();
+      throw core::Interrupted(fmt::format("training stopped by signal {} after step {} of {}: "
+                                          "checkpoint {} saved; --resume continues the run",
+                                          sig, step_, end, dir),
+                              sig);
+    }
     if (config_.checkpoint_every > 0 && m.step % config_.checkpoint_every == 0 && m.step != end)
       SaveCheckpoint();
   }
   if (lead) progress.Finish();
   SaveCheckpoint();
+}
+
+int Trainer::StopRequested() {
+  int sig = core::StopSignals::received();
+  if (dp_) {  // every rank stops after the same step, or the checkpoint's barriers would hang
+    torch::Tensor any = torch::tensor({sig != 0 ? 1.0f : 0.0f});
+    dp_->AllReduceMean({any});
+    if (any.item<float>() > 0 && sig == 0) sig = SIGTERM;
+  }
+  return sig;
 }
 
 std::string Trainer::SaveCheckpoint() {
@@ -379,7 +399,7 @@ std::string Trainer::SaveCheckpoint() {
 void Trainer::Resume(const std::string& path) {
   const std::string dir = ResolveCheckpoint(path);
   nlohmann::json config = core::ReadJsonFile(dir + "/config.json");
-  const model::ModelConfig saved = model::ModelConfig::FromJson(config.at("model").dump(), dir + "/config.json");
+  const model::ModelConfig saved = model::ModelConfig::FromJson(config.at("model").dump(), dir + "/config.json (model)");
   MUVLA_CHECK(saved.ToJson() == model_config_.ToJson(),
               "{}: the checkpoint's model config differs from this run's:\n{}\nvs\n{}", dir,
               saved.ToJson(), model_config_.ToJson());
@@ -430,14 +450,22 @@ std::string ResolveCheckpoint(const std::string& path) {
              "(latest)", path);
 }
 
+std::string ResolveCheckpointOrEmpty(const std::string& path) {
+  if (!core::FileExists(path + "/latest")) return "";
+  std::string name = core::ReadFile(path + "/latest");
+  while (!name.empty() && (name.back() == '\n' || name.back() == ' ')) name.pop_back();
+  const std::string dir = path + "/" + name;
+  return !name.empty() && core::FileExists(dir + "/model.safetensors") ? dir : "";
+}
+
 LoadedCheckpoint LoadCheckpoint(const std::string& path) {
   LoadedCheckpoint ck;
   ck.dir = ResolveCheckpoint(path);
   nlohmann::json config = core::ReadJsonFile(ck.dir + "/config.json");
   MUVLA_CHECK(config.contains("model") && config.contains("train"),
               "{}/config.json lacks the 'model' or 'train' section", ck.dir);
-  ck.model_config = model::ModelConfig::FromJson(config["model"].dump(), ck.dir + "/config.json");
-  ck.train_config = TrainConfig::FromJson(config["train"].dump(), ck.dir + "/config.json");
+  ck.model_config = model::ModelConfig::FromJson(config["model"].dump(), ck.dir + "/config.json (model)");
+  ck.train_config = TrainConfig::FromJson(config["train"].dump(), ck.dir + "/config.json (train)");
   ck.stats = data::NormStats::FromJson(core::ReadFile(ck.dir + "/stats.json"), ck.dir + "/stats.json");
   ck.tokenizer = model::Tokenizer::FromJson(core::ReadFile(ck.dir + "/tokenizer.json"),
                                             ck.dir + "/tokenizer.json");

@@ -79,13 +79,17 @@ class Trainer {
           const model::Tokenizer& tokenizer, std::unique_ptr<DataParallel> dp = nullptr);
 
   // Runs optimizer steps until `config.steps` (or `max_steps` more when > 0). Calls
-  // `on_step` after each. Writes metrics.jsonl and checkpoints under config.out.
+  // `on_step` after each. Writes metrics.jsonl and checkpoints under config.out. When a stop
+  // signal has arrived (core::StopSignals; on any rank), saves a checkpoint after the step and
+  // throws core::Interrupted.
   void Run(int64_t max_steps = 0, const std::function<void(const StepMetrics&)>& on_step = {});
   StepMetrics TrainStep();
 
   // Checkpoint directory <out>/step-<N> (atomic: written as a temp dir, then renamed) and
   // <out>/latest naming it. Only at optimizer-step boundaries (memory is detached there).
   std::string SaveCheckpoint();
+  // The stop signal received (0: none); data parallel: the same on every rank.
+  int StopRequested();
   // Restores weights, optimizer state, loader state, memory and step from a checkpoint dir.
   void Resume(const std::string& checkpoint_dir);
 

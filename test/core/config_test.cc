@@ -58,6 +58,26 @@ TEST(ConfigTest, WrongTypeNamesKeyAndType) {
   EXPECT_NE(e.find("not a table"), std::string::npos) << e;
 }
 
+// An integer is range-checked against the type it is read into: 4294967300 once became batch 4,
+// a negative seed a huge unsigned one.
+TEST(ConfigTest, IntegersOutOfTheirTypesRangeNameKeyValueAndRange) {
+  const Config c = Config::Parse(
+      "big = 4294967300\nneg = -5\nok = 2147483647\nmin = -2147483648\nhuge = 9223372036854775807\n",
+      "run.toml");
+  std::string e = ErrorOf([&] { c.GetInteger<int>("big", 0); });
+  EXPECT_NE(e.find("run.toml: key 'big' = 4294967300 is out of range [-2147483648, 2147483647]"),
+            std::string::npos) << e;
+  e = ErrorOf([&] { c.GetInteger<uint64_t>("neg", 0); });
+  EXPECT_NE(e.find("key 'neg' = -5 is out of range [0, "), std::string::npos) << e;
+  EXPECT_EQ(c.GetInteger<int>("ok", 0), 2147483647);
+  EXPECT_EQ(c.GetInteger<int>("min", 0), -2147483648);
+  EXPECT_EQ(c.GetInteger<uint64_t>("huge", 0), 9223372036854775807ULL);
+  EXPECT_EQ(c.GetInteger<int>("absent", 17), 17);
+  EXPECT_EQ(c.GetInteger<uint64_t>("absent", 18446744073709551615ULL), 18446744073709551615ULL);
+  e = ErrorOf([&] { c.GetInteger<int>("huge", 0); });
+  EXPECT_NE(e.find("out of range"), std::string::npos) << e;
+}
+
 TEST(ConfigTest, UnknownKeysAreListedWithFileName) {
   Config c = Config::Parse(kText, "run.toml");
   c.GetInt("seed", 0);

@@ -97,6 +97,29 @@ TEST(FilesTest, ReadMissingFileNamesPath) {
   }
 }
 
+// `eval --out DIR` once said "not valid JSON": reading a directory says what it is.
+TEST(FilesTest, ReadingADirectorySaysItIsADirectory) {
+  const std::string dir = MakeTempDir("read_dir");
+  try {
+    ReadFile(dir);
+    FAIL() << "expected Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("'" + dir + "' is a directory, not a file"),
+              std::string::npos) << e.what();
+  }
+}
+
+// The incremental hasher over any split of the bytes equals the one-shot digest.
+TEST(Sha256Test, IncrementalUpdatesEqualTheOneShotDigest) {
+  const std::string bytes = Pattern(1000);
+  for (const size_t split : {size_t(0), size_t(1), size_t(63), size_t(64), size_t(65), size_t(999)}) {
+    Sha256Hasher h;
+    h.Update(bytes.data(), split);
+    h.Update(bytes.data() + split, bytes.size() - split);
+    EXPECT_EQ(h.HexDigest(), Sha256(bytes)) << "split at " << split;
+  }
+}
+
 TEST(FilesTest, MakeDirsAndListFiles) {
   std::string dir = MakeTempDir("list");
   MakeDirs(dir + "/a/b/c");

@@ -206,6 +206,7 @@ TEST(EpisodeTest, OnDiskLayoutMatchesDocumentation) {
   EXPECT_EQ(f.metadata.at("info.cue_steps"), "3");
   EXPECT_EQ(f.metadata.count("task"), 1u);
   EXPECT_EQ(f.metadata.count("instruction"), 1u);
+  EXPECT_EQ(f.metadata.at("data_sha256").size(), 64u);
 }
 
 // Writes a valid episode, applies `corrupt` to its safetensors image and expects ReadEpisode to
@@ -275,6 +276,37 @@ TEST(EpisodeTest, CorruptFilesAreRefusedNamingTheField) {
   ExpectRefused("seed", [](core::SafetensorsFile* f) { f->metadata["seed"] = "-4"; }, {"'seed'"});
   ExpectRefused("info", [](core::SafetensorsFile* f) { f->metadata["info.cue_steps"] = "3x"; },
                 {"'info.cue_steps'"});
+}
+
+// data_sha256 is the SHA-256 of the tensors' bytes in name order; EpisodeCheck::kChecksum finds a
+// flipped byte the structure check cannot (collect resumes over files a crash may have damaged).
+TEST(EpisodeTest, ChecksumCoversTheRecordedBytesAndCatchesAFlippedOne) {
+  const std::string dir = MakeTempDir("episode_sum");
+  const std::string path = dir + "/ep.safetensors";
+  WriteEpisode(path, MakeEpisode(3, 5));
+  const core::SafetensorsFile f = core::ReadSafetensors(path);
+  std::string concatenated;  // the reference: every tensor's bytes, names in sorted order
+  for (const auto& [name, t] : f.tensors)
+    concatenated.append(reinterpret_cast<const char*>(t.bytes.data()), t.bytes.size());
+  EXPECT_EQ(f.metadata.at("data_sha256"), core::Sha256(concatenated));
+  EXPECT_NO_THROW(ReadEpisode(path, ImageStorage::kMapped, EpisodeCheck::kChecksum));
+
+  std::string bytes = core::ReadFile(path);
+  bytes[bytes.size() - 1] ^= 0x01;  // a bit of the last tensor's data
+  core::WriteFileAtomic(path, bytes);
+  EXPECT_NO_THROW(ReadEpisode(path));  // the structure is intact
+  try {
+    ReadEpisode(path, ImageStorage::kMemory, EpisodeCheck::kChecksum);
+    FAIL() << "a flipped byte passed the checksum";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path + "': the recorded data do not match their checksum"),
+              std::string::npos) << e.what();
+  }
+  // a file from before the checksum has none, and passes on its structure
+  core::SafetensorsFile old = core::ReadSafetensors(path);
+  old.metadata.erase("data_sha256");
+  core::WriteSafetensors(path, old);
+  EXPECT_NO_THROW(ReadEpisode(path, ImageStorage::kMemory, EpisodeCheck::kChecksum));
 }
 
 TEST(EpisodeTest, TruncatedFileNamesPath) {

@@ -254,10 +254,27 @@ TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
   EXPECT_EQ(ep.phases.back(), "act");
   EXPECT_FLOAT_EQ(ep.rewards.back(), 1.0f);  // the success step is the last one kept
   EXPECT_GT(ep.info.at("cue_steps"), 0);
-  // resume: nothing is re-run
+  // resume: nothing is re-run, and the mean length counts the episodes already on disk
   const CollectStats again = CollectDemonstrations(config);
   EXPECT_EQ(again.kept, 2);
   EXPECT_EQ(again.resumed, 2);
+  EXPECT_EQ(again.recollected, 0);
+  EXPECT_DOUBLE_EQ(again.mean_length, s.mean_length);
+  EXPECT_GT(again.mean_length, 0);
+  // a damaged file (truncated; a flipped byte) is collected again with its seed, to the same bytes
+  const std::string original = core::ReadFile(files[0]);
+  core::WriteFileAtomic(files[0], original.substr(0, original.size() / 2));
+  std::string flipped = core::ReadFile(files[1]);
+  flipped[flipped.size() - 7] ^= 0x10;
+  const std::string original1 = core::ReadFile(files[1]);
+  core::WriteFileAtomic(files[1], flipped);
+  const CollectStats repaired = CollectDemonstrations(config);
+  EXPECT_EQ(repaired.kept, 2);
+  EXPECT_EQ(repaired.resumed, 0);
+  EXPECT_EQ(repaired.recollected, 2);
+  EXPECT_DOUBLE_EQ(repaired.mean_length, s.mean_length);
+  EXPECT_TRUE(core::ReadFile(files[0]) == original) << "re-collected episode differs";
+  EXPECT_TRUE(core::ReadFile(files[1]) == original1) << "re-collected episode differs";
   // evaluation and validation seeds are refused, also when only the attempts reach them
   for (const uint64_t seed : {kEvalSeedBase, kValidationSeedBase, kValidationSeedBase - 10,
                               kValidationSeedBase + kReservedSeedSpan - 1}) {

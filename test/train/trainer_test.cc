@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 
@@ -13,6 +14,7 @@
 #include "core/error.h"
 #include "core/files.h"
 #include "core/json_file.h"
+#include "core/process.h"
 #include "core/rng.h"
 #include "model/weights.h"
 #include "synthetic_episodes.h"
@@ -847,6 +849,44 @@ TEST(Trainer, ResumeContinuesExactly) {
   ASSERT_EQ(resumed.size(), 6u);
   for (size_t i = 0; i < 6; ++i) EXPECT_EQ(straight[i], resumed[i]) << "step " << i + 1;
   // and the final weights agree bit for bit
+  auto wa = core::ReadSafetensors(ResolveCheckpoint(a) + "/model.safetensors");
+  auto wb = core::ReadSafetensors(ResolveCheckpoint(b) + "/model.safetensors");
+  for (const auto& [name, t] : wa.tensors) EXPECT_EQ(t.bytes, wb.at(name).bytes) << name;
+  fs::remove_all(a);
+  fs::remove_all(b);
+}
+
+// SIGTERM / SIGINT during training once lost every step since the last checkpoint: now the step
+// in progress finishes, a checkpoint is saved, and Run throws core::Interrupted. Resuming from
+// it gives the uninterrupted run's weights bit for bit.
+TEST(Trainer, AStopSignalSavesACheckpointAfterTheStepAndResumesExactly) {
+  Fixture f = MakeFixture();
+  const std::string a = TempDir("stop_a"), b = TempDir("stop_b");
+  {
+    Trainer t(TinyModel(), TinyTrain(a), f.pool, f.stats, f.tokenizer);
+    t.Run();
+  }
+  {
+    const core::StopSignals stop;
+    Trainer t(TinyModel(), TinyTrain(b), f.pool, f.stats, f.tokenizer);
+    try {
+      t.Run(0, [&](const StepMetrics& m) {
+        if (m.step == 2) std::raise(SIGTERM);  // arrives during step 2's bookkeeping
+      });
+      FAIL() << "Run ignored SIGTERM";
+    } catch (const core::Interrupted& e) {
+      EXPECT_EQ(e.signal(), SIGTERM);
+      EXPECT_NE(std::string(e.what()).find("stopped by signal 15 after step 2 of 6"),
+                std::string::npos) << e.what();
+    }
+    EXPECT_EQ(t.step(), 2);
+    EXPECT_EQ(ResolveCheckpoint(b), b + "/step-000002");
+  }
+  {
+    Trainer t(TinyModel(), TinyTrain(b), f.pool, f.stats, f.tokenizer);
+    t.Resume(b);
+    t.Run();  // the StopSignals object is gone: the signal no longer stops anything
+  }
   auto wa = core::ReadSafetensors(ResolveCheckpoint(a) + "/model.safetensors");
   auto wb = core::ReadSafetensors(ResolveCheckpoint(b) + "/model.safetensors");
   for (const auto& [name, t] : wa.tensors) EXPECT_EQ(t.bytes, wb.at(name).bytes) << name;
