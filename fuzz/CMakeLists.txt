@@ -1,10 +1,10 @@
-# libFuzzer targets (configure with -DMUVLA_BUILD_FUZZ=ON and CC=clang CXX=clang++).
-#   cmake -S . -B build-fuzz -G Ninja -DMUVLA_BUILD_FUZZ=ON \
-#         -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++
-#   cmake --build build-fuzz --target fuzz_safetensors
-#   build-fuzz/bin/fuzz_safetensors -max_total_time=60 fuzz/corpus/safetensors
-# The parser sources are compiled into the target itself, with coverage instrumentation and
-# ASan/UBSan, so the regular muvla_core library stays uninstrumented.
+# libFuzzer targets (configure with -DMUVLA_BUILD_FUZZ=ON and CC=clang CXX=clang++), one per
+# parser of outside input; scripts/fuzz builds them and runs each over its committed corpus:
+#   scripts/fuzz --seconds 600        # every target, 10 minutes each (docs/FUZZING.md)
+#   scripts/fuzz --seconds 5          # the smoke run of scripts/test
+# The parser sources are compiled into each target itself, with coverage instrumentation and
+# ASan/UBSan, so the regular muvla libraries stay uninstrumented (and no target needs libtorch
+# or MuJoCo).
 if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "MUVLA_BUILD_FUZZ needs clang (libFuzzer); got ${CMAKE_CXX_COMPILER_ID}")
 endif()
@@ -12,12 +12,27 @@ endif()
 set(MUVLA_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
     -fno-omit-frame-pointer -g)
 
-add_executable(fuzz_safetensors
-  safetensors_fuzz.cc
-  ${PROJECT_SOURCE_DIR}/src/core/safetensors.cc
-  ${PROJECT_SOURCE_DIR}/src/core/error.cc
-  ${PROJECT_SOURCE_DIR}/src/core/files.cc)
-target_include_directories(fuzz_safetensors PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_compile_options(fuzz_safetensors PRIVATE ${MUVLA_FUZZ_FLAGS})
-target_link_options(fuzz_safetensors PRIVATE ${MUVLA_FUZZ_FLAGS})
-target_link_libraries(fuzz_safetensors PRIVATE fmt::fmt nlohmann_json::nlohmann_json)
+# muvla_fuzz_target(name HARNESS file SOURCES src/... LIBS ...)
+function(muvla_fuzz_target name)
+  cmake_parse_arguments(ARG "" "HARNESS" "SOURCES;LIBS" ${ARGN})
+  list(TRANSFORM ARG_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/src/)
+  add_executable(${name} ${ARG_HARNESS} ${ARG_SOURCES} ${PROJECT_SOURCE_DIR}/src/core/error.cc
+                 ${PROJECT_SOURCE_DIR}/src/core/files.cc)
+  target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_options(${name} PRIVATE ${MUVLA_FUZZ_FLAGS})
+  target_link_options(${name} PRIVATE ${MUVLA_FUZZ_FLAGS})
+  target_link_libraries(${name} PRIVATE fmt::fmt nlohmann_json::nlohmann_json ${ARG_LIBS})
+endfunction()
+
+muvla_fuzz_target(fuzz_safetensors HARNESS safetensors_fuzz.cc SOURCES core/safetensors.cc)
+muvla_fuzz_target(fuzz_episode HARNESS episode_fuzz.cc
+  SOURCES data/episode.cc core/safetensors.cc core/image.cc core/observation.cc LIBS PNG::PNG)
+muvla_fuzz_target(fuzz_run_config HARNESS run_config_fuzz.cc
+  SOURCES cli/run_config.cc model/config.cc train/train_config.cc core/config.cc core/json_file.cc
+  LIBS tomlplusplus::tomlplusplus)
+muvla_fuzz_target(fuzz_checkpoint_json HARNESS checkpoint_json_fuzz.cc
+  SOURCES model/config.cc train/train_config.cc data/stats.cc model/tokenizer.cc core/config.cc
+          core/json_file.cc
+  LIBS tomlplusplus::tomlplusplus)
+muvla_fuzz_target(fuzz_results HARNESS results_fuzz.cc
+  SOURCES eval/table.cc eval/splits.cc core/progress.cc core/log.cc)

@@ -294,18 +294,24 @@ std::string TrainCondition(const TrainRequest& args) {
   core::MakeDirs(rc.train.out);
   core::WriteFileAtomic(rc.train.out + "/run_config.json", RunConfigJson(rc));
   AppendProvenance(args, rc.train.out);
-  // cost.json is brought up to date at every logged step and checkpoint, so that a killed
-  // process's time still counts (the earlier processes' totals are read once, here)
+  // cost.json is brought up to date at every logged step, before every checkpoint and at least
+  // every 30 s, so that a killed process's time still counts (the earlier processes' totals are
+  // read once, here)
   const TrainingCost before = ReadTrainingCost(rc.train.out);
   const auto start = std::chrono::steady_clock::now();
+  auto last_write = start;
   const auto write_cost = [&] {
+    last_write = std::chrono::steady_clock::now();
     WriteTrainingCost(rc, before, trainer.step(),
-                      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+                      std::chrono::duration<double>(last_write - start).count());
   };
   const core::StopSignals stop_signals;  // SIGTERM / SIGINT: checkpoint, then exit 128 + signal
   try {
     trainer.Run(0, [&](const train::StepMetrics& m) {
-      if (m.step % rc.train.log_every == 0) write_cost();
+      const int64_t every = rc.train.checkpoint_every;
+      if (m.step % rc.train.log_every == 0 || (every > 0 && m.step % every == 0) ||
+          std::chrono::steady_clock::now() - last_write > std::chrono::seconds(30))
+        write_cost();
     });
   } catch (const core::Interrupted&) {
     write_cost();

@@ -32,13 +32,17 @@ volatile std::sig_atomic_t g_stop_signal = 0;
 int g_stop_depth = 0;  // live StopSignals objects (main thread only)
 std::array<struct sigaction, kStopSignals.size()> g_previous{};
 
-extern "C" void OnStopSignal(int sig) {
-  if (g_stop_signal != 0) {  // the second one: the default action, now
+volatile pid_t g_parent = 0;  // StopWithParent's parent, whose death signals the process
+
+extern "C" void OnStopSignal(int sig, siginfo_t* info, void* /*context*/) {
+  // the parent's death signal comes once per exiting thread of the parent: only a stop
+  const bool parent_death = g_parent != 0 && info != nullptr && info->si_pid == g_parent;
+  if (g_stop_signal != 0 && !parent_death) {  // the second one: the default action, now
     std::signal(sig, SIG_DFL);
     std::raise(sig);
     return;
   }
-  g_stop_signal = sig;
+  if (g_stop_signal == 0) g_stop_signal = sig;
 }
 
 }  // namespace
@@ -47,7 +51,8 @@ StopSignals::StopSignals() {
   if (g_stop_depth++ > 0) return;
   g_stop_signal = 0;
   struct sigaction sa {};
-  sa.sa_handler = OnStopSignal;
+  sa.sa_sigaction = OnStopSignal;
+  sa.sa_flags = SA_SIGINFO;
   sigemptyset(&sa.sa_mask);
   for (size_t i = 0; i < kStopSignals.size(); ++i) sigaction(kStopSignals[i], &sa, &g_previous[i]);
 }
@@ -66,6 +71,7 @@ void StopWithParent() {
   char* end = nullptr;
   const long parent = std::strtol(v, &end, 10);
   if (end == v || *end != '\0' || parent <= 1) return;
+  g_parent = pid_t(parent);
   ::prctl(PR_SET_PDEATHSIG, SIGTERM);
   if (::getppid() != pid_t(parent)) std::raise(SIGTERM);  // it died before prctl took effect
 }

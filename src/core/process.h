@@ -35,7 +35,8 @@ class StopSignals {
 // A child process started with MUVLA_STOP_WITH_PARENT=<the parent's pid> in its environment
 // (muvla reproduce's training children) gets SIGTERM when that parent dies, even of SIGKILL, so
 // that no training outlives the command that started it; it gets one at once when the parent
-// is already gone. A no-op without the variable. Linux only (prctl PR_SET_PDEATHSIG).
+// is already gone. The kernel repeats that signal as each thread of the parent exits: under
+// StopSignals the repeats are the same stop request, not a second signal. A no-op without the variable. Linux only (prctl PR_SET_PDEATHSIG).
 void StopWithParent();
 
 // The threads of OpenBLAS's own pool in this process (openblas_get_num_threads), or -1 when

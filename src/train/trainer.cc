@@ -312,10 +312,13 @@ void Trainer::Run(int64_t max_steps, const std::function<void(const StepMetrics&
                                           sig, step_, end, dir),
                               sig);
     }
-    if (config_.checkpoint_every > 0 && m.step % config_.checkpoint_every == 0 && m.step != end)
+    if (config_.checkpoint_every > 0 && m.step % config_.checkpoint_every == 0 && m.step != end) {
+      if (lead) metrics.flush();  // a checkpoint's steps are all logged (a resume keeps them)
       SaveCheckpoint();
+    }
   }
   if (lead) progress.Finish();
+  if (lead) metrics.flush();
   SaveCheckpoint();
 }
 
@@ -346,6 +349,16 @@ std::string Trainer::SaveCheckpoint() {
   const std::string tmp = final_dir + ".tmp." + std::to_string(getpid());
   fs::remove_all(tmp);
   core::MakeDirs(tmp);
+  // a write that fails (disk full) leaves no half checkpoint behind; the previous one and
+  // `latest` are untouched until the rename below
+  struct RemoveUnlessRenamed {
+    std::string path;
+    bool renamed = false;
+    ~RemoveUnlessRenamed() {
+      std::error_code ec;
+      if (!renamed) fs::remove_all(path, ec);
+    }
+  } guard{tmp};
 
   std::map<std::string, std::string> meta = {{"format", kCheckpointFormat},
                                              {"format_version", std::to_string(kCheckpointVersion)},
@@ -390,6 +403,7 @@ std::string Trainer::SaveCheckpoint() {
 
   fs::remove_all(final_dir);
   fs::rename(tmp, final_dir);
+  guard.renamed = true;
   core::WriteFileAtomic(config_.out + "/latest", name + "\n");
   if (dp_) dp_->Barrier();
   LOG_INF("checkpoint {}", final_dir);

@@ -5,6 +5,15 @@ set_tests_properties(cli_sim_test PROPERTIES LABELS integration TIMEOUT 120)
 add_test(NAME cli_eval_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/eval_cli_test.sh $<TARGET_FILE:muvla>
          ${PROJECT_SOURCE_DIR})
 set_tests_properties(cli_eval_test PROPERTIES LABELS integration TIMEOUT 300)
+# bad input, signals and a full disk: clear errors, non-zero exits, nothing lost
+add_test(NAME cli_faults_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/faults_cli_test.sh
+         $<TARGET_FILE:muvla> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_faults_test PROPERTIES LABELS integration TIMEOUT 300)
+# collect, train, a multi-environment eval and reproduce killed at random points resume to the
+# uninterrupted results
+add_test(NAME cli_kill_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/kill_cli_test.sh
+         $<TARGET_FILE:muvla> ${PROJECT_SOURCE_DIR})
+set_tests_properties(cli_kill_test PROPERTIES LABELS integration TIMEOUT 400)
 # released runs: release, check (and tampering), eval and reproduce from the release
 add_test(NAME cli_release_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/release_cli_test.sh
          $<TARGET_FILE:muvla> ${PROJECT_SOURCE_DIR})

@@ -29,7 +29,7 @@ grep -q -- "--tasks or --task" "$WORK/err0.txt" || fail "no-task message"
 # a split: either every task is registered (then the episode count is the error) or the missing
 # ones are named
 if "$MUVLA" eval --policy zero --tasks all --episodes 0 2> "$WORK/err1.txt"; then fail "episodes 0"; fi
-grep -q -e "not in the task registry yet: .*-VLA-v0" -e "episodes 0 < 1" "$WORK/err1.txt" \
+grep -q -e "not in the task registry yet: .*-VLA-v0" -e "--episodes: 0 is below the minimum 1" "$WORK/err1.txt" \
   || fail "split message: $(cat "$WORK/err1.txt")"
 
 # table: Markdown on stdout, CSV and Markdown files, columns titled by condition / file stem
