@@ -294,9 +294,8 @@ std::string TrainCondition(const TrainRequest& args) {
   core::MakeDirs(rc.train.out);
   core::WriteFileAtomic(rc.train.out + "/run_config.json", RunConfigJson(rc));
   AppendProvenance(args, rc.train.out);
-  // cost.json is brought up to date at every logged step, before every checkpoint and at least
-  // every 30 s, so that a killed process's time still counts (the earlier processes' totals are
-  // read once, here)
+  // cost.json is brought up to date before every checkpoint and at least every 30 s, so that a
+  // killed process's time still counts (the earlier processes' totals are read once, here)
   const TrainingCost before = ReadTrainingCost(rc.train.out);
   const auto start = std::chrono::steady_clock::now();
   auto last_write = start;
@@ -309,7 +308,7 @@ std::string TrainCondition(const TrainRequest& args) {
   try {
     trainer.Run(0, [&](const train::StepMetrics& m) {
       const int64_t every = rc.train.checkpoint_every;
-      if (m.step % rc.train.log_every == 0 || (every > 0 && m.step % every == 0) ||
+      if ((every > 0 && m.step % every == 0) ||
           std::chrono::steady_clock::now() - last_write > std::chrono::seconds(30))
         write_cost();
     });

@@ -2,6 +2,8 @@
 // [model]). Every getter records its key, so CheckAllKeysUsed can list typos.
 #include "core/config.h"
 
+#include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "core/error.h"
@@ -92,9 +94,21 @@ bool Config::Has(const std::string& key) const { return Find(key) != nullptr; }
 double Config::GetDouble(const std::string& key, double fallback) const {
   const toml::node* node = Find(key);
   if (node == nullptr) return fallback;
-  if (auto v = node->value_exact<double>()) return *v;
+  if (auto v = node->value_exact<double>()) {
+    // TOML has inf and nan; no muvla setting means either (found by fuzz/run_config_fuzz.cc)
+    MUVLA_CHECK(std::isfinite(*v), "{}: key '{}' = {} is not a finite number", source_, key, *v);
+    return *v;
+  }
   if (auto v = node->value_exact<int64_t>()) return double(*v);
   MUVLA_FAIL("{}: key '{}' must be a number, got a {}", source_, key, NodeTypeName(*node));
+}
+
+float Config::GetFloat(const std::string& key, float fallback) const {
+  const double v = GetDouble(key, fallback);
+  MUVLA_CHECK(std::fabs(v) <= double(std::numeric_limits<float>::max()),
+              "{}: key '{}' = {} is out of range for a 32-bit float (|v| <= {:g})", source_, key, v,
+              std::numeric_limits<float>::max());
+  return float(v);
 }
 
 int64_t Config::GetInt(const std::string& key, int64_t fallback) const {

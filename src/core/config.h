@@ -17,8 +17,11 @@ class Config {
   static Config Load(const std::string& path);        // parse error -> Error with line:column
   static Config Parse(const std::string& text, const std::string& source);
 
-  // Typed getters with defaults. A present key of the wrong type -> Error naming key and type.
+  // Typed getters with defaults. A present key of the wrong type -> Error naming key and type;
+  // GetDouble refuses inf and nan.
   double GetDouble(const std::string& key, double fallback) const;
+  // GetDouble for a 32-bit float field: a value beyond its range (e.g. 1e74) -> Error, not inf.
+  float GetFloat(const std::string& key, float fallback) const;
   int64_t GetInt(const std::string& key, int64_t fallback) const;
   // An integer that must fit T (int, uint64_t, ...): out of range -> Error naming the key, the
   // value and T's range (a TOML integer is 64-bit signed, so e.g. 4294967300 never wraps to 4).

@@ -2,6 +2,7 @@
 // typed, range-checked reads of one field of a JSON object, whose errors name the field.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <string>
@@ -25,7 +26,7 @@ namespace detail {
 
 // Reads j[key] into `v` when the field is present (else leaves `v`). The field's JSON type must
 // be v's: a boolean; an integer within v's range (never truncated, never a float or a string);
-// a number; a string; an array of strings. Anything else is an Error naming `source` and `key`.
+// a number within v's range; a string; an array of strings. Anything else is an Error naming `source` and `key`.
 template <class T>
 void ReadJsonField(const nlohmann::json& j, const std::string& key, T& v, const std::string& source) {
   const auto it = j.find(key);
@@ -52,7 +53,11 @@ void ReadJsonField(const nlohmann::json& j, const std::string& key, T& v, const 
     }
   } else if constexpr (std::is_floating_point_v<T>) {
     if (!x.is_number()) detail::JsonFieldTypeError(source, key, "a number", x);
-    v = x.get<T>();
+    const double d = x.get<double>();
+    if (!(std::fabs(d) <= double(std::numeric_limits<T>::max())))  // 1e74 in a float: not inf
+      detail::JsonFieldRangeError(source, key, x,
+                                  "for a " + std::to_string(sizeof(T) * 8) + "-bit float");
+    v = T(d);
   } else if constexpr (std::is_same_v<T, std::string>) {
     if (!x.is_string()) detail::JsonFieldTypeError(source, key, "a string", x);
     v = x.get<std::string>();

@@ -349,6 +349,15 @@ Episode ReadEpisode(const std::string& path, ImageStorage storage, EpisodeCheck 
   copy(proprio, ep.proprio.data());
   ep.rewards.resize(T);
   copy(reward, ep.rewards.data());
+  // a NaN label or state would poison training (found by fuzz/episode_fuzz.cc)
+  const auto check_finite = [&](const char* field, const float* v, int64_t per_step) {
+    for (int64_t i = 0; i < T * per_step; ++i)
+      MUVLA_CHECK(std::isfinite(v[i]), "episode '{}': field '{}' holds a non-finite value ({}) at "
+                  "t = {}", path, field, v[i], i / per_step);
+  };
+  check_finite("action", ep.actions.data()->data(), core::kActionDim);
+  check_finite("proprio", ep.proprio.data()->data(), core::kProprioDim);
+  check_finite("reward", ep.rewards.data(), 1);
   std::vector<std::string> phase_names = SplitCommas(Meta(file, path, "phase_names"));
   ep.phases.resize(T);
   for (int64_t t = 0; t < T; ++t) {

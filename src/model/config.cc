@@ -139,7 +139,7 @@ void Read(const core::Config& cfg, const std::string& key, int& v) {
   v = cfg.GetInteger<int>(key, v);
 }
 void Read(const core::Config& cfg, const std::string& key, float& v) {
-  v = float(cfg.GetDouble(key, v));
+  v = cfg.GetFloat(key, v);
 }
 void Read(const core::Config& cfg, const std::string& key, bool& v) { v = cfg.GetBool(key, v); }
 void Read(const core::Config& cfg, const std::string& key, std::string& v) {

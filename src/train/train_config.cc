@@ -100,7 +100,7 @@ void Read(const core::Config& cfg, const std::string& k, uint64_t& v) {
   v = cfg.GetInteger<uint64_t>(k, v);
 }
 void Read(const core::Config& cfg, const std::string& k, float& v) {
-  v = float(cfg.GetDouble(k, v));
+  v = cfg.GetFloat(k, v);
 }
 void Read(const core::Config& cfg, const std::string& k, bool& v) { v = cfg.GetBool(k, v); }
 void Read(const core::Config& cfg, const std::string& k, std::string& v) {

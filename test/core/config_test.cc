@@ -78,6 +78,23 @@ TEST(ConfigTest, IntegersOutOfTheirTypesRangeNameKeyValueAndRange) {
   EXPECT_NE(e.find("out of range"), std::string::npos) << e;
 }
 
+// TOML's inf and nan are no setting's value (an lr of nan once loaded, found by fuzzing).
+TEST(ConfigTest, NonFiniteFloatsAreRefusedNamingTheKey) {
+  const Config c = Config::Parse("a = nan\nb = inf\nc = -inf\nd = 1.5\n", "run.toml");
+  for (const char* key : {"a", "b", "c"}) {
+    const std::string e = ErrorOf([&] { c.GetDouble(key, 0); });
+    EXPECT_NE(e.find(std::string("run.toml: key '") + key + "' = "), std::string::npos) << e;
+    EXPECT_NE(e.find("is not a finite number"), std::string::npos) << e;
+  }
+  EXPECT_DOUBLE_EQ(c.GetDouble("d", 0), 1.5);
+  // finite as a double, inf as a float (an lr of 1e74 once became inf)
+  const Config big = Config::Parse("lr = 1e74\nok = 3.0e38\n", "run.toml");
+  const std::string e = ErrorOf([&] { big.GetFloat("lr", 0); });
+  EXPECT_NE(e.find("run.toml: key 'lr' = 1e+74 is out of range for a 32-bit float"),
+            std::string::npos) << e;
+  EXPECT_FLOAT_EQ(big.GetFloat("ok", 0), 3.0e38f);
+}
+
 TEST(ConfigTest, UnknownKeysAreListedWithFileName) {
   Config c = Config::Parse(kText, "run.toml");
   c.GetInt("seed", 0);

@@ -73,6 +73,9 @@ TEST(JsonFieldTest, WrongTypesAndRangesNameTheField) {
   EXPECT_NE(e.find("field 'flag' must be a boolean"), std::string::npos) << e;
   e = ErrorOf([&] { ReadJsonField(j, "data", data, "c.json"); });
   EXPECT_NE(e.find("field 'data' must be an array of strings"), std::string::npos) << e;
+  float lr = 0;
+  e = ErrorOf([&] { ReadJsonField(nlohmann::json::parse(R"({"lr": 1e74})"), "lr", lr, "c.json"); });
+  EXPECT_NE(e.find("field 'lr' = 1e+74 is out of range for a 32-bit float"), std::string::npos) << e;
   EXPECT_EQ(width, 0);  // a failed read leaves the value
   EXPECT_EQ(batch, 0);
 }

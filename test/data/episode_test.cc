@@ -2,6 +2,8 @@
 // and refusal of corrupt files with the file and field named.
 #include "data/episode.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "core/error.h"
@@ -233,6 +235,15 @@ void ExpectRefused(const std::string& name,
 }
 
 TEST(EpisodeTest, CorruptFilesAreRefusedNamingTheField) {
+  // non-finite labels and states (a NaN action once read, found by fuzz/episode_fuzz.cc)
+  for (const char* field : {"action", "proprio", "reward"}) {
+    ExpectRefused(std::string("nan_") + field,
+                  [field](core::SafetensorsFile* f) {
+                    core::TensorData& t = f->tensors.at(field);
+                    t.as<float>()[t.numel() - 1] = std::nanf("");
+                  },
+                  {std::string("field '") + field + "' holds a non-finite value", "t = 4"});
+  }
   ExpectRefused("proprio_shape",
                 [](core::SafetensorsFile* f) {
                   std::vector<float> v(5 * 6);
