@@ -118,6 +118,26 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
                   "choose another --out", config.out_path, key, doc.value(key, nlohmann::json()).dump(),
                   value.dump());
     };
+    // the episodes recorded, as the resume reads them (a damaged file is an error naming it,
+    // not a bare JSON type error)
+    try {
+      MUVLA_CHECK(doc.is_object() && doc.value("tasks", nlohmann::json::object()).is_object(),
+                  "{}: cannot resume: not a results object with 'tasks'", config.out_path);
+      for (const auto& [task, t] : doc.value("tasks", nlohmann::json::object()).items()) {
+        if (!t.contains("episodes")) continue;
+        for (const auto& e : t.at("episodes")) {
+          (void)e.at("i").get<int>();
+          (void)e.at("length").get<int>();
+          (void)e.at("success_once").get<bool>();
+        }
+      }
+      const nlohmann::json ck = doc.value("checkpoint", nlohmann::json());
+      if (ck.is_object()) (void)ck.value("weights_sha256", std::string());
+      (void)doc.value("episodes_per_task", 0);
+    } catch (const nlohmann::json::exception& e) {
+      MUVLA_FAIL("{}: cannot resume: a recorded field has the wrong type or is missing ({}); delete "
+                 "the file or choose another --out", config.out_path, e.what());
+    }
     expect("format", "muvla-eval");
     expect("seed_base", config.seed_base);
     const nlohmann::json file_ck = doc.value("checkpoint", nlohmann::json());

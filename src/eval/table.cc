@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "core/progress.h"
 #include "eval/benchmark.h"
 #include "eval/splits.h"
@@ -48,6 +49,17 @@ void Average(const std::vector<TableRow>& task_rows, size_t columns, TableRow* o
 
 }  // namespace
 
+namespace {
+
+// doc[key] as a T (its type checked, core::ReadJsonField), or `fallback` when absent.
+template <class T>
+T Field(const nlohmann::json& doc, const std::string& key, T fallback, const std::string& where) {
+  core::ReadJsonField(doc, key, fallback, where);
+  return fallback;
+}
+
+}  // namespace
+
 TableColumn LoadTableColumn(const std::string& path) {
   nlohmann::json doc;
   try {
@@ -55,7 +67,9 @@ TableColumn LoadTableColumn(const std::string& path) {
   } catch (const nlohmann::json::exception& e) {
     MUVLA_FAIL("{}: not a results file: invalid JSON ({})", path, e.what());
   }
-  MUVLA_CHECK(doc.is_object() && doc.value("format", "") == "muvla-eval",
+  // every field is type-checked: a wrong type is an error naming the file and the field
+  // (a null "format" once escaped as a bare JSON type error, found by fuzz/results_fuzz.cc)
+  MUVLA_CHECK(doc.is_object() && Field<std::string>(doc, "format", "", path) == "muvla-eval",
               "{}: not a results file: 'format' is not \"muvla-eval\" (write one with `muvla eval "
               "--out FILE`)",
               path);
@@ -63,28 +77,31 @@ TableColumn LoadTableColumn(const std::string& path) {
               path);
   TableColumn col;
   col.source = path;
-  col.title = doc.value("condition", "");
+  col.title = Field<std::string>(doc, "condition", "", path);
   if (col.title.empty()) col.title = std::filesystem::path(path).stem().string();
   // validation-range results (muvla eval --validation) never pass for protocol numbers
-  if (doc.value("seed_base", kEvalSeedBase) != kEvalSeedBase) col.title += " (validation seeds)";
-  col.episodes = doc.value("episodes_per_task", 0);
+  if (Field<uint64_t>(doc, "seed_base", kEvalSeedBase, path) != kEvalSeedBase)
+    col.title += " (validation seeds)";
+  col.episodes = Field<int>(doc, "episodes_per_task", 0, path);
   for (const auto& [task, t] : doc["tasks"].items()) {
+    const std::string where = fmt::format("{}: task '{}'", path, task);
     MUVLA_CHECK(t.is_object() && t.contains("success_rate") && t["success_rate"].is_number(),
-                "{}: task '{}' has no numeric 'success_rate'", path, task);
-    const int done = t.value("episodes_done", 0);
+                "{} has no numeric 'success_rate'", where);
+    const int done = Field<int>(t, "episodes_done", 0, where);
     if (done == 0) continue;  // nothing measured yet: a missing cell, not 0
-    col.sr[task] = t["success_rate"].get<double>();
+    col.sr[task] = Field<double>(t, "success_rate", 0.0, where);
     col.episodes_done[task] = done;
-    if (t.contains("seconds") && t["seconds"].is_number())
+    if (t.contains("seconds"))
       col.eval_wall_s = (std::isnan(col.eval_wall_s) ? 0.0 : col.eval_wall_s) +
-                        t["seconds"].get<double>();
+                        Field<double>(t, "seconds", 0.0, where);
   }
   const nlohmann::json cost = doc.value("training_cost", nlohmann::json());
   if (cost.is_object()) {
-    col.train_wall_s = cost.value("wall_seconds", kMissing);
-    col.peak_rss_mib = cost.value("peak_rss_mib", kMissing);
-    col.train_steps = cost.value("steps", int64_t(-1));
-    col.train_samples = cost.value("samples", int64_t(-1));
+    const std::string where = path + ": training_cost";
+    col.train_wall_s = Field<double>(cost, "wall_seconds", kMissing, where);
+    col.peak_rss_mib = Field<double>(cost, "peak_rss_mib", kMissing, where);
+    col.train_steps = Field<int64_t>(cost, "steps", -1, where);
+    col.train_samples = Field<int64_t>(cost, "samples", -1, where);
   }
   return col;
 }

@@ -7,12 +7,15 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include <functional>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "../common/temp_dir.h"
 #include "core/error.h"
 #include "core/files.h"
+#include "core/json_file.h"
 #include "eval/splits.h"
 
 namespace muvla::eval {
@@ -184,6 +187,34 @@ TEST(TableTest, DuplicateTitlesAreNumbered) {
   BuildTable(&columns);
   EXPECT_EQ(columns[0].title, "k2");
   EXPECT_EQ(columns[1].title, "k2 #2");
+}
+
+// A field of the wrong type is an error naming the file and the field (a null "format" once
+// escaped as a bare nlohmann type error: found by fuzz/results_fuzz.cc).
+TEST(TableTest, WrongFieldTypesNameTheFileAndTheField) {
+  const std::string dir = TempDir("types");
+  const std::string path = WriteResults(dir + "/r.json", "k2", {{"RememberColor5-VLA-v0", 0.5}});
+  const nlohmann::json good = core::ReadJsonFile(path);
+  const auto error_with = [&](const std::function<void(nlohmann::json&)>& edit) {
+    nlohmann::json doc = good;
+    edit(doc);
+    core::WriteFileAtomic(path, doc.dump());
+    try {
+      LoadTableColumn(path);
+    } catch (const core::Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  std::string e = error_with([](nlohmann::json& d) { d["format"] = nullptr; });
+  EXPECT_NE(e.find(path + ": field 'format' must be a string, got null"), std::string::npos) << e;
+  e = error_with([](nlohmann::json& d) { d["condition"] = 3; });
+  EXPECT_NE(e.find("field 'condition' must be a string"), std::string::npos) << e;
+  e = error_with([](nlohmann::json& d) { d["tasks"]["RememberColor5-VLA-v0"]["episodes_done"] = "10"; });
+  EXPECT_NE(e.find(path + ": task 'RememberColor5-VLA-v0': field 'episodes_done' must be an integer"),
+            std::string::npos) << e;
+  e = error_with([](nlohmann::json& d) { d["training_cost"] = {{"wall_seconds", "slow"}}; });
+  EXPECT_NE(e.find("training_cost: field 'wall_seconds' must be a number"), std::string::npos) << e;
 }
 
 TEST(TableTest, RejectsFilesThatAreNotResults) {

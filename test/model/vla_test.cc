@@ -71,7 +71,8 @@ VlaInput Sample(const VlaInput& in, int64_t s, int64_t text_tokens = 0) {
 
 // After a backward: parameter `name` of `vla` received a non-zero gradient (`reached`), or none.
 void ExpectGradient(Vla& vla, const std::string& name, bool reached) {
-  const torch::Tensor* p = vla->named_parameters().find(name);
+  const auto params = vla->named_parameters();  // find() points into it (ASan: a temporary once)
+  const torch::Tensor* p = params.find(name);
   ASSERT_NE(p, nullptr) << name;
   if (reached) {
     ASSERT_TRUE(p->grad().defined()) << name;
@@ -273,7 +274,8 @@ TEST(Vla, ActionQueriesFillThePlaceholdersOnly) {
 double PooledHeadError(Vla& vla, const VlaOutput& out, const std::string& head,
                        const torch::Tensor& pred, const torch::Tensor& add = {}) {
   auto param = [&](const std::string& name) {
-    const torch::Tensor* t = vla->named_parameters().find(name);
+    const auto t_params = vla->named_parameters();
+    const torch::Tensor* t = t_params.find(name);
     EXPECT_NE(t, nullptr) << name;
     return t ? t->detach() : torch::Tensor();
   };
@@ -390,7 +392,8 @@ TEST(Vla, GoalPointerAndGoalToAction) {
   VlaOutput out = pointer->forward(in);
   ASSERT_TRUE(out.goal_weights.defined());
   EXPECT_EQ(out.goal_weights.sizes(), (std::vector<int64_t>{2, 3}));
-  const torch::Tensor* w2 = pointer->named_parameters().find("head_goal2.weight");
+  const auto w2_params = pointer->named_parameters();
+  const torch::Tensor* w2 = w2_params.find("head_goal2.weight");
   ASSERT_NE(w2, nullptr);
   EXPECT_EQ(w2->size(0), 3) << "one logit per object slot";
   double worst = 0;
@@ -521,7 +524,8 @@ TEST(Vla, ObjectHeadIsASoftArgmaxOverEachImageAndLeavesActionsAlone) {
   EXPECT_TRUE(torch::equal(a.actions, b.actions)) << "the object head changed the actions";
   EXPECT_TRUE(torch::equal(a.memory, b.memory));
   auto param = [&](const std::string& name) {
-    const torch::Tensor* t = with_obj->named_parameters().find(name);
+    const auto t_params = with_obj->named_parameters();
+    const torch::Tensor* t = t_params.find(name);
     EXPECT_NE(t, nullptr) << name;
     return t ? t->detach() : torch::Tensor();
   };
@@ -598,7 +602,8 @@ TEST(Vla, KeypointsAreASpatialSoftArgmaxOfTheirMaps) {
   EXPECT_EQ(c.prefix_tokens(), 1 + N * np + N * C + 1);
   EXPECT_EQ(out.hidden.size(1), vla->sequence_length(5));
   auto param = [&](const std::string& name) {
-    const torch::Tensor* t = vla->named_parameters().find(name);
+    const auto t_params = vla->named_parameters();
+    const torch::Tensor* t = t_params.find(name);
     EXPECT_NE(t, nullptr) << name;
     return t ? t->detach() : torch::Tensor();
   };
