@@ -16,8 +16,9 @@ set(MUVLA_FUZZ_FLAGS -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=u
 function(muvla_fuzz_target name)
   cmake_parse_arguments(ARG "" "HARNESS" "SOURCES;LIBS" ${ARGN})
   list(TRANSFORM ARG_SOURCES PREPEND ${PROJECT_SOURCE_DIR}/src/)
+  list(REMOVE_ITEM ARG_SOURCES ${PROJECT_SOURCE_DIR}/src/core/json_file.cc)
   add_executable(${name} ${ARG_HARNESS} ${ARG_SOURCES} ${PROJECT_SOURCE_DIR}/src/core/error.cc
-                 ${PROJECT_SOURCE_DIR}/src/core/files.cc)
+                 ${PROJECT_SOURCE_DIR}/src/core/files.cc ${PROJECT_SOURCE_DIR}/src/core/json_file.cc)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
   target_compile_options(${name} PRIVATE ${MUVLA_FUZZ_FLAGS})
   target_link_options(${name} PRIVATE ${MUVLA_FUZZ_FLAGS})
