@@ -17,6 +17,27 @@ function(muvla_add_test name)
   set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
 endfunction()
 
+# Under the sanitizers (scripts/test-sanitized) every test runs several times slower: each
+# area's tests have their timeouts scaled by MUVLA_TEST_TIMEOUT_SCALE, once, at the end of its
+# CMakeLists.txt (muvla_scale_timeouts()).
+set(MUVLA_TEST_TIMEOUT_SCALE 1)
+if(MUVLA_SANITIZE_ADDRESS OR MUVLA_SANITIZE_UNDEFINED)
+  set(MUVLA_TEST_TIMEOUT_SCALE 4)
+endif()
+function(muvla_scale_timeouts)
+  if(MUVLA_TEST_TIMEOUT_SCALE EQUAL 1)
+    return()
+  endif()
+  get_property(tests DIRECTORY PROPERTY TESTS)
+  foreach(t IN LISTS tests)
+    get_test_property(${t} TIMEOUT timeout)
+    if(timeout)
+      math(EXPR timeout "${timeout} * ${MUVLA_TEST_TIMEOUT_SCALE}")
+      set_tests_properties(${t} PROPERTIES TIMEOUT ${timeout})
+    endif()
+  endforeach()
+endfunction()
+
 foreach(area core sim data model train eval cli)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})

@@ -6,3 +6,4 @@ muvla_add_test(core_safetensors_test SOURCES safetensors_test.cc LIBS muvla::cor
 muvla_add_test(core_safetensors_mutation_test SOURCES safetensors_mutation_test.cc
                LIBS muvla::core LABELS unit)
 muvla_add_test(core_json_file_test SOURCES json_file_test.cc LIBS muvla::core LABELS unit)
+muvla_scale_timeouts()

@@ -7,3 +7,4 @@ muvla_add_test(eval_table_test SOURCES table_test.cc LIBS muvla::eval LABELS uni
 muvla_add_test(eval_rollout_parallel_test SOURCES rollout_parallel_test.cc LIBS muvla::eval
                muvla::train muvla::sim LABELS unit TIMEOUT 300)
 target_include_directories(eval_rollout_parallel_test PRIVATE ${PROJECT_SOURCE_DIR}/test/train)
+muvla_scale_timeouts()

@@ -8,3 +8,4 @@ muvla_add_test(sim_physics_test SOURCES physics_test.cc LIBS muvla::sim LABELS u
 add_executable(expert_probe expert_probe.cc)
 target_link_libraries(expert_probe PRIVATE muvla::sim)
 set_target_properties(expert_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+muvla_scale_timeouts()
