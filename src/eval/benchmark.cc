@@ -121,9 +121,11 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
     // the episodes recorded, as the resume reads them (a damaged file is an error naming it,
     // not a bare JSON type error)
     try {
-      MUVLA_CHECK(doc.is_object() && doc.value("tasks", nlohmann::json::object()).is_object(),
-                  "{}: cannot resume: not a results object with 'tasks'", config.out_path);
-      for (const auto& [task, t] : doc.value("tasks", nlohmann::json::object()).items()) {
+      MUVLA_CHECK(doc.is_object(), "{}: cannot resume: not a results object", config.out_path);
+      // a named copy: items() of the temporary value() would outlive it (ASan)
+      const nlohmann::json tasks = doc.value("tasks", nlohmann::json::object());
+      MUVLA_CHECK(tasks.is_object(), "{}: cannot resume: 'tasks' is not an object", config.out_path);
+      for (const auto& [task, t] : tasks.items()) {
         if (!t.contains("episodes")) continue;
         for (const auto& e : t.at("episodes")) {
           (void)e.at("i").get<int>();

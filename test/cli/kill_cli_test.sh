@@ -83,7 +83,9 @@ kill_at_random 6 300 1500 "$MUVLA" "${TRAIN[@]}" --out "$WORK/run" --resume
 python3 - "$WORK/run/cost.json" <<'PY' || fail "train: cost.json $(cat "$WORK/run/cost.json")"
 import json, sys
 c = json.load(open(sys.argv[1]))
-assert c["steps"] == 40 and c["sessions"] >= 2 and c["wall_seconds"] >= c["train_seconds"], c
+# (how many killed processes got to write it depends on the machine's speed; that every one
+# that did is counted is cli_faults_test's deterministic case)
+assert c["steps"] == 40 and c["sessions"] >= 1 and c["wall_seconds"] >= c["train_seconds"], c
 PY
 echo "train: $KILLS kills, the same weights"
 
