@@ -450,11 +450,19 @@ void Trainer::Resume(const std::string& path) {
   LOG_INF("resumed from {} at step {}", dir, step_);
 }
 
+namespace {
+// The checkpoint name <path>/latest holds, trailing whitespace dropped.
+std::string LatestName(const std::string& path) {
+  std::string name = core::ReadFile(path + "/latest");
+  while (!name.empty() && (name.back() == '\n' || name.back() == ' ')) name.pop_back();
+  return name;
+}
+}  // namespace
+
 std::string ResolveCheckpoint(const std::string& path) {
   if (core::FileExists(path + "/model.safetensors")) return path;
   if (core::FileExists(path + "/latest")) {
-    std::string name = core::ReadFile(path + "/latest");
-    while (!name.empty() && (name.back() == '\n' || name.back() == ' ')) name.pop_back();
+    const std::string name = LatestName(path);
     const std::string dir = path + "/" + name;
     MUVLA_CHECK(core::FileExists(dir + "/model.safetensors"), "{}/latest names '{}' but {} has no "
                 "model.safetensors", path, name, dir);
@@ -466,8 +474,7 @@ std::string ResolveCheckpoint(const std::string& path) {
 
 std::string ResolveCheckpointOrEmpty(const std::string& path) {
   if (!core::FileExists(path + "/latest")) return "";
-  std::string name = core::ReadFile(path + "/latest");
-  while (!name.empty() && (name.back() == '\n' || name.back() == ' ')) name.pop_back();
+  const std::string name = LatestName(path);
   const std::string dir = path + "/" + name;
   return !name.empty() && core::FileExists(dir + "/model.safetensors") ? dir : "";
 }
