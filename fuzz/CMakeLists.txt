@@ -37,3 +37,12 @@ muvla_fuzz_target(fuzz_checkpoint_json HARNESS checkpoint_json_fuzz.cc
   LIBS tomlplusplus::tomlplusplus)
 muvla_fuzz_target(fuzz_results HARNESS results_fuzz.cc
   SOURCES eval/table.cc eval/splits.cc core/progress.cc core/log.cc)
+muvla_fuzz_target(fuzz_release_manifest HARNESS release_manifest_fuzz.cc
+  SOURCES cli/release_manifest.cc)
+# presets name run files and tasks: the repository's configs/ is copied to a scratch directory,
+# and the harness links a registry of task names (no MuJoCo)
+muvla_fuzz_target(fuzz_preset HARNESS preset_fuzz.cc
+  SOURCES cli/preset.cc cli/run_config.cc model/config.cc train/train_config.cc core/config.cc
+          eval/splits.cc sim/task_util.cc
+  LIBS tomlplusplus::tomlplusplus)
+target_compile_definitions(fuzz_preset PRIVATE MUVLA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -15,7 +15,6 @@
 #include <vector>
 
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 
 #include "cli/commands.h"
 #include "cli/preset.h"
@@ -39,38 +38,10 @@ struct ReleaseArgs {
   bool list = false;
 };
 
-void RunList(const Release& release) {
-  for (auto it = release.runs().begin(); it != release.runs().end(); ++it) {
-    const nlohmann::json& e = it.value();
-    std::string scores = "not evaluated";
-    if (!e["results"].is_null()) {
-      scores.clear();
-      for (auto t = e["results"]["success"].begin(); t != e["results"]["success"].end(); ++t)
-        scores += fmt::format("{}{} {:.2f}", scores.empty() ? "" : ", ", t.key(),
-                              t.value().get<double>());
-      scores += fmt::format(" ({} episodes)", e["results"].value("episodes_per_task", 0));
-    }
-    const nlohmann::json& aux = e["auxiliary"]["chain"];
-    std::string signals;
-    for (const char* kind : {"perception", "answer"}) {
-      std::vector<std::string> names;
-      for (const nlohmann::json& k : aux.value(kind, nlohmann::json::array())) {
-        std::string n = k.get<std::string>();
-        names.push_back(n.substr(0, n.find("_loss_weight")));
-      }
-      if (!names.empty())
-        signals += fmt::format("{}{} {}", signals.empty() ? "" : "; ", kind, fmt::join(names, "+"));
-    }
-    std::printf("%-28s step %-6lld %s [privileged: %s]\n", it.key().c_str(),
-                (long long)e["training"].value("steps", int64_t(0)), scores.c_str(),
-                signals.empty() ? "none" : signals.c_str());
-  }
-}
-
 void RunRelease(const ReleaseArgs& args) {
   Release release = Release::Load(args.models);
   if (args.list) {
-    RunList(release);
+    std::fputs(FormatReleaseList(release.runs()).c_str(), stdout);
     return;
   }
   if (args.check) {

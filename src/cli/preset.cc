@@ -12,7 +12,6 @@
 #include "core/files.h"
 #include "eval/splits.h"
 #include "sim/task_util.h"
-#include "train/checkpoint.h"
 
 namespace muvla::cli {
 
@@ -216,13 +215,6 @@ nlohmann::json CollectRequest(const Preset& p, const std::string& task) {
   if (p.collect_noise > 0) want["noise"] = p.collect_noise;  // old markers stay valid
   if (p.collect_hold > 0) want["hold"] = p.collect_hold;
   return want;
-}
-
-int64_t TrainedSteps(const std::string& run_dir) {
-  if (!core::FileExists(run_dir + "/latest") && !core::FileExists(run_dir + "/trainer.json"))
-    return -1;  // neither a run directory with a checkpoint nor a checkpoint (a released run)
-  const std::string ck = train::ResolveCheckpoint(run_dir);
-  return nlohmann::json::parse(core::ReadFile(ck + "/trainer.json")).value("step", int64_t(-1));
 }
 
 }  // namespace muvla::cli

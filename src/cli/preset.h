@@ -141,8 +141,4 @@ std::vector<std::string> TrainOverrides(const Preset& p, const Condition& c,
 // "task_params"[, "noise"][, "hold"]}, as the collect stage's marker records it.
 nlohmann::json CollectRequest(const Preset& p, const std::string& task);
 
-// Steps of the run's latest checkpoint, or of the checkpoint `run_dir` itself (a released run);
-// -1: none.
-int64_t TrainedSteps(const std::string& run_dir);
-
 }  // namespace muvla::cli

@@ -119,27 +119,10 @@ Release Release::Load(const std::string& dir) {
   r.dir_ = dir;
   const std::string path = dir + "/manifest.json";
   if (!core::FileExists(path)) {
-    r.manifest_ = {{"format", kManifestFormat},
-                   {"format_version", kManifestVersion},
-                   {"runs", nlohmann::json::object()}};
+    r.manifest_ = EmptyReleaseManifest();
     return r;
   }
-  r.manifest_ = core::ReadJsonFile(path);
-  MUVLA_CHECK(r.manifest_.is_object() && r.manifest_.value("format", "") == kManifestFormat,
-              "{}: not a release manifest (format '{}' expected)", path, kManifestFormat);
-  MUVLA_CHECK(r.manifest_.value("format_version", 0) == kManifestVersion,
-              "{}: format_version {} (this muvla reads {})", path,
-              r.manifest_.value("format_version", 0), kManifestVersion);
-  MUVLA_CHECK(r.manifest_.contains("runs") && r.manifest_["runs"].is_object(),
-              "{}: 'runs' must be an object of run entries", path);
-  for (auto it = r.manifest_["runs"].begin(); it != r.manifest_["runs"].end(); ++it) {
-    const nlohmann::json& e = it.value();
-    for (const char* key :
-         {"preset", "condition", "files", "init", "results", "data", "training", "auxiliary"})
-      MUVLA_CHECK(e.is_object() && e.contains(key), "{}: run '{}' lacks '{}'", path, it.key(), key);
-    MUVLA_CHECK(e["files"].contains("model.safetensors"),
-                "{}: run '{}' lists no model.safetensors", path, it.key());
-  }
+  r.manifest_ = LoadReleaseManifest(path);
   return r;
 }
 
@@ -448,6 +431,13 @@ ReleaseCheck CheckRelease(const Release& release, bool query) {
     problem(fmt::format("{}: {} bytes of released runs, over the {} MiB budget", release.dir(), total,
                         kMaxReleaseBytes >> 20));
   return check;
+}
+
+int64_t TrainedSteps(const std::string& run_dir) {
+  if (!core::FileExists(run_dir + "/latest") && !core::FileExists(run_dir + "/trainer.json"))
+    return -1;  // neither a run directory with a checkpoint nor a checkpoint (a released run)
+  const std::string ck = train::ResolveCheckpoint(run_dir);
+  return nlohmann::json::parse(core::ReadFile(ck + "/trainer.json")).value("step", int64_t(-1));
 }
 
 }  // namespace muvla::cli

@@ -16,18 +16,17 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/preset.h"
+#include "cli/release_manifest.h"
 
 namespace muvla::cli {
 
-constexpr const char* kManifestFormat = "muvla-release-manifest";
-constexpr int kManifestVersion = 1;
 constexpr int64_t kMaxRunBytes = int64_t(8) << 20;        // one released run, all its files
 constexpr int64_t kMaxReleaseBytes = int64_t(120) << 20;  // the folder (git history counts too)
 
 class Release {
  public:
-  // The release in `dir`: its manifest.json, or an empty release when there is none. Errors
-  // name the file and what is wrong with it.
+  // The release in `dir`: its manifest.json, checked (LoadReleaseManifest), or an empty release
+  // when there is none. Errors name the file and what is wrong with it.
   static Release Load(const std::string& dir);
 
   const std::string& dir() const { return dir_; }
@@ -48,6 +47,10 @@ class Release {
   std::string dir_;
   nlohmann::json manifest_;
 };
+
+// Steps of the run's latest checkpoint, or of the checkpoint `run_dir` itself (a released run);
+// -1: none.
+int64_t TrainedSteps(const std::string& run_dir);
 
 // The released run of `c` when it trained what the preset asks for now: the same model config,
 // the same train config (apart from the output, data and init paths and the thread count), the

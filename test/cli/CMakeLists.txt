@@ -32,4 +32,6 @@ set_tests_properties(release_check release_history_test docs_tables_check releas
                      PROPERTIES LABELS integration TIMEOUT 120)
 # every preset's init chain under the strict --init rule (a few seconds: models built, not trained)
 muvla_add_test(cli_preset_init_test SOURCES preset_init_test.cc LIBS muvla_cli)
+# the release manifest's schema: every field a reader uses, broken one at a time
+muvla_add_test(cli_release_manifest_test SOURCES release_manifest_test.cc LIBS muvla_cli)
 muvla_scale_timeouts()
