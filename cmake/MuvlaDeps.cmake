@@ -26,3 +26,12 @@ endif()
 if(MUVLA_BUILD_BENCH)
   find_package(benchmark REQUIRED)
 endif()
+if(MUVLA_BUILD_PYTHON)
+  # Debian's Python, where scripts/setup installs NumPy, pytest and pyzmq (a python3 earlier on the
+  # PATH, e.g. pyenv's, has none of them); -DPython3_EXECUTABLE=... picks another
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+  find_package(pybind11 CONFIG REQUIRED)
+endif()

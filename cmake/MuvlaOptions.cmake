@@ -1,6 +1,7 @@
 # Build options, all prefixed MUVLA_, with help strings. Release is the default build type.
 option(MUVLA_BUILD_TESTS "muvla: build the GoogleTest suite" ON)
 option(MUVLA_BUILD_BENCH "muvla: build the Google Benchmark programs" ON)
+option(MUVLA_BUILD_PYTHON "muvla: build the Python module (pybind11)" ON)
 option(MUVLA_BUILD_FUZZ "muvla: build libFuzzer targets (needs clang)" OFF)
 option(MUVLA_FATAL_WARNINGS "muvla: treat compiler warnings as errors" OFF)
 option(MUVLA_SANITIZE_ADDRESS "muvla: build with AddressSanitizer" OFF)

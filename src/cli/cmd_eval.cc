@@ -67,16 +67,10 @@ void RunEval(const EvalArgs& args) {
     eval::VlaPolicyOptions options;
     options.chunk_exec = args.chunk;
     options.hard_goal = args.hard_goal;
-    policy = std::make_unique<eval::VlaPolicy>(ck, options);
+    auto vla = std::make_unique<eval::VlaPolicy>(ck, options);
+    eval::DescribeCheckpoint(*vla, args.checkpoint, &config);
+    policy = std::move(vla);
     policy_name = ck->dir;
-    config.checkpoint = eval::CheckpointJson(*ck, args.checkpoint);
-    config.config = eval::CheckpointConfigJson(*ck);
-    config.run_config = eval::CheckpointRunConfigJson(*ck);
-    config.training_cost = eval::CheckpointTrainingCostJson(*ck);
-    if (config.condition.empty() && config.run_config.is_object())
-      config.condition = config.run_config.value("name", "");
-    config.eval_mode = args.chunk > 1 ? "chunk" : "receding";
-    config.chunk = args.chunk;
   } else {
     MUVLA_CHECK(args.chunk == 1, "--chunk {} needs --checkpoint (reference policies act every step)",
                 args.chunk);

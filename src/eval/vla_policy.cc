@@ -1,7 +1,10 @@
 #include "eval/vla_policy.h"
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
+
+#include <fmt/format.h>
 
 #include "core/error.h"
 #include "core/files.h"
@@ -125,6 +128,59 @@ std::vector<core::Action> VlaPolicy::Act(const std::vector<PolicyInput>& inputs)
     q.pop_front();
   }
   return result;
+}
+
+VlaPolicyState VlaPolicy::State() const {
+  VlaPolicyState s;
+  s.memory = memory_.to(torch::kCPU).to(torch::kFloat32).clone();
+  for (const auto& q : queues_) s.queued.emplace_back(q.begin(), q.end());
+  s.first_frames = first_frames_;
+  return s;
+}
+
+void VlaPolicy::SetState(const VlaPolicyState& s) {
+  const int64_t n = int64_t(queues_.size());
+  const model::ModelConfig& c = ck_->model_config;
+  MUVLA_CHECK(s.memory.defined() && s.memory.sizes() == memory_.sizes(),
+              "VlaPolicy state: memory of shape {} for {} environments, the policy's is {}",
+              s.memory.defined() ? c10::str(s.memory.sizes()) : "(none)", n,
+              c10::str(memory_.sizes()));
+  MUVLA_CHECK(int64_t(s.queued.size()) == n && int64_t(s.first_frames.size()) == n,
+              "VlaPolicy state: {} queues and {} first frames for {} environments", s.queued.size(),
+              s.first_frames.size(), n);
+  const size_t plane = size_t(3) * c.image_size * c.image_size;
+  for (int64_t e = 0; e < n; ++e) {
+    MUVLA_CHECK(int(s.queued[size_t(e)].size()) < options_.chunk_exec,
+                "VlaPolicy state: env {} has {} queued actions; at most {} (chunk_exec - 1)", e,
+                s.queued[size_t(e)].size(), options_.chunk_exec - 1);
+    const size_t ff = s.first_frames[size_t(e)].size();
+    MUVLA_CHECK(ff == 0 || (c.first_frame && ff == plane),
+                "VlaPolicy state: env {}'s first frame has {} values; {}", e, ff,
+                c.first_frame ? fmt::format("0 or {} (3×{}×{})", plane, c.image_size, c.image_size)
+                              : std::string("the model keeps none"));
+    for (const core::Action& a : s.queued[size_t(e)])
+      for (float v : a)
+        MUVLA_CHECK(std::isfinite(v) && v >= -1 && v <= 1,
+                    "VlaPolicy state: env {} has a queued action value {} (not in [-1, 1])", e, v);
+  }
+  MUVLA_CHECK(torch::isfinite(s.memory).all().item<bool>(),
+              "VlaPolicy state: the memory holds NaN or Inf");
+  memory_ = s.memory.to(memory_.device()).to(memory_.scalar_type()).clone();
+  for (int64_t e = 0; e < n; ++e)
+    queues_[size_t(e)].assign(s.queued[size_t(e)].begin(), s.queued[size_t(e)].end());
+  first_frames_ = s.first_frames;
+}
+
+void DescribeCheckpoint(const VlaPolicy& policy, const std::string& path, BenchmarkConfig* config) {
+  const train::LoadedCheckpoint& ck = policy.checkpoint();
+  config->checkpoint = CheckpointJson(ck, path);
+  config->config = CheckpointConfigJson(ck);
+  config->run_config = CheckpointRunConfigJson(ck);
+  config->training_cost = CheckpointTrainingCostJson(ck);
+  if (config->condition.empty() && config->run_config.is_object())
+    config->condition = config->run_config.value("name", "");
+  config->chunk = policy.options().chunk_exec;
+  config->eval_mode = config->chunk > 1 ? "chunk" : "receding";
 }
 
 nlohmann::json CheckpointJson(const train::LoadedCheckpoint& checkpoint, const std::string& path) {

@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "eval/benchmark.h"
 #include "eval/policy.h"
 #include "train/checkpoint.h"
 
@@ -27,6 +28,13 @@ struct VlaPolicyOptions {
   bool hard_goal = false;  // the goal pointer's argmax place, not its blend (VlaImpl::set_hard_goal)
 };
 
+// The recurrent state of every environment slot.
+struct VlaPolicyState {
+  torch::Tensor memory;                            // (num_envs, m, D) float32 on the CPU
+  std::vector<std::vector<core::Action>> queued;   // per env: the chunk's actions still to execute
+  std::vector<std::vector<float>> first_frames;    // per env: R3 models' 3×S×S first frame, or empty
+};
+
 class VlaPolicy final : public Policy {
  public:
   VlaPolicy(std::shared_ptr<train::LoadedCheckpoint> checkpoint, const VlaPolicyOptions& options);
@@ -35,9 +43,13 @@ class VlaPolicy final : public Policy {
   void BeginEpisode(int env) override;
   std::vector<core::Action> Act(const std::vector<PolicyInput>& inputs) override;
 
-  // (num_envs, m, D) recurrent state; settable (interventions, resuming an episode).
-  torch::Tensor memory() const { return memory_; }
-  void set_memory(const torch::Tensor& memory) { memory_ = memory.clone(); }
+  // Everything Act depends on besides the observations: a copy, and its restoration (saving an
+  // episode's memory, an intervention, moving a client's episode). SetState checks every size
+  // against the model and the current number of environments (Reset first).
+  VlaPolicyState State() const;
+  void SetState(const VlaPolicyState& state);
+  int num_envs() const { return int(queues_.size()); }
+  const VlaPolicyOptions& options() const { return options_; }
   const train::LoadedCheckpoint& checkpoint() const { return *ck_; }
 
  private:
@@ -47,6 +59,11 @@ class VlaPolicy final : public Policy {
   std::vector<std::deque<core::Action>> queues_;
   std::vector<std::vector<float>> first_frames_;  // per env, 3×S×S (R3 models)
 };
+
+// Fills what a results file records about the policy's checkpoint (checkpoint, config,
+// run_config, training_cost, eval_mode and chunk; condition from the run's name unless set):
+// `muvla eval --checkpoint` and muvla.evaluate in Python. `path` is the checkpoint as given.
+void DescribeCheckpoint(const VlaPolicy& policy, const std::string& path, BenchmarkConfig* config);
 
 // What a results file records about a checkpoint (eval/benchmark.h):
 //   {"path": as given, "dir": the resolved checkpoint dir, "step", "weights_sha256"}.
