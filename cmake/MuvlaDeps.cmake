@@ -5,6 +5,8 @@ find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(PNG REQUIRED)
+# the policy server: ZeroMQ (cppzmq-dev brings libzmq3-dev); msgpack-cxx is header-only
+find_package(cppzmq REQUIRED)
 
 # libtorch (Debian's libtorch-dev ships TorchConfig.cmake)
 find_package(Torch REQUIRED)

@@ -1,5 +1,5 @@
 # One library per layer; dependencies point downwards only:
-#   core <- sim, data <- model <- train <- eval <- diag <- cli
+#   core <- sim, data <- model <- train <- eval <- diag, serve <- cli
 # muvla_add_library(name SOURCES... DEPS...) is defined here for the layers.
 function(muvla_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
@@ -15,6 +15,7 @@ add_subdirectory(data)
 add_subdirectory(model)
 add_subdirectory(train)
 add_subdirectory(eval)
+add_subdirectory(serve)
 add_subdirectory(cli)
 if(MUVLA_BUILD_PYTHON)
   add_subdirectory(python)

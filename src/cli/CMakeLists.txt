@@ -3,7 +3,7 @@ file(GLOB MUVLA_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.
 add_library(muvla_cli STATIC ${MUVLA_CLI_SOURCES} doc_tables.cc preset.cc release.cc release_manifest.cc run_config.cc train_runner.cc)
 target_include_directories(muvla_cli PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(muvla_cli PUBLIC CLI11::CLI11 muvla::core muvla::sim muvla::data
-                      muvla::eval muvla::train PRIVATE muvla_warnings)
+                      muvla::eval muvla::serve muvla::train PRIVATE muvla_warnings)
 add_executable(muvla main.cc)
 target_link_libraries(muvla PRIVATE muvla_cli muvla_warnings ${CMAKE_DL_LIBS})
 if(MUVLA_USE_PCH)

@@ -32,5 +32,6 @@ void AddTrainCommand(CLI::App& app);
 void AddTableCommand(CLI::App& app);
 void AddReproduceCommand(CLI::App& app);
 void AddReleaseCommand(CLI::App& app);
+void AddServeCommand(CLI::App& app);
 
 }  // namespace muvla::cli

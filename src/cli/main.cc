@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   muvla::cli::AddTableCommand(app);
   muvla::cli::AddReproduceCommand(app);
   muvla::cli::AddReleaseCommand(app);
+  muvla::cli::AddServeCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
