@@ -46,3 +46,5 @@ muvla_fuzz_target(fuzz_preset HARNESS preset_fuzz.cc
           eval/splits.cc sim/task_util.cc
   LIBS tomlplusplus::tomlplusplus)
 target_compile_definitions(fuzz_preset PRIVATE MUVLA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+muvla_fuzz_target(fuzz_serve_request HARNESS serve_request_fuzz.cc SOURCES serve/protocol.cc)
+target_compile_definitions(fuzz_serve_request PRIVATE MSGPACK_NO_BOOST MSGPACK_DEFAULT_API_VERSION=3)
