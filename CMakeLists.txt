@@ -6,6 +6,7 @@ include(cmake/MuvlaOptions.cmake)
 include(cmake/MuvlaDeps.cmake)
 
 add_subdirectory(src)
+include(cmake/MuvlaInstall.cmake)
 if(MUVLA_BUILD_TESTS)
   enable_testing()
   add_subdirectory(test)

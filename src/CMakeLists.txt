@@ -5,7 +5,10 @@ function(muvla_add_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_library(muvla_${name} STATIC ${ARG_SOURCES})
   add_library(muvla::${name} ALIAS muvla_${name})
-  target_include_directories(muvla_${name} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  # headers "core/error.h" etc.: src/ when built, include/muvla/ when installed (cmake/MuvlaInstall.cmake)
+  target_include_directories(muvla_${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/src>
+                             $<INSTALL_INTERFACE:include/muvla>)
+  set_target_properties(muvla_${name} PROPERTIES EXPORT_NAME ${name})
   target_link_libraries(muvla_${name} PUBLIC ${ARG_DEPS} PRIVATE muvla_warnings)
 endfunction()
 

@@ -3,5 +3,8 @@ muvla_add_library(model
   SOURCES config.cc tokenizer.cc layers.cc vla.cc weights.cc inputs.cc
   DEPS muvla::core muvla_torch)
 if(MUVLA_USE_PCH)
-  target_precompile_headers(muvla_model PUBLIC <torch/torch.h>)
+  # for muvla's own targets only (an installed muvla does not make its users precompile
+  # libtorch); by path, as a generator expression cannot hold <torch/torch.h>'s '>'
+  find_file(MUVLA_TORCH_HEADER torch/torch.h PATHS ${TORCH_INCLUDE_DIRS} NO_DEFAULT_PATH REQUIRED)
+  target_precompile_headers(muvla_model PUBLIC "$<BUILD_INTERFACE:${MUVLA_TORCH_HEADER}>")
 endif()

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include <fmt/format.h>
@@ -151,8 +152,13 @@ core::Observation DecodeObservation(const Obj& o, const Limits& limits) {
   const Obj& proprio = Need(f, "proprio", "obs");
   if (proprio.type != msgpack::type::ARRAY || proprio.via.array.size != uint32_t(core::kProprioDim))
     Bad(fmt::format("'obs.proprio' must be an array of {} numbers", core::kProprioDim));
-  for (int i = 0; i < core::kProprioDim; ++i)
-    obs.proprio[size_t(i)] = float(Number(proprio.via.array.ptr[i], fmt::format("obs.proprio[{}]", i)));
+  for (int i = 0; i < core::kProprioDim; ++i) {
+    const std::string at = fmt::format("obs.proprio[{}]", i);
+    const double v = Number(proprio.via.array.ptr[i], at);
+    if (!(std::fabs(v) <= double(std::numeric_limits<float>::max())))  // 1e300: inf as a float
+      Bad(fmt::format("'{}' is {} (beyond a 32-bit float)", at, v));
+    obs.proprio[size_t(i)] = float(v);
+  }
   obs.instruction = Str(Need(f, "instruction", "obs"), "obs.instruction", limits.max_text_bytes);
   if (f.count("step")) {
     const uint64_t step = Uint(*f.at("step"), "obs.step");
@@ -306,10 +312,11 @@ std::string EncodeOkReply(const std::optional<uint64_t>& id) {
 
 std::string EncodeHelloReply(const std::optional<uint64_t>& id, const std::string& policy,
                              const std::map<std::string, double>& model, const Limits& limits,
-                             int max_sessions, double session_timeout_s) {
+                             int max_sessions, double session_timeout_s,
+                             const std::map<std::string, int64_t>& stats) {
   msgpack::sbuffer b;
   Packer pk(&b);
-  Header(pk, id, true, 5);
+  Header(pk, id, true, 6);
   pk.pack(std::string("server"));
   pk.pack(std::string("muvla"));
   pk.pack(std::string("protocol"));
@@ -336,6 +343,12 @@ std::string EncodeHelloReply(const std::optional<uint64_t>& id, const std::strin
   pk.pack(max_sessions);
   pk.pack(std::string("session_timeout_s"));
   pk.pack_double(session_timeout_s);
+  pk.pack(std::string("stats"));
+  pk.pack_map(uint32_t(stats.size()));
+  for (const auto& [k, v] : stats) {
+    pk.pack(k);
+    pk.pack(v);
+  }
   return Bytes(b);
 }
 

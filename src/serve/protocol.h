@@ -78,10 +78,12 @@ std::string EncodeSessionReply(const std::optional<uint64_t>& id, const std::str
 std::string EncodeActionReply(const std::optional<uint64_t>& id, const core::Action& action,
                               int64_t step);
 std::string EncodeOkReply(const std::optional<uint64_t>& id);
-// hello: {"server": "muvla", "protocol": 1, "policy", "model": {string: number}, "limits", ...}
+// hello: {"server": "muvla", "protocol": 1, "policy", "model": {string: number}, "limits": {...},
+// "stats": {string: integer}} (the server's counters so far)
 std::string EncodeHelloReply(const std::optional<uint64_t>& id, const std::string& policy,
                              const std::map<std::string, double>& model, const Limits& limits,
-                             int max_sessions, double session_timeout_s);
+                             int max_sessions, double session_timeout_s,
+                             const std::map<std::string, int64_t>& stats);
 
 // A request (for the C++ tests and the fuzz corpus; the Python client has its own).
 std::string EncodeRequest(const Request& request);

@@ -107,8 +107,15 @@ std::vector<std::string> PolicyServer::Handle(const std::vector<Message>& reques
               {"chunk", double(model.chunk)},
               {"chunk_exec", double(policy_->options().chunk_exec)},
               {"step", double(policy_->checkpoint().step)}};
+          const std::map<std::string, int64_t> counters = {
+              {"requests", stats_.requests},         {"errors", stats_.errors},
+              {"forwards", stats_.forwards},         {"acts", stats_.acts},
+              {"largest_forward", stats_.largest_forward},
+              {"sessions_open", int64_t(sessions_.size())},
+              {"sessions_opened", stats_.sessions_opened},
+              {"sessions_expired", stats_.sessions_expired}};
           replies[i] = EncodeHelloReply(r.id, policy_->name(), desc, options_.limits,
-                                        options_.max_sessions, options_.session_timeout_s);
+                                        options_.max_sessions, options_.session_timeout_s, counters);
           break;
         }
         case Op::kReset: {

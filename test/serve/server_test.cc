@@ -156,6 +156,8 @@ TEST(ServeProtocol, EachBrokenFieldIsRefusedWithItsCodeAndName) {
       {"no camera", with("/obs/images", nlohmann::json::object()), kBadRequest, "0 cameras"},
       {"proprio", with("/obs/proprio", {1, 2}), kBadRequest, "'obs.proprio' must be an array of 7"},
       {"proprio type", with("/obs/proprio/3", "a"), kBadRequest, "'obs.proprio[3]' must be a number"},
+      {"proprio beyond a float", with("/obs/proprio/5", 1e300), kBadRequest,
+       "'obs.proprio[5]' is 1e+300 (beyond a 32-bit float)"},
       {"instruction", without("/obs", "instruction"), kBadRequest, "'obs' lacks 'instruction'"},
       {"obs field", with("/obs/depth", 1), kBadRequest, "'obs' has an unknown field 'depth'"},
   };
@@ -322,6 +324,8 @@ TEST_F(ServerTest, ABadRequestAmongGoodOnesChangesNothingForTheOthers) {
   EXPECT_EQ(hello.at("server"), "muvla");
   EXPECT_EQ(hello.at("protocol"), 1);
   EXPECT_EQ(hello.at("limits").at("max_sessions"), 2);
+  EXPECT_EQ(hello.at("stats").at("acts"), 2);
+  EXPECT_EQ(hello.at("stats").at("errors"), 4);
 }
 
 TEST(Serve, LoopbackAddresses) {
