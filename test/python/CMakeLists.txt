@@ -1,6 +1,16 @@
 # The Python module's tests (Debian's pytest), against the built module and the muvla binary.
+set(MUVLA_PYTHON_TEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "MUVLA_BIN=$<TARGET_FILE:muvla>"
+    "MUVLA_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+if(MUVLA_SANITIZE_ADDRESS)
+  # the interpreter is not instrumented: the ASan runtime must be loaded first; CPython's own
+  # allocations at exit are not ours to report
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
+                  OUTPUT_VARIABLE MUVLA_LIBASAN OUTPUT_STRIP_TRAILING_WHITESPACE)
+  list(APPEND MUVLA_PYTHON_TEST_ENV "LD_PRELOAD=${MUVLA_LIBASAN}"
+       "ASAN_OPTIONS=detect_leaks=0:halt_on_error=1")
+endif()
 add_test(NAME python_test
          COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR})
 set_tests_properties(python_test PROPERTIES LABELS integration TIMEOUT 300
-  ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;MUVLA_BIN=$<TARGET_FILE:muvla>;MUVLA_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+                     ENVIRONMENT "${MUVLA_PYTHON_TEST_ENV}")
 muvla_scale_timeouts()
