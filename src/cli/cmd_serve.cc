@@ -34,6 +34,8 @@ struct ServeArgs {
 };
 
 void RunServe(const ServeArgs& args) {
+  MUVLA_CHECK(args.bind.rfind("tcp://", 0) == 0 || args.bind.rfind("ipc://", 0) == 0,
+              "--bind {}: not an address to listen on (tcp://HOST:PORT or ipc://PATH)", args.bind);
   MUVLA_CHECK(args.allow_remote || serve::IsLoopback(args.bind),
               "--bind {} listens beyond this machine: the server has no authentication. Pass "
               "--allow-remote to do it anyway (e.g. on a private robot network)", args.bind);

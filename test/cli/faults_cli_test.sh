@@ -155,4 +155,12 @@ rc=0
 [ ! -e "$WORK/data/DelayedCue3-v0/ep_6.safetensors" ] || fail "a failed episode write left a file"
 "$MUVLA" collect --task DelayedCue3-v0 --episodes 6 --seed 0 --out "$WORK/data" > "$WORK/c.txt" 2>&1
 grep -q "kept 6 (6 already on disk, 0 damaged" "$WORK/c.txt" || fail "episodes damaged: $(cat "$WORK/c.txt")"
+# muvla serve: no listening beyond loopback without --allow-remote, no address it cannot use
+RUN="$SRC/models/recall/rc5-k2-ft"
+expect_error serve_remote "--bind tcp://0.0.0.0:5555 listens beyond this machine.*--allow-remote" \
+  "$MUVLA" serve --checkpoint "$RUN" --bind tcp://0.0.0.0:5555
+expect_error serve_scheme "--bind bogus://x: not an address to listen on" \
+  "$MUVLA" serve --checkpoint "$RUN" --bind bogus://x
+expect_error serve_missing "'$WORK/none' is neither a checkpoint directory" \
+  "$MUVLA" serve --checkpoint "$WORK/none"
 echo "faults_cli_test: all passed"
