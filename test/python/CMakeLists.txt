@@ -4,9 +4,12 @@ set(MUVLA_PYTHON_TEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "MUVLA_BIN=$<T
 if(MUVLA_SANITIZE_ADDRESS)
   # the interpreter is not instrumented: the ASan runtime must be loaded first; CPython's own
   # allocations at exit are not ours to report
+  # (with libstdc++ right after it: ASan's __cxa_throw interceptor must find the real one)
   execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libasan.so
                   OUTPUT_VARIABLE MUVLA_LIBASAN OUTPUT_STRIP_TRAILING_WHITESPACE)
-  list(APPEND MUVLA_PYTHON_TEST_ENV "LD_PRELOAD=${MUVLA_LIBASAN}"
+  execute_process(COMMAND ${CMAKE_CXX_COMPILER} -print-file-name=libstdc++.so.6
+                  OUTPUT_VARIABLE MUVLA_LIBSTDCXX OUTPUT_STRIP_TRAILING_WHITESPACE)
+  list(APPEND MUVLA_PYTHON_TEST_ENV "LD_PRELOAD=${MUVLA_LIBASAN}:${MUVLA_LIBSTDCXX}"
        "ASAN_OPTIONS=detect_leaks=0:halt_on_error=1")
 endif()
 add_test(NAME python_test
