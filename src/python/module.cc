@@ -267,6 +267,8 @@ class PyPolicy {
   const std::string& kind() const { return kind_; }
   const std::string& path() const { return path_; }
   int num_envs() const { return num_envs_; }
+  // evaluate() reset the policy to its own slots: the caller's reset(n_envs) no longer holds
+  void ForgetSlots() { num_envs_ = 0; }
 
   void Reset(int num_envs) {
     if (num_envs < 1) throw py::value_error(fmt::format("reset(n_envs={}): n_envs must be >= 1", num_envs));
@@ -505,6 +507,7 @@ py::object Evaluate(const py::object& policy, const std::vector<std::string>& ta
   }
   run = owned.get();
   nlohmann::json doc;
+  if (py::isinstance<PyPolicy>(policy)) policy.cast<PyPolicy&>().ForgetSlots();
   {
     py::gil_scoped_release release;
     doc = eval::RunBenchmark(config, run);

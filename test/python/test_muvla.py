@@ -96,7 +96,10 @@ def test_evaluate_gives_muvla_evals_episodes_natively_and_through_a_python_polic
     subprocess.run([MUVLA, "eval", "--checkpoint", RUN, "--task", TASK, "--episodes", "3",
                     "--num-envs", "2", "--out", str(out)], check=True, capture_output=True)
     cli = json.loads(out.read_text())
-    native = muvla.evaluate(muvla.load_policy(RUN), TASK, episodes=3, num_envs=2, progress=False)
+    loaded = muvla.load_policy(RUN)
+    loaded.reset(1)
+    native = muvla.evaluate(loaded, TASK, episodes=3, num_envs=2, progress=False)
+    assert loaded.n_envs == 0  # evaluate used its own slots: reset again before acting by hand
     assert episodes_of(native, TASK) == episodes_of(cli, TASK)
     assert native["checkpoint"]["weights_sha256"] == cli["checkpoint"]["weights_sha256"]
     assert native["condition"] == cli["condition"] and native["policy"] == cli["policy"]
