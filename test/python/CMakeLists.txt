@@ -1,5 +1,11 @@
 # The Python module's tests (Debian's pytest), against the built module and the muvla binary.
+# model_reference_case writes one TBPTT window of the C++ model for the PyTorch mirror's tests
+# (test_torch_mirror.py) and race (bench/race_pytorch.py).
+add_executable(model_reference_case reference_case.cc)
+target_link_libraries(model_reference_case PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json
+                      muvla::core muvla::model muvla::train muvla_warnings)
 set(MUVLA_PYTHON_TEST_ENV "PYTHONPATH=${CMAKE_BINARY_DIR}/python" "MUVLA_BIN=$<TARGET_FILE:muvla>"
+    "MUVLA_REFERENCE_CASE=$<TARGET_FILE:model_reference_case>"
     "MUVLA_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
 if(MUVLA_SANITIZE_ADDRESS)
   # the interpreter is not instrumented: the ASan runtime must be loaded first; CPython's own
