@@ -62,7 +62,7 @@ void BM_TrainStep(benchmark::State& state) {
   std::vector<muvla::train::TrainBatch> batches;
   for (int k = 0; k < K; ++k) batches.push_back(RandomBatch(c, B));
   torch::Tensor memory = vla->InitialMemory(B).detach().clone();
-  for (auto _ : state) {
+  auto step = [&] {
     opt.zero_grad();
     torch::Tensor acc;
     for (int k = 0; k < K; ++k) {
@@ -72,7 +72,12 @@ void BM_TrainStep(benchmark::State& state) {
     acc.backward();
     memory = memory.detach();
     opt.step();
-  }
+  };
+  // One untimed step first: the first one takes the activations' memory from the kernel, page
+  // faults and all (at K = 8, 4.7 s against 1.35 s for the next ones on this VM). A timed loop
+  // of one iteration (K = 8 runs ~1 s per step) measured that instead of the training rate.
+  step();
+  for (auto _ : state) step();
   const double flops = 3.0 * muvla::model::ForwardFlops(c, kTextTokens) * B * K;
   state.counters["GFLOP/s"] = benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["samples/s"] = benchmark::Counter(double(B * K), benchmark::Counter::kIsIterationInvariantRate);
@@ -88,6 +93,10 @@ void BM_InferenceStep(benchmark::State& state) {
   auto b = RandomBatch(c, 1);
   torch::NoGradGuard g;
   torch::Tensor memory = vla->InitialMemory(1).clone();
+  for (int i = 0; i < 5; ++i) {  // untimed warm-up, as in BM_TrainStep
+    b.input.memory = memory;
+    memory = vla->forward(b.input).memory;
+  }
   for (auto _ : state) {
     b.input.memory = memory;
     auto out = vla->forward(b.input);

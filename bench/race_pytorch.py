@@ -3,9 +3,11 @@
 one run, on the same config, weights, inputs and thread count:
   - a receding-horizon query at batch 1 (no grad, the memory advancing);
   - one optimizer step: a TBPTT window of K = 2 batches of B = 16, backward, AdamW.
-Each side's time is the median over --rounds. PyTorch gets its better of two BLAS settings
-(OpenBLAS at one thread, as muvla runs it, and OpenBLAS's own default), so it is not slowed by
-oversubscription that muvla avoids. muvla's training step is also given as a share of the
+Each side's time is the median over --rounds. PyTorch runs with muvla's process settings (glibc
+malloc thresholds as core::ConfigureProcess sets them) and, at T > 1 threads, gets its better of
+two layouts of the same T cores (T intra-op threads with one OpenBLAS thread, as muvla runs, or
+one intra-op thread with T OpenBLAS threads), so that it is slowed by nothing that muvla avoids.
+Both sides run each --compute (model.compute: float32, or bfloat16 products). muvla's training step is also given as a share of the
 machine's matmul rate (torch::mm 512², same threads).
 
     build/bin/model_reference_case must exist (scripts/build)
@@ -26,7 +28,7 @@ CONFIGS = {  # name -> model_reference_case arguments
 }
 
 
-def time_mirror(case_dir, threads, rounds):
+def time_mirror(case_dir, threads, rounds, compute):
     """Runs in a child process (so the BLAS environment applies before torch loads)."""
     sys.path.insert(0, os.path.join(ROOT, "python", "muvla"))
     import torch
@@ -35,7 +37,7 @@ def time_mirror(case_dir, threads, rounds):
     with open(os.path.join(case_dir, "config.json")) as f:
         meta = json.load(f)
     case, _ = tm.read_safetensors(os.path.join(case_dir, "case.safetensors"))
-    model = tm.Vla(meta["model"])
+    model = tm.Vla({**meta["model"], "compute": compute})
     model.load_state_dict(tm.read_safetensors(os.path.join(case_dir, "model.safetensors"))[0])
     K = meta["window"]
     fields = ["images", "proprio", "text", "text_len", "is_first", "target", "mask", "weight",
@@ -72,47 +74,57 @@ def main():
     ap.add_argument("--rounds", type=int, default=15)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--configs", nargs="+", default=list(CONFIGS), choices=list(CONFIGS))
+    ap.add_argument("--compute", nargs="+", default=["float32", "bfloat16"],
+                    choices=["float32", "bfloat16"], help="model.compute of both sides")
     ap.add_argument("--bin", default=os.path.join(ROOT, "build", "bin", "model_reference_case"))
     ap.add_argument("--out", help="write the results here (JSON)")
-    ap.add_argument("--_mirror", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--_mirror", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args._mirror:
-        print(json.dumps(time_mirror(args._mirror[0], int(args._mirror[1]), int(args._mirror[2]))))
+        d, threads, rounds, compute = args._mirror
+        print(json.dumps(time_mirror(d, int(threads), int(rounds), compute)))
         return
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for name in args.configs:
-            for threads in args.threads:
-                case = os.path.join(tmp, f"{name}-{threads}")
-                subprocess.run([args.bin, "--out", case, "--time", str(args.rounds), "--threads",
-                                str(threads), *CONFIGS[name]], check=True)
-                with open(os.path.join(case, "timing.json")) as f:
-                    cpp = json.load(f)
-                torch_runs = {}
-                for blas, env in [("openblas-1", {"OPENBLAS_NUM_THREADS": "1"}),
-                                  ("openblas-default", {})]:
-                    e = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
-                    e.update(env)
-                    r = subprocess.run([sys.executable, __file__, "--_mirror", case, str(threads),
-                                        str(args.rounds)], check=True, capture_output=True,
-                                       text=True, env=e)
-                    torch_runs[blas] = json.loads(r.stdout.strip().splitlines()[-1])
-                best_q = min(torch_runs, key=lambda b: torch_runs[b]["query_ms"])
-                best_s = min(torch_runs, key=lambda b: torch_runs[b]["step_ms"])
-                row = {
-                    "config": name, "threads": threads, "rounds": args.rounds,
-                    "muvla": cpp, "pytorch": torch_runs,
-                    "query_speedup": torch_runs[best_q]["query_ms"] / cpp["query_ms"],
-                    "step_speedup": torch_runs[best_s]["step_ms"] / cpp["step_ms"],
-                    "pytorch_best": {"query": best_q, "step": best_s},
-                }
-                rows.append(row)
-                print(f"{name:8s} {threads} thr: query muvla {cpp['query_ms']:.2f} ms vs PyTorch "
-                      f"{torch_runs[best_q]['query_ms']:.2f} ms ({row['query_speedup']:.2f}x); step "
-                      f"{cpp['step_ms']:.0f} ms vs {torch_runs[best_s]['step_ms']:.0f} ms "
-                      f"({row['step_speedup']:.2f}x); muvla step at "
-                      f"{100 * cpp['step_peak_share']:.0f}% of {cpp['matmul_gflops']:.0f} GFLOP/s",
-                      flush=True)
+        for name, compute, threads in [(n, c, t) for n in args.configs for c in args.compute
+                                       for t in args.threads]:
+            case = os.path.join(tmp, f"{name}-{compute}-{threads}")
+            subprocess.run([args.bin, "--out", case, "--time", str(args.rounds), "--threads",
+                            str(threads), "--compute", compute, *CONFIGS[name]], check=True)
+            with open(os.path.join(case, "timing.json")) as f:
+                cpp = json.load(f)
+            torch_runs = {}
+            # glibc's malloc as muvla's core::ConfigureProcess sets it (freed activations stay
+            # in the heap; without it every large tensor is a fresh mmap, page faults and all)
+            malloc = {"MALLOC_MMAP_THRESHOLD_": str(32 << 20),
+                      "MALLOC_TRIM_THRESHOLD_": str(256 << 20)}
+            # the same cores either way: T intra-op threads and one BLAS thread (muvla's layout),
+            # or, with T > 1, one intra-op thread and T OpenBLAS threads
+            layouts = [(f"intra-{threads} blas-1", threads, 1)]
+            if threads > 1:
+                layouts.append((f"intra-1 blas-{threads}", 1, threads))
+            for layout, intra, blas in layouts:
+                e = dict(os.environ, OPENBLAS_NUM_THREADS=str(blas), **malloc)
+                r = subprocess.run([sys.executable, __file__, "--_mirror", case, str(intra),
+                                    str(args.rounds), compute], check=True, capture_output=True,
+                                   text=True, env=e)
+                torch_runs[layout] = json.loads(r.stdout.strip().splitlines()[-1])
+            best_q = min(torch_runs, key=lambda b: torch_runs[b]["query_ms"])
+            best_s = min(torch_runs, key=lambda b: torch_runs[b]["step_ms"])
+            row = {
+                "config": name, "compute": compute, "threads": threads, "rounds": args.rounds,
+                "muvla": cpp, "pytorch": torch_runs,
+                "query_speedup": torch_runs[best_q]["query_ms"] / cpp["query_ms"],
+                "step_speedup": torch_runs[best_s]["step_ms"] / cpp["step_ms"],
+                "pytorch_best": {"query": best_q, "step": best_s},
+            }
+            rows.append(row)
+            print(f"{name:8s} {compute:8s} {threads} thr: query muvla {cpp['query_ms']:.2f} ms vs PyTorch "
+                  f"{torch_runs[best_q]['query_ms']:.2f} ms ({row['query_speedup']:.2f}x); step "
+                  f"{cpp['step_ms']:.0f} ms vs {torch_runs[best_s]['step_ms']:.0f} ms "
+                  f"({row['step_speedup']:.2f}x); muvla step at "
+                  f"{100 * cpp['step_peak_share']:.0f}% of {cpp['matmul_gflops']:.0f} GFLOP/s",
+                  flush=True)
     if args.out:
         tmp = args.out + ".tmp"
         with open(tmp, "w") as f:

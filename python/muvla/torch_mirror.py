@@ -34,6 +34,7 @@ DEFAULT_CONFIG = {
     "cue_classes": 0,
     "device": "cpu",
     "dtype": "float32",
+    "compute": "float32",
     "first_frame": False,
     "goal_head": False,
     "goal_pointer": False,
@@ -112,6 +113,26 @@ def read_safetensors(path):
     return tensors, meta
 
 
+_COMPUTE = {"float32": torch.float32, "bfloat16": torch.bfloat16}
+
+
+def matmul_in(a, b, compute):
+    """a · b with both rounded to `compute`, the result in a's dtype (model::MatmulIn);
+    float32 rounds nothing."""
+    if compute == torch.float32 or a.dtype == compute:
+        return torch.matmul(a, b)
+    return torch.matmul(a.to(compute), b.to(compute)).to(a.dtype)
+
+
+def conv2d_in(conv, x, compute):
+    """A zero-padded nn.Conv2d computed in `compute` (model::Conv2dIn); float32 rounds nothing."""
+    if compute == torch.float32 or x.dtype == compute:
+        return conv(x)
+    bias = None if conv.bias is None else conv.bias.to(compute)
+    return F.conv2d(x.to(compute), conv.weight.to(compute), bias, conv.stride, conv.padding,
+                    conv.dilation, conv.groups).to(x.dtype)
+
+
 def cell_centres(n, dtype=torch.float32):
     """The centres of n equal cells spanning [-1, 1] (model::CellCentres)."""
     return (torch.arange(n, dtype=dtype) + 0.5) / n * 2.0 - 1.0
@@ -126,15 +147,21 @@ class LoraLinear(nn.Module):
         self.weight = nn.Parameter(torch.empty(fan_out, fan_in).uniform_(-bound, bound))
         self.bias = nn.Parameter(torch.empty(fan_out).uniform_(-bound, bound)) if bias else None
         self.rank, self.scaling = rank, (alpha / rank if rank > 0 else 0.0)
+        self.compute = torch.float32
         if rank > 0:
             self.lora_a = nn.Parameter(torch.randn(rank, fan_in) / rank)
             self.lora_b = nn.Parameter(torch.zeros(fan_out, rank))
 
     def forward(self, x):
-        y = F.linear(x, self.weight, self.bias)
+        c = self.compute
+        rounds = c != torch.float32 and x.dtype != c
+        cast = (lambda t: t.to(c)) if rounds else (lambda t: t)
+        xc = cast(x)
+        y = F.linear(xc, cast(self.weight), None if self.bias is None else cast(self.bias))
         if self.rank > 0:
-            y = y + torch.matmul(torch.matmul(x, self.lora_a.t()), self.lora_b.t()) * self.scaling
-        return y
+            y = y + torch.matmul(torch.matmul(xc, cast(self.lora_a).t()), cast(self.lora_b).t()) \
+                * self.scaling
+        return y.to(x.dtype)
 
 
 class RmsNorm(nn.Module):
@@ -181,6 +208,7 @@ class Block(nn.Module):
         self.up = lin(width, mlp, bias)
         self.down = lin(mlp, width, bias)
         self.keep_attention, self.last_attention = False, None
+        self.compute = torch.float32
 
     def forward(self, x, mask=None):
         B, L, C = x.shape
@@ -191,13 +219,13 @@ class Block(nn.Module):
         q, k, v = split(self.q(n)), split(self.k(n)), split(self.v(n))
         if self.llama:
             q, k = apply_rope(q, self.theta), apply_rope(k, self.theta)
-        scores = torch.matmul(q, k.transpose(-2, -1)) / math.sqrt(dh)
+        scores = matmul_in(q, k.transpose(-2, -1), self.compute) / math.sqrt(dh)
         if mask is not None:
             scores = scores + mask
         p = torch.softmax(scores, -1)
         if self.keep_attention:
             self.last_attention = p.detach()
-        att = torch.matmul(p, v)
+        att = matmul_in(p, v, self.compute)
         y = x + self.o(att.transpose(1, 2).reshape(B, L, C))
         n2 = self.norm2(y)
         hidden = F.silu(self.gate(n2)) * self.up(n2) if self.llama else F.gelu(self.up(n2))
@@ -311,6 +339,17 @@ class Vla(nn.Module):
             self.head_goal_mem = lin(m * D, D, 0)
             nn.init.zeros_(self.head_goal_mem.weight)
             nn.init.zeros_(self.head_goal_mem.bias)
+        self.set_compute(c["compute"])
+
+    def set_compute(self, compute):
+        """ModelConfig::compute: the dtype of every product ("float32" | "bfloat16")."""
+        if compute not in _COMPUTE:
+            raise ValueError(f"torch_mirror: compute must be one of {sorted(_COMPUTE)}, got {compute!r}")
+        self.c["compute"] = compute
+        self.compute = _COMPUTE[compute]
+        for module in self.modules():
+            if isinstance(module, (LoraLinear, Block)):
+                module.compute = self.compute
 
     # -- layout -----------------------------------------------------------------------------------
     def prefix_tokens(self):
@@ -343,7 +382,7 @@ class Vla(nn.Module):
         x = (images.reshape(B * N, 3, S, S) - 0.5) / 0.5
         if self.vit_stem is not None:
             for i, conv in enumerate(self.vit_stem):
-                x = conv(x)
+                x = conv2d_in(conv, x, self.compute)
                 if i + 1 < len(self.vit_stem):
                     x = F.gelu(x)
             x = x.flatten(2).transpose(1, 2)
@@ -361,8 +400,9 @@ class Vla(nn.Module):
         c = self.c
         B, N, S, C = images.shape[0], images.shape[1], c["image_size"], c["keypoints"]
         x = (images.reshape(B * N, 3, S, S) - 0.5) / 0.5
-        hid = F.relu(self.kp_conv2(F.relu(self.kp_conv1(x))))
-        x = self.kp_conv3(hid)
+        hid = F.relu(conv2d_in(self.kp_conv2, F.relu(conv2d_in(self.kp_conv1, x, self.compute)),
+                               self.compute))
+        x = conv2d_in(self.kp_conv3, hid, self.compute)
         h, w = x.shape[2], x.shape[3]
         x = x * self.kp_log_temp.exp().view(1, C, 1, 1)
         p = torch.softmax(x.flatten(2), 2).view(B * N, C, h, w)

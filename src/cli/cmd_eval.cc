@@ -43,6 +43,7 @@ struct EvalArgs {
   bool hard_goal = false;
   int threads = 0;
   bool validation = false;
+  std::string compute;
 };
 
 void RunEval(const EvalArgs& args) {
@@ -63,18 +64,19 @@ void RunEval(const EvalArgs& args) {
   std::unique_ptr<eval::Policy> policy;
   std::string policy_name = args.policy;
   if (!args.checkpoint.empty()) {
-    auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(args.checkpoint));
     eval::VlaPolicyOptions options;
     options.chunk_exec = args.chunk;
     options.hard_goal = args.hard_goal;
-    auto vla = std::make_unique<eval::VlaPolicy>(ck, options);
+    options.compute = args.compute;
+    auto vla = eval::LoadVlaPolicy(args.checkpoint, options);
     eval::DescribeCheckpoint(*vla, args.checkpoint, &config);
+    policy_name = vla->checkpoint().dir;
     policy = std::move(vla);
-    policy_name = ck->dir;
   } else {
     MUVLA_CHECK(args.chunk == 1, "--chunk {} needs --checkpoint (reference policies act every step)",
                 args.chunk);
     MUVLA_CHECK(!args.hard_goal, "--hard-goal needs --checkpoint");
+    MUVLA_CHECK(args.compute.empty(), "--compute needs --checkpoint");
     policy = eval::MakeReferencePolicy(args.policy, args.policy_seed);
   }
   const nlohmann::json doc = eval::RunBenchmark(config, policy.get());
@@ -134,6 +136,10 @@ void AddEvalCommand(CLI::App& app) {
       ->check(AtLeast(1));
   cmd->add_flag("--hard-goal", args->hard_goal,
                 "Goal pointer: steer to its most likely object, not the softmax blend of places");
+  cmd->add_option("--compute", args->compute,
+                  "VLA: the dtype of its products, float32 or bfloat16 (mixed precision; default: "
+                  "the checkpoint's model.compute)")
+      ->check(CLI::IsMember({"float32", "bfloat16"}));
   cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward")
       ->check(AtLeast(0));
   cmd->add_flag("--validation", args->validation,

@@ -25,6 +25,7 @@ struct ServeArgs {
   std::string bind = "tcp://127.0.0.1:5555";
   int chunk = 1;
   bool hard_goal = false;
+  std::string compute;
   int max_sessions = 64;
   double session_timeout = 300;
   int max_request_mib = 8;
@@ -40,20 +41,22 @@ void RunServe(const ServeArgs& args) {
               "--bind {} listens beyond this machine: the server has no authentication. Pass "
               "--allow-remote to do it anyway (e.g. on a private robot network)", args.bind);
   if (args.threads > 0) torch::set_num_threads(args.threads);
-  auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(args.checkpoint));
   eval::VlaPolicyOptions options;
   options.chunk_exec = args.chunk;
   options.hard_goal = args.hard_goal;
+  options.compute = args.compute;
+  std::unique_ptr<eval::VlaPolicy> policy = eval::LoadVlaPolicy(args.checkpoint, options);
+  const train::LoadedCheckpoint& ck = policy->checkpoint();
   serve::ServerOptions so;
   so.max_sessions = args.max_sessions;
   so.session_timeout_s = args.session_timeout;
   so.max_batch = args.max_batch;
   so.limits.max_request_bytes = size_t(args.max_request_mib) << 20;
-  serve::PolicyServer server(std::make_unique<eval::VlaPolicy>(ck, options), so);
+  serve::PolicyServer server(std::move(policy), so);
   std::fprintf(stderr,
                "muvla serve: %s (step %lld, m = %d, chunk_exec %d) on %s: up to %d sessions, "
                "%g s idle timeout, requests up to %d MiB\n",
-               ck->dir.c_str(), (long long)ck->step, ck->model_config.memory_tokens, args.chunk,
+               ck.dir.c_str(), (long long)ck.step, ck.model_config.memory_tokens, args.chunk,
                args.bind.c_str(), args.max_sessions, args.session_timeout, args.max_request_mib);
   serve::Serve(server, args.bind, [](const std::string& line) {
     std::fprintf(stderr, "muvla serve: %s\n", line.c_str());
@@ -73,6 +76,9 @@ void AddServeCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(AtLeast(1));
   cmd->add_flag("--hard-goal", args->hard_goal, "Goal pointer: its most likely object");
+  cmd->add_option("--compute", args->compute,
+                  "The dtype of the products, float32 or bfloat16 (default: the checkpoint's)")
+      ->check(CLI::IsMember({"float32", "bfloat16"}));
   cmd->add_option("--max-sessions", args->max_sessions, "Recurrent states held at once")
       ->capture_default_str()
       ->check(AtLeast(1));

@@ -21,10 +21,16 @@ VlaPolicy::VlaPolicy(std::shared_ptr<train::LoadedCheckpoint> checkpoint,
               "VlaPolicy: chunk_exec must be in [1, {}] (the model's chunk), got {}",
               ck_->model_config.chunk, options_.chunk_exec);
   ck_->model->set_hard_goal(options_.hard_goal);
+  if (!options_.compute.empty()) {
+    ck_->model->set_compute(options_.compute);
+    ck_->model_config.compute = options_.compute;
+  }
 }
 
 std::string VlaPolicy::name() const {
-  return "vla:" + ck_->dir + (options_.hard_goal ? " (hard goal)" : "");
+  const std::string& compute = ck_->model->config().compute;
+  return "vla:" + ck_->dir + (options_.hard_goal ? " (hard goal)" : "") +
+         (compute != "float32" ? " (" + compute + " products)" : "");
 }
 
 void VlaPolicy::Reset(int num_envs) {
@@ -169,6 +175,11 @@ void VlaPolicy::SetState(const VlaPolicyState& s) {
   for (int64_t e = 0; e < n; ++e)
     queues_[size_t(e)].assign(s.queued[size_t(e)].begin(), s.queued[size_t(e)].end());
   first_frames_ = s.first_frames;
+}
+
+std::unique_ptr<VlaPolicy> LoadVlaPolicy(const std::string& path, const VlaPolicyOptions& options) {
+  auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(path));
+  return std::make_unique<VlaPolicy>(std::move(ck), options);
 }
 
 void DescribeCheckpoint(const VlaPolicy& policy, const std::string& path, BenchmarkConfig* config) {

@@ -26,6 +26,10 @@ namespace muvla::eval {
 struct VlaPolicyOptions {
   int chunk_exec = 1;  // actions executed per query (1 = receding horizon)
   bool hard_goal = false;  // the goal pointer's argmax place, not its blend (VlaImpl::set_hard_goal)
+  // The products' dtype (ModelConfig::compute; VlaImpl::set_compute): "" keeps the checkpoint's,
+  // "float32" or "bfloat16" sets it. Not float32, it is part of the policy's name (results files
+  // record it and refuse to resume under another).
+  std::string compute;
 };
 
 // The recurrent state of every environment slot.
@@ -59,6 +63,10 @@ class VlaPolicy final : public Policy {
   std::vector<std::deque<core::Action>> queues_;
   std::vector<std::vector<float>> first_frames_;  // per env, 3×S×S (R3 models)
 };
+
+// The checkpoint at `path` (a run directory with 'latest', a step folder or a released run) as
+// a VlaPolicy with `options`: what `muvla eval`, `muvla serve` and muvla.load_policy load.
+std::unique_ptr<VlaPolicy> LoadVlaPolicy(const std::string& path, const VlaPolicyOptions& options);
 
 // Fills what a results file records about the policy's checkpoint (checkpoint, config,
 // run_config, training_cost, eval_mode and chunk; condition from the run's name unless set):

@@ -19,7 +19,7 @@ namespace muvla::model {
   X(vocab_size) X(max_text_tokens) X(chunk) X(action_dim) X(proprio_dim) X(head_blocks)      \
   X(action_queries) X(goal_head) X(goal_pointer) X(goal_to_action) X(goal_reads_memory) X(cue_classes) X(readout_norm) X(object_slots) X(object_tied_keypoints)    \
   X(memory_tokens) X(memory_init_std) X(memory_write_scale) X(lora_rank) X(lora_alpha)       \
-  X(dtype) X(device)
+  X(dtype) X(compute) X(device)
 
 const char* MaskModeName(MaskMode mode) { return mode == MaskMode::kCustom ? "custom" : "full"; }
 
@@ -88,6 +88,8 @@ void ModelConfig::Validate() const {
               "model config: readout_norm must be layer or batch, got '{}'", readout_norm);
   MUVLA_CHECK(dtype == "float32" || dtype == "bfloat16",
               "model config: dtype must be float32 or bfloat16, got '{}'", dtype);
+  MUVLA_CHECK(compute == "float32" || compute == "bfloat16",
+              "model config: compute must be float32 or bfloat16, got '{}'", compute);
 }
 
 std::vector<int> ModelConfig::conv_stem_channels() const {

@@ -150,7 +150,13 @@ struct ModelConfig {
   int lora_rank = 0;
   float lora_alpha = 16.0f;
   // placement
-  std::string dtype = "float32";  // float32 | bfloat16
+  std::string dtype = "float32";  // float32 | bfloat16: the parameters and activations
+  // The dtype of the products (every linear, convolution and attention product): "float32", or
+  // "bfloat16" for mixed precision: parameters, activations, norms, softmax and the optimizer
+  // stay in `dtype` and only the products round their operands to bfloat16 (AVX-512 BF16 on
+  // this CPU, docs/PERFORMANCE.md). A run setting, not part of the weights: a checkpoint trained
+  // either way loads and evaluates either way (`muvla eval --compute`).
+  std::string compute = "float32";
   std::string device = "cpu";     // cpu | cuda | cuda:N
 
   // conv stem: output channels of its 3×3 layers (the last feeds the 1×1 to vit_width)

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include "core/error.h"
+
 namespace muvla::model {
 
 LoraLinearImpl::LoraLinearImpl(const LoraLinearOptions& options_) : options(options_) { reset(); }
@@ -20,12 +22,49 @@ void LoraLinearImpl::reset() {
   merged_ = false;
 }
 
+torch::ScalarType ComputeDtype(const std::string& name) {
+  if (name == "float32") return torch::kFloat32;
+  if (name == "bfloat16") return torch::kBFloat16;
+  MUVLA_FAIL("compute dtype must be float32 or bfloat16, got '{}'", name);
+}
+
+namespace {
+// float32 compute means "no rounding": the product runs in the inputs' dtype (float64 in tests)
+bool Rounds(torch::ScalarType in, torch::ScalarType compute) {
+  return compute != torch::kFloat32 && in != compute;
+}
+}  // namespace
+
+torch::Tensor MatmulIn(const torch::Tensor& a, const torch::Tensor& b, torch::ScalarType compute) {
+  if (!Rounds(a.scalar_type(), compute)) return torch::matmul(a, b);
+  return torch::matmul(a.to(compute), b.to(compute)).to(a.scalar_type());
+}
+
+torch::Tensor Conv2dIn(torch::nn::Conv2dImpl& conv, const torch::Tensor& x,
+                       torch::ScalarType compute) {
+  if (!Rounds(x.scalar_type(), compute)) return conv.forward(x);
+  const auto& o = conv.options;  // zero padding (the model's convolutions all pad with zeros)
+  namespace F = torch::nn::functional;
+  auto fo = F::Conv2dFuncOptions().stride(o.stride()).padding(o.padding()).dilation(o.dilation())
+                .groups(o.groups());
+  if (conv.bias.defined()) fo = fo.bias(conv.bias.to(compute));
+  return F::conv2d(x.to(compute), conv.weight.to(compute), fo).to(x.scalar_type());
+}
+
 torch::Tensor LoraLinearImpl::forward(const torch::Tensor& x) {
-  torch::Tensor y = torch::nn::functional::linear(x, weight, bias.defined() ? bias : torch::Tensor());
+  const torch::ScalarType in = x.scalar_type();
+  const bool cast = Rounds(in, compute);
+  const torch::Tensor xc = cast ? x.to(compute) : x;
+  const torch::Tensor w = cast ? weight.to(compute) : weight;
+  torch::Tensor b;
+  if (bias.defined()) b = cast ? bias.to(compute) : bias;
+  torch::Tensor y = torch::nn::functional::linear(xc, w, b);
   if (options.rank() > 0 && !merged_) {
-    y = y + torch::matmul(torch::matmul(x, lora_a.t()), lora_b.t()) * scaling();
+    const torch::Tensor a = cast ? lora_a.to(compute) : lora_a;
+    const torch::Tensor bb = cast ? lora_b.to(compute) : lora_b;
+    y = y + torch::matmul(torch::matmul(xc, a.t()), bb.t()) * scaling();
   }
-  return y;
+  return cast ? y.to(in) : y;
 }
 
 void LoraLinearImpl::Merge() {
@@ -60,16 +99,20 @@ torch::Tensor ApplyRope(const torch::Tensor& x, double theta) {
 }
 
 torch::Tensor Attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
-                        const torch::Tensor& mask) {
-  torch::Tensor scores = torch::matmul(q, k.transpose(-2, -1)) / std::sqrt(double(q.size(-1)));
+                        const torch::Tensor& mask, torch::ScalarType compute, torch::Tensor* probs) {
+  torch::Tensor scores = MatmulIn(q, k.transpose(-2, -1), compute) / std::sqrt(double(q.size(-1)));
   if (mask.defined()) scores = scores + mask;
-  return torch::matmul(torch::softmax(scores, -1), v);
+  torch::Tensor p = torch::softmax(scores, -1);
+  if (probs) *probs = p.detach();
+  return MatmulIn(p, v, compute);
 }
 
 BlockImpl::BlockImpl(const BlockOptions& o) : options_(o) {
   auto lin = [&](const char* name, int64_t in, int64_t out, bool bias) {
-    return register_module(
+    LoraLinear l = register_module(
         name, LoraLinear(LoraLinearOptions(in, out).bias(bias).rank(o.lora_rank).alpha(o.lora_alpha)));
+    l->compute = o.compute;
+    return l;
   };
   const bool bias = !o.llama;  // Llama linears have no bias; ViT linears do
   if (o.llama) {
@@ -88,6 +131,12 @@ BlockImpl::BlockImpl(const BlockOptions& o) : options_(o) {
   down_ = lin("down", o.mlp_hidden, o.width, bias);
 }
 
+void BlockImpl::set_compute(torch::ScalarType compute) {
+  options_.compute = compute;
+  for (const auto& child : modules(/*include_self=*/false))
+    if (auto* lora = dynamic_cast<LoraLinearImpl*>(child.get())) lora->compute = compute;
+}
+
 torch::Tensor BlockImpl::Norm1(const torch::Tensor& x) { return options_.llama ? rms1_(x) : ln1_(x); }
 torch::Tensor BlockImpl::Norm2(const torch::Tensor& x) { return options_.llama ? rms2_(x) : ln2_(x); }
 
@@ -100,16 +149,8 @@ torch::Tensor BlockImpl::forward(const torch::Tensor& x, const torch::Tensor& ma
     q = ApplyRope(q, options_.rope_theta);
     k = ApplyRope(k, options_.rope_theta);
   }
-  torch::Tensor att;
-  if (keep_attention) {
-    torch::Tensor scores = torch::matmul(q, k.transpose(-2, -1)) / std::sqrt(double(dh));
-    if (mask.defined()) scores = scores + mask;
-    torch::Tensor p = torch::softmax(scores, -1);
-    last_attention = p.detach();
-    att = torch::matmul(p, v);
-  } else {
-    att = Attention(q, k, v, mask);
-  }
+  torch::Tensor att =
+      Attention(q, k, v, mask, options_.compute, keep_attention ? &last_attention : nullptr);
   torch::Tensor y = x + o_(att.transpose(1, 2).reshape({B, L, C}));
   torch::Tensor n2 = Norm2(y);
   torch::Tensor hidden = options_.llama ? torch::silu(gate_(n2)) * up_(n2) : torch::gelu(up_(n2));

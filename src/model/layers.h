@@ -8,9 +8,22 @@
 namespace muvla::model {
 
 // ---------------------------------------------------------------------------------------------
+// Mixed precision (ModelConfig::compute): with compute = bfloat16, a product of inputs of another
+// dtype (float32 parameters and activations) rounds both operands to bfloat16, multiplies there
+// (oneDNN's AVX-512 BF16 kernels on this CPU), and returns the result in the input's dtype.
+// compute = float32 rounds nothing: the product runs in its inputs' dtype (float64 in tests). Everything between products (norms, softmax,
+// residuals, the optimizer's master weights) stays in the input's dtype.
+// a · b (torch::matmul) computed in `compute`
+torch::Tensor MatmulIn(const torch::Tensor& a, const torch::Tensor& b, torch::ScalarType compute);
+// a zero-padded Conv2d module's forward, computed in `compute`
+torch::Tensor Conv2dIn(torch::nn::Conv2dImpl& conv, const torch::Tensor& x,
+                       torch::ScalarType compute);
+// "float32" | "bfloat16" -> the dtype (throws naming the value)
+torch::ScalarType ComputeDtype(const std::string& name);
+
 // LoraLinear: y = x Wᵀ + b + (alpha / r) · (x Aᵀ) Bᵀ, A ~ N(0, (1/r)²), B = 0 (PEFT "gaussian").
 // With rank 0 it is a plain Linear. Merge() folds the adapter into W (for inference); merged
-// and unmerged forwards agree to float rounding.
+// and unmerged forwards agree to float rounding. `compute` as above.
 struct LoraLinearOptions {
   LoraLinearOptions(int64_t in, int64_t out) : in_features_(in), out_features_(out) {}
   TORCH_ARG(int64_t, in_features);
@@ -34,6 +47,7 @@ class LoraLinearImpl : public torch::nn::Cloneable<LoraLinearImpl> {
   torch::Tensor bias;    // (out) or undefined
   torch::Tensor lora_a;  // (r, in) or undefined
   torch::Tensor lora_b;  // (out, r) or undefined
+  torch::ScalarType compute = torch::kFloat32;
 
  private:
   bool merged_ = false;
@@ -66,9 +80,12 @@ torch::Tensor CellCentres(int64_t n, const torch::TensorOptions& options);
 torch::Tensor ApplyRope(const torch::Tensor& x, double theta);
 
 // softmax(q kᵀ / sqrt(dh) + mask) v. q, k, v: (B, h, L, dh); mask additive, broadcastable to
-// (B, h, L, L) (0 = attend, −inf = blocked), or undefined for none.
+// (B, h, L, L) (0 = attend, −inf = blocked), or undefined for none. The two products compute
+// in `compute`, the scores and the softmax in q's dtype. With `probs`, the attention
+// probabilities (B, h, L, L) are kept there (detached).
 torch::Tensor Attention(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& v,
-                        const torch::Tensor& mask);
+                        const torch::Tensor& mask, torch::ScalarType compute = torch::kFloat32,
+                        torch::Tensor* probs = nullptr);
 
 // ---------------------------------------------------------------------------------------------
 // Pre-norm transformer block: x + Attn(Norm(x)), then x + Mlp(Norm(x)).
@@ -78,6 +95,7 @@ struct BlockOptions {
   int64_t width = 128, heads = 4, mlp_hidden = 344, lora_rank = 0;
   double lora_alpha = 16.0, norm_eps = 1e-5, rope_theta = 10000.0;
   bool llama = true;
+  torch::ScalarType compute = torch::kFloat32;  // of every linear and the attention products
 };
 
 class BlockImpl : public torch::nn::Module {
@@ -88,6 +106,8 @@ class BlockImpl : public torch::nn::Module {
   // When set, the attention probabilities (B, h, L, L) of the last forward are kept here.
   bool keep_attention = false;
   torch::Tensor last_attention;
+  // BlockOptions::compute, for the attention products and every linear of the block
+  void set_compute(torch::ScalarType compute);
 
  private:
   torch::Tensor Norm1(const torch::Tensor& x);

@@ -165,6 +165,17 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
     if (head_goal_mem_->bias.defined()) head_goal_mem_->bias.zero_();
   }
   ConfigureTrainable();
+  set_compute(c.compute);
+}
+
+void VlaImpl::set_compute(const std::string& compute) {
+  compute_ = ComputeDtype(compute);
+  config_.compute = compute;
+  // modules(false): the constructor calls this before the module is held by a shared_ptr
+  for (const auto& child : modules(/*include_self=*/false))
+    if (auto* lora = dynamic_cast<LoraLinearImpl*>(child.get())) lora->compute = compute_;
+  for (Block& b : block_list_) b->set_compute(compute_);
+  for (const auto& blk : *vit_blocks_) blk->as<BlockImpl>()->set_compute(compute_);
 }
 
 int64_t VlaImpl::sequence_length(int64_t text_tokens) const {
@@ -183,7 +194,7 @@ torch::Tensor VlaImpl::EncodeImages(const torch::Tensor& images) {
     // (B·N, 3, S, S) -> stride-2 3×3 layers -> (B·N, W, g, g) -> (B·N, g·g, W)
     const size_t n = vit_stem_->size();
     for (size_t i = 0; i < n; ++i) {
-      x = vit_stem_[i]->as<torch::nn::Conv2dImpl>()->forward(x);
+      x = Conv2dIn(*vit_stem_[i]->as<torch::nn::Conv2dImpl>(), x, compute_);
       if (i + 1 < n) x = torch::gelu(x);
     }
     x = x.flatten(2).transpose(1, 2);
@@ -209,8 +220,9 @@ torch::Tensor VlaImpl::Keypoints(const torch::Tensor& images, torch::Tensor* log
   const int64_t B = images.size(0), N = images.size(1), S = config_.image_size,
                 C = config_.keypoints;
   torch::Tensor x = (images.reshape({B * N, 3, S, S}) - 0.5) / 0.5;
-  torch::Tensor hid = torch::relu(kp_conv2_(torch::relu(kp_conv1_(x))));  // (B·N, ch, S/s, S/s)
-  x = kp_conv3_(hid);                                                     // (B·N, C, S/s, S/s)
+  torch::Tensor hid = torch::relu(Conv2dIn(
+      *kp_conv2_, torch::relu(Conv2dIn(*kp_conv1_, x, compute_)), compute_));  // (B·N, ch, S/s, S/s)
+  x = Conv2dIn(*kp_conv3_, hid, compute_);                                // (B·N, C, S/s, S/s)
   const int64_t h = x.size(2), w = x.size(3);
   x = x * kp_log_temp_.exp().view({1, C, 1, 1});
   torch::Tensor p = torch::softmax(x.flatten(2), 2).view({B * N, C, h, w});

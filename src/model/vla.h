@@ -81,6 +81,8 @@ class VlaImpl : public torch::nn::Module {
   // option (`muvla eval --hard-goal`), not part of the checkpoint.
   void set_hard_goal(bool on);
   bool hard_goal() const { return hard_goal_; }
+  // ModelConfig::compute: the dtype of every product from now on ("float32" | "bfloat16").
+  void set_compute(const std::string& compute);
 
  private:
   torch::Tensor EncodeImages(const torch::Tensor& images);  // (B, N, 3, S, S) -> (B, N·np, D)
@@ -111,6 +113,7 @@ class VlaImpl : public torch::nn::Module {
   torch::Tensor memory_init_;  // (m, D)
   torch::Tensor action_query_;  // (H·A, D) when config.action_queries, else undefined
   bool hard_goal_ = false;      // set_hard_goal
+  torch::ScalarType compute_ = torch::kFloat32;  // set_compute
   // backbone
   torch::nn::ModuleList blocks_;
   std::vector<Block> block_list_;

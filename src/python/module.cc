@@ -3,7 +3,7 @@
 //
 //   tasks(), splits(), resolve_tasks(spec)       the registry and the table's splits
 //   make(task, **params) -> Env                  Gymnasium's Env conventions, no gymnasium
-//   load_policy(run, chunk, hard_goal, threads)  a trained checkpoint as a recurrent Policy
+//   load_policy(run, chunk, hard_goal, threads, compute)  a trained checkpoint as a Policy
 //   reference_policy(name, seed)                 expert | random | zero
 //   _evaluate(policy, ...)                       the benchmark protocol (eval::RunBenchmark)
 //
@@ -588,22 +588,27 @@ PYBIND11_MODULE(_muvla, m) {
       .def_property_readonly("name", [](PyPolicy& p) { return p.get()->name(); });
 
   m.def("load_policy",
-        [](const std::string& run, int chunk, bool hard_goal, int threads) {
+        [](const std::string& run, int chunk, bool hard_goal, int threads,
+           const std::string& compute) {
           if (chunk < 1) throw py::value_error(fmt::format("chunk={} must be >= 1", chunk));
           if (threads < 0) throw py::value_error(fmt::format("threads={} must be >= 0", threads));
+          if (!compute.empty() && compute != "float32" && compute != "bfloat16")
+            throw py::value_error(
+                fmt::format("compute='{}' must be 'float32' or 'bfloat16'", compute));
           if (threads > 0) torch::set_num_threads(threads);
           std::unique_ptr<eval::Policy> p;
           {
             py::gil_scoped_release release;
-            auto ck = std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(run));
             eval::VlaPolicyOptions options;
             options.chunk_exec = chunk;
             options.hard_goal = hard_goal;
-            p = std::make_unique<eval::VlaPolicy>(ck, options);
+            options.compute = compute;
+            p = eval::LoadVlaPolicy(run, options);
           }
           return PyPolicy(std::move(p), "vla", run);
         },
         py::arg("run"), py::arg("chunk") = 1, py::arg("hard_goal") = false, py::arg("threads") = 0,
+        py::arg("compute") = "",
         "A trained checkpoint (a run directory with 'latest', a step folder, or a released run).");
   m.def("reference_policy",
         [](const std::string& name, uint64_t seed) {

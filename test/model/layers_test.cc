@@ -93,6 +93,59 @@ TEST(LoraLinear, MergedEqualsUnmerged) {
   EXPECT_GT(MaxAbsDiff(unmerged, base_only), 1e-2);
 }
 
+// Mixed precision: the product's operands are rounded to bfloat16 and nothing else is. So the
+// result equals float32 arithmetic on the rounded operands (exact products of 8-bit mantissas,
+// float32 accumulation) up to the accumulation order, and the gradient reaches the float32 weight.
+TEST(LoraLinear, BfloatProductsRoundOnlyTheOperands) {
+  torch::manual_seed(3);
+  LoraLinear lin(LoraLinearOptions(48, 24).rank(4));
+  torch::NoGradGuard no_grad_init;
+  lin->lora_b.normal_();  // a live adapter
+  lin->compute = torch::kBFloat16;
+  torch::Tensor x = torch::randn({5, 48});
+  auto round = [](const torch::Tensor& t) { return t.to(torch::kBFloat16).to(torch::kFloat32); };
+  torch::Tensor ref = torch::matmul(round(x), round(lin->weight).t()) + round(lin->bias) +
+                      torch::matmul(torch::matmul(round(x), round(lin->lora_a).t()),
+                                    round(lin->lora_b).t()) * lin->scaling();
+  torch::Tensor y = lin->forward(x);
+  EXPECT_EQ(y.scalar_type(), torch::kFloat32);
+  // the bfloat16 kernels round their output (and the adapter's intermediate) to bfloat16
+  const double tol = 2e-2 * ref.abs().max().item<double>();
+  const double err = MaxAbsDiff(y, ref);
+  EXPECT_LE(err, tol) << "worst error " << err;
+  lin->compute = torch::kFloat32;
+  EXPECT_GT(MaxAbsDiff(lin->forward(x), y), 0.0) << "float32 products must differ from bfloat16";
+}
+
+TEST(LoraLinear, BfloatProductsTrainTheFloatWeights) {
+  torch::manual_seed(4);
+  LoraLinear lin(LoraLinearOptions(16, 8));
+  lin->compute = torch::kBFloat16;
+  torch::Tensor x = torch::randn({4, 16});
+  lin->forward(x).pow(2).sum().backward();
+  ASSERT_TRUE(lin->weight.grad().defined());
+  EXPECT_EQ(lin->weight.grad().scalar_type(), torch::kFloat32);
+  torch::Tensor w = lin->weight.detach().clone().requires_grad_(true);
+  torch::nn::functional::linear(x, w, lin->bias.detach()).pow(2).sum().backward();
+  const double rel = MaxAbsDiff(lin->weight.grad(), w.grad()) / w.grad().abs().max().item<double>();
+  EXPECT_LE(rel, 3e-2) << "bfloat16 gradient vs float32: worst relative error " << rel;
+}
+
+TEST(Conv2dIn, MatchesTheModuleInFloatAndRoundsInBfloat) {
+  torch::manual_seed(5);
+  torch::nn::Conv2d conv(torch::nn::Conv2dOptions(3, 6, 5).stride(2).padding(2));
+  torch::Tensor x = torch::randn({2, 3, 16, 16});
+  torch::NoGradGuard no_grad;
+  torch::Tensor f32 = conv->forward(x);
+  EXPECT_EQ(MaxAbsDiff(Conv2dIn(*conv, x, torch::kFloat32), f32), 0.0);
+  torch::Tensor bf = Conv2dIn(*conv, x, torch::kBFloat16);
+  EXPECT_EQ(bf.scalar_type(), torch::kFloat32);
+  EXPECT_EQ(bf.sizes(), f32.sizes());
+  const double rel = MaxAbsDiff(bf, f32) / f32.abs().max().item<double>();
+  EXPECT_GT(rel, 0.0);
+  EXPECT_LE(rel, 3e-2) << "worst relative error " << rel;
+}
+
 TEST(LoraLinear, InitFollowsPeftGaussian) {
   torch::manual_seed(4);
   LoraLinear lin(LoraLinearOptions(256, 64).rank(32).alpha(16));

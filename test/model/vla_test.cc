@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <limits>
 
+#include <tuple>
+
 #include <gtest/gtest.h>
 
 namespace muvla::model {
@@ -113,6 +115,38 @@ TEST(Vla, ConvStemTokensAndGradient) {
   c.patch_size = 8;
   c.vit_stem = "resnet";
   EXPECT_THROW(c.Validate(), core::Error);
+}
+
+// model.compute = "bfloat16" rounds only the products: the outputs move by rounding, not more;
+// back to float32 the model is bit-identical to before; the setting is validated and round-trips
+// through the config JSON (a run records it).
+TEST(Vla, BfloatProductsChangeOnlyRounding) {
+  torch::manual_seed(11);
+  ModelConfig c = TiedTiny();
+  c.vit_stem = "conv";
+  Vla vla(c);
+  VlaInput in = RandomInput(vla, 2, {4, 6});
+  torch::NoGradGuard no_grad;
+  VlaOutput f32 = vla->forward(in);
+  vla->set_compute("bfloat16");
+  EXPECT_EQ(vla->config().compute, "bfloat16");
+  VlaOutput bf = vla->forward(in);
+  EXPECT_EQ(bf.actions.scalar_type(), torch::kFloat32);
+  EXPECT_EQ(bf.memory.scalar_type(), torch::kFloat32);
+  for (const auto& [name, a, b] : {std::tuple{"actions", f32.actions, bf.actions},
+                                   std::tuple{"memory", f32.memory, bf.memory},
+                                   std::tuple{"keypoints", f32.keypoints, bf.keypoints}}) {
+    const double rel = (a - b).abs().max().item<double>() / a.abs().max().item<double>();
+    EXPECT_GT(rel, 0.0) << name << ": bfloat16 products changed nothing";
+    EXPECT_LE(rel, 0.05) << name << ": worst relative change " << rel;
+  }
+  vla->set_compute("float32");
+  EXPECT_TRUE(torch::equal(vla->forward(in).actions, f32.actions));
+  EXPECT_THROW(vla->set_compute("float16"), core::Error);
+  c.compute = "int8";
+  EXPECT_THROW(c.Validate(), core::Error);
+  c.compute = "bfloat16";
+  EXPECT_EQ(ModelConfig::FromJson(c.ToJson(), "test").compute, "bfloat16");
 }
 
 TEST(Vla, MaskMatchesNaiveConstruction) {

@@ -19,8 +19,10 @@
 //                       "step<k>.term.<name>", "window_loss" (Σ_k loss_k / K) and
 //                       "grad.<param>" (its gradient after the window's backward)
 // With --time ROUNDS (after the case is written, on --threads intra-op threads): the median
-// over ROUNDS of a receding-horizon query at batch 1 (no grad) and of one optimizer step
-// (the window's forwards, backward, AdamW) on the same model and inputs, in DIR/timing.json.
+// over ROUNDS of one optimizer step (the window's forwards, backward, AdamW) and of a
+// receding-horizon query at batch 1 (no grad; in --query-dtype, the model converted after the
+// steps, with the largest deviation of its actions from float32's over a 20-query episode), on
+// the same model and inputs, in DIR/timing.json.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -89,6 +91,8 @@ int Main(int argc, char** argv) {
   std::string out, checkpoint;
   int64_t B = 16, T = 12, seed = 7;
   int window = 2, rounds = 0, threads = 1;
+  std::string query_dtype = "float32", compute;
+  int64_t query_batch = 1;
   app.add_option("--out", out, "directory to write")->required();
   app.add_option("--checkpoint", checkpoint, "a run or checkpoint dir (default: a fresh model)");
   app.add_option("--batch", B, "batch size")->check(CLI::Range(1, 4096));
@@ -97,6 +101,12 @@ int Main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of the inputs (and of a fresh model)");
   app.add_option("--time", rounds, "time the query and the step, median of this many rounds");
   app.add_option("--threads", threads, "intra-op threads")->check(CLI::Range(1, 256));
+  app.add_option("--query-dtype", query_dtype, "the timed query's dtype (the model converted)")
+      ->check(CLI::IsMember({"float32", "bfloat16"}));
+  app.add_option("--compute", compute, "ModelConfig::compute (default: the model's)")
+      ->check(CLI::IsMember({"float32", "bfloat16"}));
+  app.add_option("--query-batch", query_batch, "environments per timed query (<= --batch)")
+      ->check(CLI::Range(1, 4096));
   CLI11_PARSE(app, argc, argv);
   muvla::core::ConfigureProcess();
   torch::set_num_threads(threads);
@@ -116,6 +126,10 @@ int Main(int argc, char** argv) {
     weights = muvla::train::LossWeightsOf(ckpt.train_config);
     heatmap_sigma = ckpt.train_config.heatmap_sigma;
     squared = ckpt.train_config.loss == "mse";
+  }
+  if (!compute.empty()) {
+    model->set_compute(compute);
+    config.compute = compute;
   }
   model->train();
   model->ConfigureTrainable();
@@ -214,21 +228,19 @@ int Main(int argc, char** argv) {
     std::vector<double> query, step;
     TrainBatch one = batches[0];
     for (auto* t : {&one.input.images, &one.input.proprio, &one.input.text, &one.input.text_len})
-      *t = t->slice(0, 0, 1);
-    for (int r = 0; r < rounds + 1; ++r) {  // the first round warms up
-      model->eval();
-      {
-        torch::NoGradGuard no_grad;
-        torch::Tensor mem = model->InitialMemory(1).clone();
-        const int queries = 20;
-        auto t0 = Clock::now();
-        for (int q = 0; q < queries; ++q) {
-          one.input.memory = mem;
-          mem = model->forward(one.input).memory;  // receding horizon: the state advances
-        }
-        if (r > 0) query.push_back(ms(t0) / queries);
+      *t = t->slice(0, 0, std::min(query_batch, B));
+    // a receding-horizon episode of 20 queries at batch 1 (no grad): the state advances
+    auto episode = [&](std::vector<torch::Tensor>* actions) {
+      torch::NoGradGuard no_grad;
+      torch::Tensor mem = model->InitialMemory(one.input.images.size(0)).clone();
+      for (int q = 0; q < 20; ++q) {
+        one.input.memory = mem;
+        muvla::model::VlaOutput o = model->forward(one.input);
+        mem = o.memory;
+        if (actions) actions->push_back(o.actions.to(torch::kFloat32));
       }
-      model->train();
+    };
+    for (int r = 0; r < rounds + 1; ++r) {  // the first round warms up
       auto t0 = Clock::now();
       opt.zero_grad();
       torch::Tensor mem = memory0, total;
@@ -239,6 +251,19 @@ int Main(int argc, char** argv) {
       total.backward();
       opt.step();
       if (r > 0) step.push_back(ms(t0));
+    }
+    model->eval();
+    std::vector<torch::Tensor> reference, converted;
+    episode(&reference);
+    if (query_dtype == "bfloat16") model->to(torch::kBFloat16);
+    episode(&converted);
+    double action_error = 0;  // the converted model's largest deviation (normalised actions)
+    for (size_t q = 0; q < reference.size(); ++q)
+      action_error = std::max(action_error, (converted[q] - reference[q]).abs().max().item<double>());
+    for (int r = 0; r < rounds; ++r) {
+      auto t0 = Clock::now();
+      episode(nullptr);
+      query.push_back(ms(t0) / 20);
     }
     // the machine's matmul rate on these threads: torch::mm of 512 × 512 float32
     std::vector<double> mm;
@@ -252,6 +277,9 @@ int Main(int argc, char** argv) {
     }
     nlohmann::ordered_json timing;
     timing["threads"] = threads;
+    timing["query_dtype"] = query_dtype;
+    timing["query_batch"] = one.input.images.size(0);
+    timing["query_action_error"] = action_error;
     timing["rounds"] = rounds;
     timing["query_ms"] = Median(query);
     timing["step_ms"] = Median(step);

@@ -119,6 +119,32 @@ def test_recall_policy_matches(tmp_path):
     check(compare(meta, case, model))
 
 
+# Mixed precision (model.compute = "bfloat16": every product's operands rounded to bfloat16)
+# against the float32 mirror: close, not equal. Measured on this case: actions within 2.4% of
+# their largest value, every gradient's cosine to float32's ≥ 0.994.
+BF16_FORWARD_RTOL = 0.05
+BF16_GRAD_COSINE = 0.98
+
+
+def test_bfloat16_products_stay_close_to_float32(tmp_path):
+    meta, case, model = write_case(tmp_path, "bf16", "--compute", "bfloat16")
+    assert meta["model"]["compute"] == "bfloat16"
+    model.set_compute("float32")  # the reference: the same weights, float32 products
+    loss, outs = run_window(meta, case, model)
+    worst = max((rel_error(case[f"step{k}.out.{n}"], o[n].detach()), f"step{k}.out.{n}")
+                for k, o in enumerate(outs) for n in ["actions", "memory"])
+    cosines = {n: torch.nn.functional.cosine_similarity(case[f"grad.{n}"].flatten(),
+                                                        p.grad.flatten(), 0).item()
+               for n, p in model.named_parameters()
+               if p.grad is not None and not EXACT_ZERO_GRADS.match(n)}
+    low = min(cosines, key=cosines.get)
+    print(f"bfloat16 products: worst forward error {worst[0]:.2e} ({worst[1]}), lowest gradient "
+          f"cosine {cosines[low]:.4f} ({low})")
+    assert worst[0] <= BF16_FORWARD_RTOL, f"{worst[1]} differs by {worst[0]:.3e} relative"
+    assert cosines[low] >= BF16_GRAD_COSINE, f"grad.{low}: cosine {cosines[low]:.4f} to float32's"
+    assert worst[0] > 1e-4, "the bfloat16 case computed in float32 (no rounding seen)"
+
+
 def test_the_comparison_catches_a_wrong_mirror(tmp_path):
     meta, case, model = write_case(tmp_path, "default")
     # the memory not carried to the second batch (each batch reads the window's first state)
