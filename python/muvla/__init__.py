@@ -14,6 +14,12 @@
 docs/PYTHON.md describes every call.
 """
 import inspect
+import os
+
+# OpenMP threads sleep instead of spinning when they wait (core::ReexecWithPassiveThreadWaits;
+# docs/PERFORMANCE.md, "Under load"). libgomp reads this once, when it loads: it applies when
+# muvla is imported before anything that loads libgomp (torch, for one); an explicit value wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from ._muvla import (EVAL_SEED_BASE, VALIDATION_SEED_BASE, Env, Error, Policy, load_policy,
                      reference_policy, resolve_tasks, splits, tasks)

@@ -1,11 +1,18 @@
 // muvla: one binary, one subcommand per job.
 #include <cstdio>
+#include <set>
+#include <string>
 
 #include "cli/commands.h"
 #include "core/error.h"
 #include "core/process.h"
 
 int main(int argc, char** argv) {
+  // the commands that compute for long: their OpenMP threads sleep instead of spinning when
+  // they wait, so that they share a busy machine gracefully (the others start once)
+  static const std::set<std::string> kLong = {"train", "eval", "collect", "reproduce", "serve",
+                                              "release"};
+  if (argc > 1 && kLong.count(argv[1])) muvla::core::ReexecWithPassiveThreadWaits(argv);
   muvla::core::ConfigureProcess();
   muvla::core::StopWithParent();
   CLI::App app{"muvla: recurrent-memory VLA policies and the MIKASA-Robo-VLA memory benchmark"};

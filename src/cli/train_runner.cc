@@ -94,6 +94,8 @@ void WriteTrainingCost(const RunConfig& rc, const TrainingCost& before, int64_t 
       {"sessions", before.sessions + 1},
       {"threads", at::get_num_threads()},
       {"blas_threads", core::BlasThreads()},
+      // how its OpenMP threads waited (core::ReexecWithPassiveThreadWaits): PASSIVE by default
+      {"omp_wait_policy", std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "unset"},
   };
   core::WriteFileAtomic(rc.train.out + "/cost.json", j.dump(2) + "\n");
 }

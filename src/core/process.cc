@@ -76,6 +76,15 @@ void StopWithParent() {
   if (::getppid() != pid_t(parent)) std::raise(SIGTERM);  // it died before prctl took effect
 }
 
+void ReexecWithPassiveThreadWaits(char** argv) {
+  if (std::getenv("OMP_WAIT_POLICY") != nullptr) return;
+  if (setenv("OMP_WAIT_POLICY", "PASSIVE", /*overwrite=*/0) != 0) return;
+  execv("/proc/self/exe", argv);
+  // exec failed: this process's libgomp has already read the (unset) policy; say nothing and go
+  // on, but do not claim the variable for children that would then differ from this process
+  unsetenv("OMP_WAIT_POLICY");
+}
+
 int BlasThreads() {
   using GetThreads = int (*)();
   auto fn = reinterpret_cast<GetThreads>(dlsym(RTLD_DEFAULT, "openblas_get_num_threads"));

@@ -16,6 +16,17 @@ namespace muvla::core {
 // Idempotent; call it first in main().
 void ConfigureProcess();
 
+// libgomp, the OpenMP runtime of libtorch's intra-op pool (and of oneDNN's bfloat16 kernels),
+// reads OMP_WAIT_POLICY once, when it loads. Unset, its idle threads spin at every barrier: next
+// to another busy process on a 2-core machine a 2-thread training then runs 2.6x slower than
+// alone, and slower than it would with one thread. PASSIVE puts them to sleep instead: beside a
+// busy process it runs within ~1.1x of the one-thread time, at a cost when alone
+// (docs/PERFORMANCE.md, "Under load"). When OMP_WAIT_POLICY is unset this sets it to PASSIVE and
+// re-executes the program (/proc/self/exe, the same arguments and pid, the environment plus that
+// variable); an explicit value (ACTIVE on a dedicated machine) is kept. Returns when nothing had
+// to change, or when the exec failed (the program then runs as before). Call it first in main().
+void ReexecWithPassiveThreadWaits(char** argv);
+
 // While one is alive, SIGTERM, SIGINT and SIGHUP do not kill the process: the first sets
 // received() and the long command polls it at a safe point (a training step's end, an
 // episode's end), saves what it has and stops with core::Interrupted. A second such signal ends

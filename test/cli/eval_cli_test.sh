@@ -189,6 +189,10 @@ for c in synthetic-k2 k2-ft; do
   grep -q '"blas_threads": 1,' "$WORK/chain2t/runs/$c/cost.json" \
     || fail "$c trained with another BLAS pool: $(cat "$WORK/chain2t/runs/$c/cost.json")"
   grep -q '"threads": 2' "$WORK/chain2t/runs/$c/cost.json" || fail "$c cost.json threads"
+  # and its OpenMP threads slept when idle (muvla re-executes its long commands with
+  # OMP_WAIT_POLICY=PASSIVE unless the variable is set)
+  grep -q '"omp_wait_policy": "PASSIVE"' "$WORK/chain2t/runs/$c/cost.json" \
+    || fail "$c trained with spinning OpenMP threads: $(cat "$WORK/chain2t/runs/$c/cost.json")"
   grep -q "\"command\": \"muvla train --config .* --out $WORK/chain2t/runs/$c --resume" \
     "$WORK/chain2t/runs/$c/provenance.json" || fail "$c provenance: $(cat "$WORK/chain2t/runs/$c/provenance.json")"
   grep -q '"commit": "[0-9a-f]\{40\}"' "$WORK/chain2t/runs/$c/provenance.json" \
@@ -198,6 +202,11 @@ OPENBLAS_NUM_THREADS=2 "$MUVLA" reproduce --preset "$WORK/chain2t.toml" --out "$
   --parallel 2 --conditions k2-ft > /dev/null 2>&1 || fail "2-thread chain with OPENBLAS_NUM_THREADS"
 grep -q '"blas_threads": 2,' "$WORK/chain2t_env/runs/k2-ft/cost.json" \
   || fail "a user's OPENBLAS_NUM_THREADS was not passed on"
+OMP_WAIT_POLICY=ACTIVE "$MUVLA" train --config "$SRC/configs/synthetic-k2.toml" --out "$WORK/active" \
+  --steps 2 --set "train.data=[\"$WORK/rep/data/DelayedCue3-v0\"]" > "$WORK/active.txt" 2>&1 \
+  || fail "train with OMP_WAIT_POLICY=ACTIVE: $(tail -3 "$WORK/active.txt")"
+grep -q '"omp_wait_policy": "ACTIVE"' "$WORK/active/cost.json" \
+  || fail "a user's OMP_WAIT_POLICY was not kept: $(cat "$WORK/active/cost.json")"
 "$MUVLA" reproduce --preset "$WORK/chain2t.toml" --out "$WORK/chain2t_b" --parallel 2 \
   --conditions k2-ft,synthetic-m0 > "$WORK/chain2t_b.txt" 2>&1 || fail "2-thread pair failed"
 for c in synthetic-k2 synthetic-m0; do
