@@ -3,7 +3,8 @@
 //
 // Results JSON (written atomically after every episode, so an interrupted run resumes where it
 // stopped: episodes already in the file are kept and skipped):
-//   { "format": "muvla-eval", "format_version": 2, "policy": "...", "simulator": "MuJoCo 2.2.2",
+//   { "format": "muvla-eval", "format_version": 2, "simulator": "MuJoCo 2.2.2",
+//     "policy": "expert" | "vla:<checkpoint dir>[ (hard goal)][ (bfloat16 products)]" | ...,
 //     "condition": "muvla-k2",          // table column title; absent: the file stem is used
 //     "eval_mode": "receding" | "chunk", "chunk": N,
 //     "checkpoint": {"path", "dir", "step", "weights_sha256"} | null,
