@@ -40,10 +40,8 @@ def time_mirror(case_dir, threads, rounds, compute):
     model = tm.Vla({**meta["model"], "compute": compute})
     model.load_state_dict(tm.read_safetensors(os.path.join(case_dir, "model.safetensors"))[0])
     K = meta["window"]
-    fields = ["images", "proprio", "text", "text_len", "is_first", "target", "mask", "weight",
-              "goal", "goal_mask", "end_goal", "end_goal_mask", "objects", "objects_mask",
-              "object_uv", "object_uv_mask", "cue", "cue_mask"]
-    batches = [{f: case[f"step{k}.{f}"] for f in fields if f"step{k}.{f}" in case} for k in range(K)]
+    batches = [{f: case[f"step{k}.{f}"] for f in tm.BATCH_FIELDS if f"step{k}.{f}" in case}
+               for k in range(K)]
     one = {f: batches[0][f][:1] for f in ["images", "proprio", "text", "text_len"]}
     opt = torch.optim.AdamW(model.parameters(), lr=1e-4)
     query, step = [], []

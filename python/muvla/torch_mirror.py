@@ -566,6 +566,12 @@ def cue_loss(logits, cue, mask):
     return nll.sum() / mask.sum().clamp_min(1)
 
 
+# The train::TrainBatch fields that apply_reset, the forward and the objective read, by name.
+BATCH_FIELDS = ("images", "proprio", "text", "text_len", "is_first", "target", "mask", "weight",
+                "goal", "goal_mask", "end_goal", "end_goal_mask", "objects", "objects_mask",
+                "object_uv", "object_uv_mask", "cue", "cue_mask")
+
+
 def objective(out, batch, weights, sigma=0.06, squared=False, dims=None):
     """(Σ weight · term, {term: value}) over the terms with a weight > 0 (the action term always),
     in the order of train::LossTerms(). `batch` holds the TrainBatch fields by name."""

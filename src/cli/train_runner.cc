@@ -83,6 +83,7 @@ void WriteTrainingCost(const RunConfig& rc, const TrainingCost& before, int64_t 
   getrusage(RUSAGE_SELF, &ru);
   const double rss_mib = double(ru.ru_maxrss) / 1024.0;  // Linux: kilobytes
   const int64_t batches = steps * rc.train.window() * rc.train.grad_accum;  // per rank
+  const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
   nlohmann::json j = {
       {"format", "muvla-train-cost"},
       {"steps", steps},
@@ -95,7 +96,7 @@ void WriteTrainingCost(const RunConfig& rc, const TrainingCost& before, int64_t 
       {"threads", at::get_num_threads()},
       {"blas_threads", core::BlasThreads()},
       // how its OpenMP threads waited (core::ReexecWithPassiveThreadWaits): PASSIVE by default
-      {"omp_wait_policy", std::getenv("OMP_WAIT_POLICY") ? std::getenv("OMP_WAIT_POLICY") : "unset"},
+      {"omp_wait_policy", wait_policy ? wait_policy : "unset"},
   };
   core::WriteFileAtomic(rc.train.out + "/cost.json", j.dump(2) + "\n");
 }

@@ -29,7 +29,7 @@ struct VlaPolicyOptions {
   // The products' dtype (ModelConfig::compute; VlaImpl::set_compute): "" keeps the checkpoint's,
   // "float32" or "bfloat16" sets it. Not float32, it is part of the policy's name (results files
   // record it and refuse to resume under another).
-  std::string compute;
+  std::string compute = "";
 };
 
 // The recurrent state of every environment slot.

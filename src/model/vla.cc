@@ -171,11 +171,12 @@ VlaImpl::VlaImpl(const ModelConfig& c) : config_(c) {
 void VlaImpl::set_compute(const std::string& compute) {
   compute_ = ComputeDtype(compute);
   config_.compute = compute;
-  // modules(false): the constructor calls this before the module is held by a shared_ptr
-  for (const auto& child : modules(/*include_self=*/false))
+  // every linear, and the attention products of every block (backbone and ViT); modules(false):
+  // the constructor calls this before the module is held by a shared_ptr
+  for (const auto& child : modules(/*include_self=*/false)) {
     if (auto* lora = dynamic_cast<LoraLinearImpl*>(child.get())) lora->compute = compute_;
-  for (Block& b : block_list_) b->set_compute(compute_);
-  for (const auto& blk : *vit_blocks_) blk->as<BlockImpl>()->set_compute(compute_);
+    if (auto* block = dynamic_cast<BlockImpl*>(child.get())) block->set_compute(compute_);
+  }
 }
 
 int64_t VlaImpl::sequence_length(int64_t text_tokens) const {

@@ -47,10 +47,7 @@ def write_case(tmp_path, name, *args):
 
 
 def batches_of(case, window):
-    fields = ["images", "proprio", "text", "text_len", "is_first", "target", "mask", "weight",
-              "goal", "goal_mask", "end_goal", "end_goal_mask", "objects", "objects_mask",
-              "object_uv", "object_uv_mask", "cue", "cue_mask"]
-    return [{f: case[f"step{k}.{f}"] for f in fields if f"step{k}.{f}" in case}
+    return [{f: case[f"step{k}.{f}"] for f in tm.BATCH_FIELDS if f"step{k}.{f}" in case}
             for k in range(window)]
 
 
