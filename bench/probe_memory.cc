@@ -33,16 +33,16 @@
 
 #include "core/error.h"
 #include "core/process.h"
-#include "linear_probe.h"
+#include "diag/linear_probe.h"
 #include "train/checkpoint.h"
 #include "train/trainer.h"
 
 namespace {
 
 using namespace muvla;
-using bench::R2;
-using bench::Ridge;
-using bench::Standardise;
+using diag::R2;
+using diag::Ridge;
+using diag::Standardise;
 
 int Run(const std::string& checkpoint, const std::string& episodes, int batches) {
   train::LoadedCheckpoint ck = train::LoadCheckpoint(checkpoint);
@@ -259,7 +259,7 @@ int Run(const std::string& checkpoint, const std::string& episodes, int batches)
         double best = -1e9;
         int64_t best_map = 0;
         for (int64_t c = 0; c < kp.size(2); ++c) {
-          const double r2 = bench::ProbeR2(kp.select(1, img).select(1, c),
+          const double r2 = diag::ProbeR2(kp.select(1, img).select(1, c),
                                            obj.select(1, k).slice(1, 0, 2), train, 1e-3);
           if (r2 > best) best = r2, best_map = c;
         }

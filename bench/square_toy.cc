@@ -32,7 +32,7 @@
 #include "cli/run_config.h"
 #include "core/error.h"
 #include "core/process.h"
-#include "linear_probe.h"
+#include "diag/linear_probe.h"
 #include "model/vla.h"
 #include "train/trainer.h"
 
@@ -110,7 +110,7 @@ void ProbeReadOut(model::Vla& model, const model::ModelConfig& c, int batches, M
   }
   auto r2 = [](const std::vector<torch::Tensor>& x, const std::vector<torch::Tensor>& y) {
     torch::Tensor xs = torch::cat(x), ys = torch::cat(y);
-    return bench::ProbeR2(xs, ys, xs.size(0) * 3 / 4, 1.0);
+    return diag::ProbeR2(xs, ys, xs.size(0) * 3 / 4, 1.0);
   };
   std::printf("probe (held-out R^2): keypoint (x, y) from its input token %.3f, from its final "
               "state %.3f; from the pooled placeholders: goal %.3f, squares' mean %.3f\n",

@@ -22,6 +22,10 @@ add_library(muvla_mujoco INTERFACE)
 target_include_directories(muvla_mujoco SYSTEM INTERFACE ${MUJOCO_INCLUDE_DIR})
 target_link_libraries(muvla_mujoco INTERFACE ${MUJOCO_LIBRARY})
 
+# FFmpeg's libraries (Debian's libav*-dev) for the diagnostics' mp4 videos (diag/video.h)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MUVLA_FFMPEG REQUIRED IMPORTED_TARGET libavcodec libavformat libavutil libswscale)
+
 if(MUVLA_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()

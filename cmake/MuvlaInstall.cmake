@@ -10,7 +10,7 @@ set(MUVLA_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/muvla)
 set(MUVLA_PYTHON_INSTALL_DIR lib/python3/dist-packages CACHE STRING
     "muvla: where the Python package goes, relative to the install prefix")
 
-install(TARGETS muvla_core muvla_sim muvla_data muvla_model muvla_train muvla_eval muvla_serve
+install(TARGETS muvla_core muvla_sim muvla_data muvla_model muvla_train muvla_eval muvla_diag muvla_serve
                 muvla_cli muvla_torch muvla_mujoco muvla_warnings
         EXPORT muvlaTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})

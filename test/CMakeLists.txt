@@ -38,7 +38,7 @@ function(muvla_scale_timeouts)
   endforeach()
 endfunction()
 
-foreach(area core sim data model train eval serve cli install)
+foreach(area core sim data model train eval diag serve cli install)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/CMakeLists.txt)
     add_subdirectory(${area})
   endif()

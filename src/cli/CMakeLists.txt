@@ -5,7 +5,7 @@ target_include_directories(muvla_cli PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_D
                            $<INSTALL_INTERFACE:include/muvla>)
 set_target_properties(muvla_cli PROPERTIES EXPORT_NAME cli)
 target_link_libraries(muvla_cli PUBLIC CLI11::CLI11 muvla::core muvla::sim muvla::data
-                      muvla::eval muvla::serve muvla::train PRIVATE muvla_warnings)
+                      muvla::eval muvla::diag muvla::serve muvla::train PRIVATE muvla_warnings)
 add_executable(muvla main.cc)
 target_link_libraries(muvla PRIVATE muvla_cli muvla_warnings ${CMAKE_DL_LIBS})
 if(MUVLA_USE_PCH)

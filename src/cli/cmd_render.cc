@@ -3,14 +3,20 @@
 // phase drawn on each tile. The same listing (step, phase, action, success) is printed and
 // written next to the image as FILE.png.txt. With --checkpoint the episode is a trained VLA's,
 // and the listing puts the privileged expert's action for the same state beside each policy
-// action (where the policy departs from the demonstrations).
+// action (where the policy departs from the demonstrations). --video FILE.mp4 also (or, without
+// --out, instead) writes the episode as an mp4 (diag::VideoFrame per step: both cameras, step,
+// phase and the executed action's 7 components as signed bars; the final observation last,
+// without bars) at --fps frames per second; the listing then goes to FILE.mp4.txt when there is
+// no --out.
 #include <cstdio>
+#include <limits>
 #include <memory>
 
 #include "cli/commands.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "core/image.h"
+#include "diag/video.h"
 #include "eval/contact_sheet.h"
 #include "eval/policies.h"
 #include "eval/rollout.h"
@@ -27,6 +33,8 @@ struct RenderArgs {
   std::string task;
   uint64_t seed = 0;
   std::string out;
+  std::string video;
+  int fps = 5;
   std::string policy = "expert";
   int columns = 6;
   int downscale = 1;
@@ -68,6 +76,9 @@ class ExpertShadow final : public eval::Policy {
 };
 
 void RunRender(const RenderArgs& args) {
+  MUVLA_CHECK(!args.out.empty() || !args.video.empty(),
+              "render: nothing to write: give --out FILE.png (contact sheet), --video FILE.mp4, "
+              "or both");
   std::unique_ptr<eval::Policy> policy;
   ExpertShadow* shadow = nullptr;
   std::string policy_name = args.policy;
@@ -86,6 +97,7 @@ void RunRender(const RenderArgs& args) {
   }
   eval::RolloutConfig rc{sim::FindTask(args.task).name, sim::ParseTaskParams(args.params), 1};
   std::vector<core::Observation> frames;
+  std::vector<core::Action> actions;  // executed at frames[i]
   std::string listing = fmt::format("# {} seed {} policy {}\n# step phase success reward action[7]{}\n",
                                     rc.task, args.seed,
                                     args.expert_acts ? "expert (VLA " + policy_name + " shadowed)"
@@ -99,6 +111,7 @@ void RunRender(const RenderArgs& args) {
                     [&](int, int, const core::Observation& obs, const core::Action& a,
                         const sim::StepResult& r) {
                       frames.push_back(obs);
+                      actions.push_back(a);
                       listing += fmt::format("{:3d} {:6s} {:d} {:.3f} {:+.3f}", obs.step,
                                              obs.phase, int(r.success), r.reward,
                                              fmt::join(a, " "));
@@ -115,25 +128,57 @@ void RunRender(const RenderArgs& args) {
                       for (const auto& [k, v] : r.info) listing += fmt::format("# {} {}\n", k, v);
                     });
   frames.push_back(last);
-  eval::ContactSheetOptions options;
-  options.columns = args.columns;
-  options.downscale = args.downscale;
-  core::WritePng(args.out, eval::BuildContactSheet(frames, options));
-  core::WriteFileAtomic(args.out + ".txt", listing);
+  if (!args.out.empty()) {
+    eval::ContactSheetOptions options;
+    options.columns = args.columns;
+    options.downscale = args.downscale;
+    core::WritePng(args.out, eval::BuildContactSheet(frames, options));
+  }
+  std::string codec;
+  if (!args.video.empty()) {
+    core::Action no_action;  // the final observation: nothing executed, no bars
+    no_action.fill(std::numeric_limits<float>::quiet_NaN());
+    std::unique_ptr<diag::Mp4Writer> writer;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const bool is_final = i == actions.size();
+      const core::Image image = diag::VideoFrame(frames[i], frames[i].step, frames[i].phase,
+                                                 is_final ? no_action : actions[i],
+                                                 is_final ? "final" : "");
+      if (!writer)
+        writer = std::make_unique<diag::Mp4Writer>(args.video, image.width, image.height,
+                                                   args.fps);
+      writer->Add(image);
+    }
+    writer->Close();
+    codec = writer->codec();
+  }
+  const std::string listing_path = (args.out.empty() ? args.video : args.out) + ".txt";
+  core::WriteFileAtomic(listing_path, listing);
   std::printf("%s", listing.c_str());
-  std::printf("wrote %s (%zu frames) and %s.txt\n", args.out.c_str(), frames.size(),
-              args.out.c_str());
+  if (!args.out.empty())
+    std::printf("wrote %s (%zu frames) and %s\n", args.out.c_str(), frames.size(),
+                listing_path.c_str());
+  if (!args.video.empty())
+    std::printf("wrote %s (%zu frames at %d fps, %s)%s%s\n", args.video.c_str(), frames.size(),
+                args.fps, codec.c_str(), args.out.empty() ? " and " : "",
+                args.out.empty() ? listing_path.c_str() : "");
 }
 
 }  // namespace
 
 void AddRenderCommand(CLI::App& app) {
   auto args = std::make_shared<RenderArgs>();
-  CLI::App* cmd = app.add_subcommand("render", "Contact sheet of one episode (what the policy sees)");
+  CLI::App* cmd = app.add_subcommand("render",
+                                     "Contact sheet and/or video of one episode (what the policy "
+                                     "sees)");
   cmd->add_option("--task", args->task, "Task id (see `muvla tasks`)")->required();
   cmd->add_option("--seed", args->seed, "Episode seed")->capture_default_str()
       ->check(AtLeast(0));
-  cmd->add_option("--out", args->out, "Output PNG")->required();
+  cmd->add_option("--out", args->out, "Output PNG (contact sheet); --out or --video is required");
+  cmd->add_option("--video", args->video,
+                  "Also (or, without --out, instead) write the episode as an mp4 (H.264)");
+  cmd->add_option("--fps", args->fps, "Frames per second of --video")->capture_default_str()
+      ->check(AtLeast(1));
   cmd->add_option("--policy", args->policy, "expert | random | zero")->capture_default_str();
   cmd->add_option("--columns", args->columns, "Tiles per row")->capture_default_str()
       ->check(AtLeast(1));

@@ -33,5 +33,6 @@ void AddTableCommand(CLI::App& app);
 void AddReproduceCommand(CLI::App& app);
 void AddReleaseCommand(CLI::App& app);
 void AddServeCommand(CLI::App& app);
+void AddDiagnoseCommand(CLI::App& app);
 
 }  // namespace muvla::cli

@@ -11,7 +11,7 @@ int main(int argc, char** argv) {
   // the commands that compute for long: their OpenMP threads sleep instead of spinning when
   // they wait, so that they share a busy machine gracefully (the others start once)
   static const std::set<std::string> kLong = {"train", "eval", "collect", "reproduce", "serve",
-                                              "release"};
+                                              "release", "diagnose"};
   if (argc > 1 && kLong.count(argv[1])) muvla::core::ReexecWithPassiveThreadWaits(argv);
   muvla::core::ConfigureProcess();
   muvla::core::StopWithParent();
@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   muvla::cli::AddReproduceCommand(app);
   muvla::cli::AddReleaseCommand(app);
   muvla::cli::AddServeCommand(app);
+  muvla::cli::AddDiagnoseCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -66,18 +66,6 @@ nlohmann::json CollectRequests(const Preset& p, const Condition& c) {
   return data;
 }
 
-// The privileged auxiliary losses a train config trains with (weight > 0), by what the simulator
-// tells them (train::LossTermDef::privileged): "perception" (where the objects are: object
-// places, keypoint heatmaps) or "answer" (what to remember: the goal's place, the cue class).
-nlohmann::json AuxiliarySignals(const nlohmann::json& train) {
-  nlohmann::json aux = {{"perception", nlohmann::json::array()},
-                        {"answer", nlohmann::json::array()}};
-  for (const train::LossTermDef& t : train::LossTerms())
-    if (t.privileged != nullptr && train.value(t.weight_key, 0.0) > 0)
-      aux[t.privileged].push_back(t.weight_key);
-  return aux;
-}
-
 // `a` with the entries of `b` it lacks, per kind.
 nlohmann::json UnionSignals(nlohmann::json a, const nlohmann::json& b) {
   for (const char* kind : {"perception", "answer"})
@@ -171,7 +159,7 @@ void Release::Add(const Preset& p, const Condition& c, const std::string& out, b
     init = {{"name", init_name}, {"model_sha256", from_sha}};
   }
   // the run's own privileged signals, and those of its whole chain (its inits' included)
-  const nlohmann::json own = AuxiliarySignals(config.at("train"));
+  const nlohmann::json own = train::AuxiliarySignals(config.at("train"));
   nlohmann::json chain = own;
   if (!init.is_null())
     chain = UnionSignals(chain, Find(init.at("name"))->at("auxiliary").at("chain"));

@@ -22,8 +22,9 @@ struct ContactSheetOptions {
 core::Image BuildContactSheet(const std::vector<core::Observation>& frames,
                               const ContactSheetOptions& options = {});
 
-// Draws `text` (digits, A-Z subset "ACEMPTUYS", space, '=' and ':') at (x, y) with pixel
-// `scale`, colour `rgb`. Unknown characters are drawn as a box.
+// Draws `text` (digits, A-Z with lower case drawn as upper case, space and the punctuation
+// . , - + : = / ( ) % _ #) at (x, y) with pixel `scale`, colour `rgb`, 4 × scale pixels per
+// character; pixels outside the image are clipped. Unknown characters are drawn as a box.
 void DrawText(core::Image* image, int x, int y, const std::string& text, int scale,
               const uint8_t rgb[3]);
 

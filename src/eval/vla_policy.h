@@ -55,6 +55,8 @@ class VlaPolicy final : public Policy {
   int num_envs() const { return int(queues_.size()); }
   const VlaPolicyOptions& options() const { return options_; }
   const train::LoadedCheckpoint& checkpoint() const { return *ck_; }
+  // The model itself (a handle sharing it): to read its attention (diag/recorder.h).
+  model::Vla model() const { return ck_->model; }
 
  private:
   std::shared_ptr<train::LoadedCheckpoint> ck_;

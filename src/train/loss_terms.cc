@@ -215,4 +215,13 @@ Objective ComputeObjective(const model::VlaOutput& out, const TrainBatch& batch)
   return o;
 }
 
+nlohmann::json AuxiliarySignals(const nlohmann::json& train) {
+  nlohmann::json aux = {{"perception", nlohmann::json::array()},
+                        {"answer", nlohmann::json::array()}};
+  for (const LossTermDef& t : LossTerms())
+    if (t.privileged != nullptr && train.value(t.weight_key, 0.0) > 0)
+      aux[t.privileged].push_back(t.weight_key);
+  return aux;
+}
+
 }  // namespace muvla::train

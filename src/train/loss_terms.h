@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
 #include <torch/torch.h>
 
 #include "data/dataset.h"
@@ -88,6 +89,12 @@ struct LossTermDef {
 // Every term, the action loss first. The action term is computed at any weight (its per-sample
 // value is logged by phase); the others only with a weight > 0.
 const std::vector<LossTermDef>& LossTerms();
+
+// The privileged auxiliary losses a train config (its JSON, config.json's "train") trains with
+// (weight > 0), by what the simulator tells them (LossTermDef::privileged):
+//   {"perception": [weight keys...], "answer": [...]}
+// (released runs' manifests, docs/FORMATS.md §7; the diagnostics report).
+nlohmann::json AuxiliarySignals(const nlohmann::json& train);
 // TrainBatch::loss_weights from the config: every term's weight.
 std::map<std::string, float> LossWeightsOf(const TrainConfig& config);
 

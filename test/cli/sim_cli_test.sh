@@ -27,6 +27,19 @@ grep -q "unknown task parameter 'cue_stepz'" "$WORK/err2.txt" || fail "bad param
 [ -s "$WORK/sheet.png" ] || fail "render wrote no PNG"
 grep -q "^  0 cue" "$WORK/sheet.png.txt" || fail "render listing lacks step 0 cue"
 grep -q "success_once 1" "$WORK/render.txt" || fail "expert episode not successful"
+# render --video: an mp4 (ftyp box first) beside the PNG, or alone (listing next to the mp4)
+"$MUVLA" render --task RememberColor3-VLA-v0 --seed 3 --out "$WORK/sheet2.png" \
+  --video "$WORK/ep.mp4" --fps 4 > "$WORK/render2.txt"
+[ -s "$WORK/sheet2.png" ] || fail "render --out --video wrote no PNG"
+[ -s "$WORK/ep.mp4" ] || fail "render --video wrote no mp4"
+[ "$(head -c 8 "$WORK/ep.mp4" | tail -c 4)" = "ftyp" ] || fail "render --video: no mp4 ftyp box"
+grep -q "wrote $WORK/ep.mp4" "$WORK/render2.txt" || fail "render --video report"
+"$MUVLA" render --task RememberColor3-VLA-v0 --seed 3 --video "$WORK/only.mp4" > /dev/null
+[ "$(head -c 8 "$WORK/only.mp4" | tail -c 4)" = "ftyp" ] || fail "render --video alone: no mp4"
+grep -q "^  0 cue" "$WORK/only.mp4.txt" || fail "render --video alone: no listing"
+if "$MUVLA" render --task RememberColor3-VLA-v0 --seed 3 2> "$WORK/err3.txt"; then
+  fail "render without --out or --video accepted"; fi
+grep -q "give --out FILE.png" "$WORK/err3.txt" || fail "render without outputs: message"
 
 # eval: expert solves, JSON written, resume keeps episodes
 "$MUVLA" eval --policy expert --task RememberColor3-VLA-v0 --episodes 2 --out "$WORK/r.json" > "$WORK/eval.txt"

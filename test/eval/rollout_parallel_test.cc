@@ -13,6 +13,7 @@
 #include <torch/torch.h>
 
 #include "../common/temp_dir.h"
+#include "../common/tiny_checkpoint.h"
 #include "core/error.h"
 #include "core/files.h"
 #include "data/dataset.h"
@@ -135,40 +136,6 @@ TEST(ParallelRolloutTest, BenchmarkFileIsIdenticalForAnyNumEnvs) {
     return tasks;
   };
   EXPECT_EQ(run(1, 1), run(8, 8));
-}
-
-// A VLA trained for two steps on in-memory DelayedCue episodes, saved and loaded as eval uses it.
-std::shared_ptr<train::LoadedCheckpoint> TinyCheckpoint(const std::string& out) {
-  model::ModelConfig c;
-  c.image_size = 16;
-  c.patch_size = 8;
-  c.vit_width = 16;
-  c.vit_layers = 1;
-  c.vit_heads = 2;
-  c.vit_mlp = 32;
-  c.width = 32;
-  c.layers = 2;
-  c.heads = 2;
-  c.mlp_hidden = 64;
-  c.vocab_size = 64;
-  c.memory_tokens = 2;
-  train::TrainConfig t;
-  t.batch = 4;
-  t.tbptt_k = 2;
-  t.steps = 2;
-  t.warmup_steps = 1;
-  t.log_every = 100;
-  t.out = out;
-  auto pool = data::EpisodePool::FromEpisodes(train::DelayedCueEpisodes(8, 100));
-  const data::NormStats stats = pool->ComputeStats(false, "test");
-  std::vector<std::string> texts;
-  for (const auto& e : pool->episodes()) texts.push_back(e.instruction);
-  const model::Tokenizer tokenizer = model::Tokenizer::Build(texts, 64);
-  {
-    train::Trainer trainer(c, t, pool, stats, tokenizer);
-    trainer.Run();
-  }
-  return std::make_shared<train::LoadedCheckpoint>(train::LoadCheckpoint(out));
 }
 
 TEST(ParallelRolloutTest, TinyVlaMatchesSequential) {

@@ -427,6 +427,17 @@ TEST(ProbeParamsTest, FixedPhaseLengthsExtendTheHorizon) {
   }
   auto ood = MakeTask("RememberColor5-VLA-v0", {{"palette", 1}, {"render", 0}});
   EXPECT_EQ(ood->spec().params.at("num_candidates"), 5);
+  // the colour-swap probe: 0 … 5 of RememberColor5's colours replaced (rendered: render_test)
+  for (int k = 0; k <= 5; ++k)
+    EXPECT_NO_THROW(MakeTask("RememberColor5-VLA-v0", {{"ood_colours", k}, {"render", 0}})) << k;
+  EXPECT_THROW(MakeTask("RememberColor5-VLA-v0", {{"ood_colours", 6}, {"render", 0}}), core::Error);
+  EXPECT_THROW(MakeTask("RememberColor3-VLA-v0", {{"ood_colours", 4}, {"render", 0}}), core::Error);
+  EXPECT_THROW(MakeTask("RememberColor5-VLA-v0", {{"ood_colours", -1}, {"render", 0}}), core::Error);
+  EXPECT_THROW(MakeTask("RememberColor5-VLA-v0", {{"ood_colours", 1}, {"palette", 1}, {"render", 0}}),
+               core::Error);
+  EXPECT_THROW(MakeTask("RememberShape3-VLA-v0", {{"ood_colours", 1}, {"render", 0}}), core::Error);
+  EXPECT_THROW(MakeTask("RememberShapeAndColor3x3-VLA-v0", {{"ood_colours", 1}, {"render", 0}}),
+               core::Error);
 }
 
 }  // namespace

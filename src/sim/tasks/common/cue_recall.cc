@@ -107,10 +107,11 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
                        {"empty_min", 1},  {"empty_max", 5},   {"horizon", 0},   {"render", 1},
                        {"expert_hover", kDefaultExpertHover}};
   for (const auto& [key, value] : overrides) {
-    if (key == "num_candidates" || key == "palette") continue;  // consumed by the family
+    if (key == "num_candidates" || key == "palette" || key == "ood_colours")
+      continue;  // consumed by the family
     MUVLA_CHECK(params.count(key), "{}: unknown task parameter '{}' (known: cue_steps, "
                 "empty_steps, cue_min, cue_max, empty_min, empty_max, horizon, render, "
-                "expert_hover, num_candidates, palette)", variant_.name, key);
+                "expert_hover, num_candidates, palette, ood_colours)", variant_.name, key);
     MUVLA_CHECK(std::isfinite(value), "{}: parameter '{}' is not finite", variant_.name, key);
     params[key] = value;
   }

@@ -14,8 +14,8 @@ std::unique_ptr<Task> MakeRememberShapeTask(int num_candidates, const TaskParams
   v.instruction = "Observe the object's shape, wait, then touch the object of the same shape.";
   int n = num_candidates;
   if (overrides.count("num_candidates")) n = int(std::lround(overrides.at("num_candidates")));
-  MUVLA_CHECK(!overrides.count("palette"), "{}: has no palette parameter (all objects blue)",
-              v.name);
+  MUVLA_CHECK(!overrides.count("palette") && !overrides.count("ood_colours"),
+              "{}: has no palette or ood_colours parameter (all objects blue)", v.name);
   MUVLA_CHECK(2 <= n && n <= kNumShapes, "{}: num_candidates {} out of range 2..{}", v.name, n,
               kNumShapes);
   const Colour blue{"Blue", {0, 0, 255}};

@@ -21,6 +21,8 @@ std::unique_ptr<Task> MakeRememberShapeAndColorTask(int num_colours, int num_sha
   MUVLA_CHECK(!overrides.count("num_candidates"),
               "{}: the object set is fixed; choose another variant instead of num_candidates",
               v.name);
+  MUVLA_CHECK(!overrides.count("ood_colours"),
+              "{}: has no ood_colours parameter (RememberColor's; use palette = 1)", v.name);
   int palette = 0;
   if (overrides.count("palette")) palette = int(std::lround(overrides.at("palette")));
   MUVLA_CHECK(palette == 0 || palette == 1, "{}: palette must be 0 or 1, got {}", v.name, palette);

@@ -1,12 +1,12 @@
-// Ridge-regression probes shared by the bench programs (probe_memory, square_toy): fit on the
-// first `train` rows, evaluate on the rest.
+// Ridge-regression probes (`muvla diagnose`'s linear probe, and the bench programs probe_memory
+// and square_toy): fit on the first `train` rows, evaluate on the rest.
 #pragma once
 
 #include <algorithm>
 
 #include <torch/torch.h>
 
-namespace muvla::bench {
+namespace muvla::diag {
 
 // Ridge solution of X w = Y on the first `train` rows.
 inline torch::Tensor Ridge(const torch::Tensor& x, const torch::Tensor& y, int64_t train,
@@ -38,4 +38,4 @@ inline double ProbeR2(const torch::Tensor& x, const torch::Tensor& y, int64_t tr
   return R2(pred, y.slice(0, train).to(torch::kFloat32));
 }
 
-}  // namespace muvla::bench
+}  // namespace muvla::diag
