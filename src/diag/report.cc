@@ -195,10 +195,12 @@ void Figure(std::string* out, const ReportFigure& fig, const std::string& where)
                         Esc(fig.caption.empty() ? fig.image : fig.caption));
   } else {
     const std::string url = Esc(CheckedUrl(fig.video, where + " video"));
+    const std::string poster =
+        fig.poster.empty() ? "" : " poster=\"" + Esc(CheckedUrl(fig.poster, where + " poster")) + "\"";
     *out += fmt::format(
-        "<video controls muted loop playsinline preload=\"metadata\" src=\"{0}\">"
+        "<video controls muted loop playsinline preload=\"metadata\"{2} src=\"{0}\">"
         "<a href=\"{0}\">{1}</a></video>",
-        url, Esc(fig.video));
+        url, Esc(fig.video), poster);
   }
   if (!fig.caption.empty()) *out += "<figcaption>" + Paragraph(fig.caption) + "</figcaption>";
   *out += "</figure>\n";

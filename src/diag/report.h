@@ -37,7 +37,23 @@ struct ReportFigure {
   std::string image;  // a PNG path relative to the report, or
   std::string video;  // an mp4 path relative to the report (<video controls muted loop>)
   std::string caption;
+  std::string poster;  // with video: an optional PNG shown before it plays (relative path)
 };
+
+// A figure of each kind.
+inline ReportFigure SvgFigure(std::string svg, std::string caption) {
+  ReportFigure f;
+  f.svg = std::move(svg);
+  f.caption = std::move(caption);
+  return f;
+}
+inline ReportFigure VideoFigure(std::string video, std::string caption, std::string poster = "") {
+  ReportFigure f;
+  f.video = std::move(video);
+  f.caption = std::move(caption);
+  f.poster = std::move(poster);
+  return f;
+}
 
 struct ReportSection {
   std::string id;  // anchor; empty = derived from the title

@@ -65,7 +65,7 @@ TEST(DiagnoseTest, EveryDiagnosticReportsAndResumes) {
   EXPECT_EQ(videos, 6);
 
   // the report in headless Chromium: no broken image or video, no console error, no empty figure
-  if (core::FileExists("/usr/bin/chromium")) {
+  {
     const std::string cmd = "/usr/bin/python3 " MUVLA_SOURCE_DIR "/test/diag/check_report.py " +
                             c.out + "/report.html --screenshot " + root + "/shot.png";
     EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;

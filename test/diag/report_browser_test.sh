@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The diagnostics report in headless Chromium: the fixture's good report passes check_report.py
 # (with a non-empty PNG screenshot); its broken variant fails, naming the missing image and the
-# empty figure. Exits 77 (skipped) when there is no Chromium.
+# empty figure. Fails when there is no Chromium (scripts/setup installs it); exits 77 (skipped)
+# instead only with MUVLA_ALLOW_NO_CHROMIUM=1.
 #   usage: report_browser_test.sh path/to/report_fixture path/to/check_report.py
 # MUVLA_DIAG_SCREENSHOT=FILE.png keeps the good report's screenshot there.
 set -euo pipefail
@@ -12,7 +13,10 @@ CHROMIUM="${CHROMIUM:-/usr/bin/chromium}"
 WORK="$(mktemp -d)"
 trap 'rm -rf "$WORK"' EXIT
 fail() { echo "FAIL: $*" >&2; exit 1; }
-[ -x "$CHROMIUM" ] || { echo "SKIP: no chromium at $CHROMIUM"; exit 77; }
+if [ ! -x "$CHROMIUM" ]; then
+  [ "${MUVLA_ALLOW_NO_CHROMIUM:-0}" = 1 ] && { echo "SKIP: no chromium at $CHROMIUM"; exit 77; }
+  echo "FAIL: no chromium at $CHROMIUM (scripts/setup installs Debian's chromium)"; exit 1
+fi
 
 "$FIXTURE" "$WORK/good" > /dev/null
 if ! "$PYTHON" "$CHECK" "$WORK/good/report.html" --screenshot "$WORK/good.png" > "$WORK/good.txt" 2>&1; then

@@ -129,10 +129,10 @@ diag::ReportSection MemorySection(const std::string& dir) {
       "--out diag/rc3 --sections memory";
   s.figures = {{diag::RenderLinePlot(lp), "", "",
                 "Pale lines: the 64 tokens; dark: their mean "
-                "with ± 1 sd band; red dashed: one token."},
+                "with ± 1 sd band; red dashed: one token.", ""},
                {diag::RenderHeatmap(hm), "", "",
                 "The same data as a heatmap (one cell masked "
-                "as NaN, drawn grey)."}};
+                "as NaN, drawn grey).", ""}};
   diag::ReportTable t;
   t.caption = "Mean update by phase";
   t.header = {"phase", "steps", "mean update", "sd"};
@@ -201,8 +201,8 @@ diag::ReportSection InterventionSection() {
   s.command = "muvla diagnose --run runs/rc3 --sections interventions --episodes 100";
   s.figures = {{diag::RenderBarChart(bc), "", "",
                 "Grouped bars with error bars and reference "
-                "marks."},
-               {diag::RenderHeatmap(effect), "", "", "Diverging colour map, symmetric about 0."}};
+                "marks.", ""},
+               {diag::RenderHeatmap(effect), "", "", "Diverging colour map, symmetric about 0.", ""}};
   diag::ReportTable t;
   t.caption = "Success rates";
   t.header = {"task", "intact", "reset after cue", "shuffled tokens", "paper"};
@@ -241,7 +241,7 @@ diag::ReportSection SweepSection() {
   s.command = "muvla diagnose --sections sweeps --param delay=2,4,8,12,16,24";
   s.figures = {{diag::RenderLinePlot(lp), "", "",
                 "Success rate against the delay between cue "
-                "and action."}};
+                "and action.", ""}};
   return s;
 }
 
@@ -268,14 +268,14 @@ diag::ReportSection EpisodeSection(const std::string& dir, const std::string& vi
   s.id = "episode";
   s.title = "One episode";
   s.paragraphs = {"What the policy saw at steps 0, 6, 12 and 18."};
-  s.figures = {{"", "img/sheet.png", "", "Contact sheet (PNG)."}};
+  s.figures = {{"", "img/sheet.png", "", "Contact sheet (PNG).", ""}};
   if (!video.empty()) {
     core::MakeDirs(dir + "/videos");
     core::WriteFileAtomic(dir + "/videos/episode.mp4", core::ReadFile(video));
-    s.figures.push_back({"", "", "videos/episode.mp4", "The episode as a video."});
+    s.figures.push_back({"", "", "videos/episode.mp4", "The episode as a video.", ""});
   }
   if (broken) {
-    s.figures.push_back({"", "img/missing.png", "", "An image that was never written."});
+    s.figures.push_back({"", "img/missing.png", "", "An image that was never written.", ""});
     diag::LinePlot empty;
     empty.title = "Empty figure";
     diag::LineSeries nothing;
@@ -283,7 +283,7 @@ diag::ReportSection EpisodeSection(const std::string& dir, const std::string& vi
     nothing.x = {0, 1, 2};
     nothing.y = {std::nan(""), std::nan(""), std::nan("")};
     empty.series = {nothing};
-    s.figures.push_back({diag::RenderLinePlot(empty), "", "", "A figure without data."});
+    s.figures.push_back({diag::RenderLinePlot(empty), "", "", "A figure without data.", ""});
   }
   return s;
 }

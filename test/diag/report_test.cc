@@ -43,9 +43,9 @@ Report Sample() {
   a.title = "Memory <dynamics>";
   a.paragraphs = {"Uses `muvla diagnose` & <b>stuff</b>.", "odd ` backtick"};
   a.command = "muvla diagnose --out \"d\" < in > out";
-  a.figures = {{SmallPlot(), "", "", "caption <1>"},
-               {"", "img/my sheet#1.png", "", "a PNG"},
-               {"", "", "videos/ep.mp4", "a video"}};
+  a.figures = {{SmallPlot(), "", "", "caption <1>", ""},
+               {"", "img/my sheet#1.png", "", "a PNG", ""},
+               {"", "", "videos/ep.mp4", "a video", "img/my sheet#1.png"}};
   ReportTable t;
   t.caption = "Table <x>";
   t.header = {"task", "SR", "CI"};
@@ -86,7 +86,7 @@ TEST(Report, SectionsTocAndEscaping) {
   EXPECT_NE(html.find("<figcaption>caption &lt;1&gt;</figcaption>"), std::string::npos);
   EXPECT_NE(html.find("<img src=\"img/my%20sheet%231.png\" alt=\"a PNG\">"), std::string::npos);
   EXPECT_NE(html.find("<video controls muted loop playsinline preload=\"metadata\" "
-                      "src=\"videos/ep.mp4\">"),
+                      "poster=\"img/my%20sheet%231.png\" src=\"videos/ep.mp4\">"),
             std::string::npos);
   // tables: escaped, numbers right-aligned
   EXPECT_NE(html.find("<caption>Table &lt;x&gt;</caption>"), std::string::npos);
@@ -124,11 +124,11 @@ TEST(Report, AbsoluteAndParentPathsRejectedNamingThem) {
     Report img;
     ReportSection s;
     s.title = "s";
-    s.figures = {{"", path, "", ""}};
+    s.figures = {{"", path, "", "", ""}};
     img.sections = {s};
     ExpectRejected(img, path);
     Report vid = img;
-    vid.sections[0].figures = {{"", "", path, ""}};
+    vid.sections[0].figures = {{"", "", path, "", ""}};
     ExpectRejected(vid, path);
     Report data = img;
     data.sections[0].figures.clear();
@@ -153,10 +153,10 @@ TEST(Report, FiguresIdsAndTablesValidated) {
     r.sections = {s};
     return r;
   };
-  EXPECT_THROW(RenderReportHtml(with_figure({"", "", "", "nothing"})), core::Error);
-  EXPECT_THROW(RenderReportHtml(with_figure({SmallPlot(), "a.png", "", "two"})), core::Error);
-  EXPECT_THROW(RenderReportHtml(with_figure({"<div>not svg</div>", "", "", ""})), core::Error);
-  EXPECT_NO_THROW(RenderReportHtml(with_figure({"\n" + SmallPlot() + "\n", "", "", ""})));
+  EXPECT_THROW(RenderReportHtml(with_figure({"", "", "", "nothing", ""})), core::Error);
+  EXPECT_THROW(RenderReportHtml(with_figure({SmallPlot(), "a.png", "", "two", ""})), core::Error);
+  EXPECT_THROW(RenderReportHtml(with_figure({"<div>not svg</div>", "", "", "", ""})), core::Error);
+  EXPECT_NO_THROW(RenderReportHtml(with_figure({"\n" + SmallPlot() + "\n", "", "", "", ""})));
 
   Report r;
   ReportSection s;

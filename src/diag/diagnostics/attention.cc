@@ -151,8 +151,8 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
       gs.markers = true;
       groups.series.push_back(gs);
     }
-    s.figures.push_back({RenderLinePlot(groups), "", "",
-                         "Where the action rows' rollout comes from, step by step."});
+    s.figures.push_back(SvgFigure(RenderLinePlot(groups),
+                         "Where the action rows' rollout comes from, step by step."));
     Heatmap hm;
     hm.title = fmt::format("{} on {}: raw attention share of the action rows at the reveal",
                            e["run"].get<std::string>(), ShortTask(e["task"]));
@@ -168,11 +168,11 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     for (int g : kShown) hm.col_labels.push_back(TokenGroupName(g));
     hm.vmin = 0.0;
     hm.height = 260;
-    s.figures.push_back({RenderHeatmap(hm), "", "", "Raw per-layer shares at the reveal."});
+    s.figures.push_back(SvgFigure(RenderHeatmap(hm), "Raw per-layer shares at the reveal."));
     s.data_files.push_back("attention/" + it.key() + ".json");
   }
   s.figures.insert(s.figures.begin(),
-                   {RenderLinePlot(mem), "", "", "MEM's rollout share per step, every run."});
+                   SvgFigure(RenderLinePlot(mem), "MEM's rollout share per step, every run."));
   s.tables.push_back(t);
   return s;
 }

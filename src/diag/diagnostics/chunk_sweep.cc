@@ -88,7 +88,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     p.series.push_back(a);
     if (mem) p.series.push_back(z);
   }
-  s.figures.push_back({RenderLinePlot(p), "", "", "Solid: memory active; dashed: zeroed."});
+  s.figures.push_back(SvgFigure(RenderLinePlot(p), "Solid: memory active; dashed: zeroed."));
   s.tables.push_back(t);
   return s;
 }

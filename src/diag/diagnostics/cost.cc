@@ -164,7 +164,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
   b.value_decimals = 1;
   b.legend = false;
   b.height = 280;
-  s.figures.push_back({RenderBarChart(b), "", "", "Median Act latency for one environment."});
+  s.figures.push_back(SvgFigure(RenderBarChart(b), "Median Act latency for one environment."));
   s.tables.push_back(q);
   s.tables.push_back(t);
   return s;

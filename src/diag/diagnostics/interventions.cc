@@ -184,9 +184,9 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
   }
   bars.value_labels = true;
   bars.width = 760;
-  s.figures.push_back({RenderBarChart(bars), "", "",
+  s.figures.push_back(SvgFigure(RenderBarChart(bars),
                        "Bars: our runs (95 % intervals); black dashes: the paper's K = 2 values "
-                       "on RememberColor5 (baseline, noise, freeze_first)."});
+                       "on RememberColor5 (baseline, noise, freeze_first)."));
   s.tables.push_back(t);
   return s;
 }

@@ -186,7 +186,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     s.data_files.push_back("linear_probe/" + it.key() + ".json");
   }
   if (!p.series.empty())
-    s.figures.push_back({RenderLinePlot(p), "", "", "Solid: probe accuracy; dashed: chance."});
+    s.figures.push_back(SvgFigure(RenderLinePlot(p), "Solid: probe accuracy; dashed: chance."));
   s.tables.push_back(t);
   return s;
 }

@@ -245,9 +245,9 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     mean.width = 2.4;
     mean.markers = true;
     cos.series.push_back(mean);
-    s.figures.push_back({RenderLinePlot(cos), "", "",
-                         "Pale: each memory token; dark: the whole state. Shading: the phases."});
-    s.figures.push_back({RenderLinePlot(norms), "", "", "Each memory token's norm per step."});
+    s.figures.push_back(SvgFigure(RenderLinePlot(cos),
+                         "Pale: each memory token; dark: the whole state. Shading: the phases."));
+    s.figures.push_back(SvgFigure(RenderLinePlot(norms), "Each memory token's norm per step."));
     Heatmap hm;
     hm.title = fmt::format("{}: per-token 1 − cos (tokens × steps)", e["run"].get<std::string>());
     hm.x_label = "step t";
@@ -258,7 +258,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     for (int k = 0; k < m; ++k)
       for (size_t t = 0; t < T; ++t) hm.values.push_back(Number(ex["tokens"][t][k]));
     for (int c : PhaseChanges(shape)) hm.markers.push_back({double(c), shape.steps[size_t(c)].phase, "#ffffff"});
-    s.figures.push_back({RenderHeatmap(hm), "", "", "Which tokens change at which step."});
+    s.figures.push_back(SvgFigure(RenderHeatmap(hm), "Which tokens change at which step."));
     s.data_files.push_back("memory_dynamics/" + key + ".json");
     s.data_files.push_back("memory_dynamics/" + key + "_example.csv");
   }
@@ -290,9 +290,9 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
   }
   al.markers.push_back({0.0, "change", "#444444"});
   if (!al.series.empty())
-    s.figures.push_back({RenderLinePlot(al), "", "",
+    s.figures.push_back(SvgFigure(RenderLinePlot(al),
                          "Every baseline episode aligned at its phase changes (r = 0: the first "
-                         "step of the new phase)."});
+                         "step of the new phase)."));
   s.tables.push_back(table);
   (void)ctx;
   return s;

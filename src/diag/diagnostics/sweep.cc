@@ -75,7 +75,7 @@ void ParamSweepSection(const DiagnoseContext& ctx, const nlohmann::json& j, cons
     p.series.push_back(c);
   }
   if (p.series.empty()) return;  // nothing applied: the section says why
-  s->figures.push_back({RenderLinePlot(p), "", "", ""});
+  s->figures.push_back(SvgFigure(RenderLinePlot(p), ""));
   s->tables.push_back(t);
 }
 

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "core/files.h"
+#include "core/image.h"
 #include "diag/diagnostics/diagnostics.h"
 #include "diag/video.h"
 
@@ -19,11 +20,15 @@ nlohmann::json Run(DiagnoseContext& ctx) {
   nlohmann::json out = nlohmann::json::object();
   if (!ctx.config().videos) return out;
   for (const std::string& task : ctx.config().tasks) {
-    const auto& first = ctx.Baseline(0, task);
-    size_t ep = 0;
-    for (size_t i = 0; i < first.size(); ++i)
-      if (first[i].record.success_once) { ep = i; break; }
-    const uint64_t seed = first[ep].record.seed;
+    const nlohmann::json pick = ctx.Cached("videos/" + ShortTask(task) + "_episode.json", [&] {
+      const auto& first = ctx.Baseline(0, task);
+      size_t ep = 0;
+      for (size_t i = 0; i < first.size(); ++i)
+        if (first[i].record.success_once) { ep = i; break; }
+      return nlohmann::json{{"episode", ep}, {"seed", first[ep].record.seed}};
+    });
+    const size_t ep = pick["episode"].get<size_t>();
+    const uint64_t seed = pick["seed"].get<uint64_t>();
     for (size_t r = 0; r < ctx.runs().size(); ++r) {
       const std::string key = Slug(ctx.runs()[r].label, task);
       nlohmann::json e = {{"run", ctx.runs()[r].label}, {"task", task}, {"episode", ep},
@@ -32,6 +37,7 @@ nlohmann::json Run(DiagnoseContext& ctx) {
         if (ctx.runs()[r].memory_tokens() == 0 && iv != Intervention::kNone) continue;
         const std::string file = fmt::format("videos/{}_{}.mp4", key, InterventionName(iv));
         const std::string meta = fmt::format("videos/{}_{}.json", key, InterventionName(iv));
+        const std::string poster = fmt::format("videos/{}_{}.png", key, InterventionName(iv));
         nlohmann::json v = ctx.Cached(meta, [&] {
           DiagOptions o;
           o.intervention = iv;
@@ -50,19 +56,25 @@ nlohmann::json Run(DiagnoseContext& ctx) {
           DiagPolicy diag(ctx.Policy(int(r), 1), o);
           const std::string note = InterventionName(iv);
           int frames = 0;
+          bool poster_written = false;
           const auto records = eval::RunEpisodes(
               rc, &diag, {seed},
               [&](int env, int episode, const core::Observation& obs, const core::Action& a,
                   const sim::StepResult&) {
                 diag.RecordStep(env, episode);
                 core::Image f = VideoFrame(obs, obs.step, obs.phase, a, note);
+                if (obs.phase == "act" && !poster_written) {  // the reveal: the decisive frame
+                  core::WritePng(ctx.out() + "/" + poster, f);
+                  poster_written = true;
+                }
                 if (!writer)
                   writer = std::make_unique<Mp4Writer>(ctx.out() + "/" + file, f.width, f.height, kFps);
                 writer->Add(f);
                 ++frames;
               });
           writer->Close();
-          return nlohmann::json{{"file", file}, {"intervention", note}, {"frames", frames},
+          return nlohmann::json{{"file", file}, {"poster", poster_written ? poster : ""},
+                                {"intervention", note}, {"frames", frames},
                                 {"success", records.at(0).success_once}};
         });
         e["videos"].push_back(v);
@@ -79,15 +91,17 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
   s.paragraphs.push_back(
       "One episode per run and intervention (the first the first run solves at baseline; the "
       "same seed throughout): both cameras, the step, the phase, the executed action (signed "
-      "bars) and the intervention. The same rollouts come from `muvla render --video`.");
+      "bars) and the intervention; the still is the reveal, the first step of phase act. "
+      "`muvla render --video` writes the same kind of video for any episode.");
   if (!ctx.config().videos) s.paragraphs.push_back("Videos were not asked for (--no-videos).");
   for (auto it = j.begin(); it != j.end(); ++it)
     for (const auto& v : it.value()["videos"])
-      s.figures.push_back({"", "", v["file"].get<std::string>(),
+      s.figures.push_back(VideoFigure(v["file"].get<std::string>(),
                            fmt::format("{} · {} · seed {} · {}: {}", it.value()["run"].get<std::string>(),
                                        ShortTask(it.value()["task"]), it.value()["seed"].get<uint64_t>(),
                                        v["intervention"].get<std::string>(),
-                                       v["success"].get<bool>() ? "success" : "failure")});
+                                       v["success"].get<bool>() ? "success" : "failure"),
+                           v.value("poster", "")));
   return s;
 }
 
