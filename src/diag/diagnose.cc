@@ -192,6 +192,21 @@ std::vector<uint64_t> DiagnoseContext::Seeds(int episodes, uint64_t offset) cons
   return eval::BenchmarkSeeds(episodes, config_.seed_base + offset);
 }
 
+eval::RolloutConfig DiagnoseContext::Rollout(const std::string& task,
+                                             const sim::TaskParams& params) const {
+  eval::RolloutConfig rc;
+  rc.task = task;
+  rc.params = params;
+  rc.num_envs = config_.num_envs;
+  rc.env_threads = config_.env_threads;
+  return rc;
+}
+
+nlohmann::json DiagnoseContext::Tag(int run, const std::string& task) const {
+  return {{"run", runs_.at(size_t(run)).label}, {"task", task},
+          {"memory_tokens", runs_[size_t(run)].memory_tokens()}};
+}
+
 eval::VlaPolicy* DiagnoseContext::Policy(int run, int chunk) {
   if (chunk == 1) return runs_.at(size_t(run)).policy.get();
   auto& p = chunked_[{run, chunk}];
@@ -208,10 +223,7 @@ const std::vector<EpisodeTrace>& DiagnoseContext::Baseline(int run, const std::s
   auto key = std::make_pair(run, task);
   auto it = baselines_.find(key);
   if (it != baselines_.end()) return it->second;
-  eval::RolloutConfig rc;
-  rc.task = task;
-  rc.num_envs = config_.num_envs;
-  rc.env_threads = config_.env_threads;
+  const eval::RolloutConfig rc = Rollout(task);
   DiagOptions o;
   o.record_memory = true;
   o.record_attention = true;
@@ -250,11 +262,7 @@ ConditionResult DiagnoseContext::Evaluate(const std::string& name, int run, cons
                                           Intervention intervention, int episodes,
                                           const std::vector<torch::Tensor>& donors) {
   nlohmann::json j = Cached(name, [&] {
-    eval::RolloutConfig rc;
-    rc.task = task;
-    rc.params = params;
-    rc.num_envs = config_.num_envs;
-    rc.env_threads = config_.env_threads;
+    const eval::RolloutConfig rc = Rollout(task, params);
     DiagOptions o;
     o.intervention = intervention;
     o.donor_memory = donors;

@@ -75,6 +75,10 @@ class DiagnoseContext {
   const std::vector<DiagnoseRun>& runs() const { return runs_; }
   const std::string& out() const { return config_.out; }
   std::vector<uint64_t> Seeds(int episodes, uint64_t offset = 0) const;
+  // A rollout of `task` with `params` over the configured environments and threads.
+  eval::RolloutConfig Rollout(const std::string& task, const sim::TaskParams& params = {}) const;
+  // {"run", "task", "memory_tokens"}: what every per-(run, task) JSON starts with.
+  nlohmann::json Tag(int run, const std::string& task) const;
 
   // The baseline (no intervention) episodes of `run` on `task` on the protocol seeds with
   // memory and attention recorded; run once per process, kept in memory.

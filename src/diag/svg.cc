@@ -361,6 +361,26 @@ std::vector<double> NiceTicks(double lo, double hi, int target, double* step) {
 // ---------------------------------------------------------------------------------------------
 // Line plot
 
+namespace {
+
+// Calls fn(i, j) for every maximal run [i, j) of the indices k < n with ok(k): the pieces of a
+// line between its gaps.
+template <class Ok, class Fn>
+void ForEachRun(size_t n, Ok ok, Fn fn) {
+  for (size_t i = 0; i < n;) {
+    if (!ok(i)) {
+      ++i;
+      continue;
+    }
+    size_t j = i;
+    while (j < n && ok(j)) ++j;
+    fn(i, j);
+    i = j;
+  }
+}
+
+}  // namespace
+
 std::string RenderLinePlot(const LinePlot& plot) {
   const size_t ns = plot.series.size();
   double dxlo = INFINITY, dxhi = -INFINITY, dylo = INFINITY, dyhi = -INFINITY;
@@ -463,16 +483,8 @@ std::string RenderLinePlot(const LinePlot& plot) {
     const LineSeries& ls = plot.series[s];
     if (ls.band.empty()) continue;
     const std::string colour = ls.colour.empty() ? PaletteColour(int(s)) : ls.colour;
-    size_t i = 0;
-    const size_t n = ls.y.size();
     auto ok = [&](size_t k) { return Finite(ls.x[k]) && Finite(ls.y[k]) && Finite(ls.band[k]); };
-    while (i < n) {
-      if (!ok(i)) {
-        ++i;
-        continue;
-      }
-      size_t j = i;
-      while (j < n && ok(j)) ++j;
+    ForEachRun(ls.y.size(), ok, [&](size_t i, size_t j) {
       std::string pts;
       for (size_t k = i; k < j; ++k)
         pts += fmt::format("{}{},{}", pts.empty() ? "" : " ", Num(f.X(ls.x[k])),
@@ -483,8 +495,7 @@ std::string RenderLinePlot(const LinePlot& plot) {
           fmt::format("<polygon class=\"band\" data-series=\"{}\" points=\"{}\" fill=\"{}\" "
                       "fill-opacity=\"{}\" stroke=\"none\"/>",
                       s, pts, EscapeXml(colour), Num(0.2 * std::clamp(ls.opacity, 0.0, 1.0))));
-      i = j;
-    }
+    });
   }
   for (size_t s = 0; s < ns; ++s) {
     const LineSeries& ls = plot.series[s];
@@ -492,16 +503,8 @@ std::string RenderLinePlot(const LinePlot& plot) {
     const std::string style = fmt::format(
         "stroke=\"{}\" stroke-width=\"{}\" stroke-opacity=\"{}\"{}", colour, Num(ls.width),
         Num(std::clamp(ls.opacity, 0.0, 1.0)), ls.dashed ? " stroke-dasharray=\"6 3\"" : "");
-    const size_t n = ls.y.size();
-    size_t i = 0;
     auto ok = [&](size_t k) { return Finite(ls.x[k]) && Finite(ls.y[k]); };
-    while (i < n) {
-      if (!ok(i)) {
-        ++i;
-        continue;
-      }
-      size_t j = i;
-      while (j < n && ok(j)) ++j;
+    ForEachRun(ls.y.size(), ok, [&](size_t i, size_t j) {
       if (j - i == 1) {
         svg.Raw(
             fmt::format("<circle class=\"series-point\" data-series=\"{}\" cx=\"{}\" cy=\"{}\" "
@@ -517,8 +520,7 @@ std::string RenderLinePlot(const LinePlot& plot) {
                         "stroke-linejoin=\"round\" stroke-linecap=\"round\"/>",
                         s, d, style));
       }
-      i = j;
-    }
+    });
   }
   svg.Raw("</g>");
   // per-point markers: not clipped (a circle on the plot area's edge stays whole), but only

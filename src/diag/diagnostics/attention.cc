@@ -29,6 +29,9 @@ nlohmann::json RunOne(const std::vector<EpisodeTrace>& traces, int layers) {
   std::vector<std::vector<double>> roll_sum(size_t(R), std::vector<double>(kNumGroups, 0.0));
   std::vector<int> roll_n(size_t(R), 0);
   std::vector<std::vector<double>> raw_sum(size_t(layers), std::vector<double>(kNumGroups, 0.0));
+  // per relative step and layer: the raw share of each group
+  std::vector<std::vector<std::vector<double>>> raw_steps(
+      size_t(R), std::vector<std::vector<double>>(size_t(layers), std::vector<double>(kNumGroups, 0.0)));
   std::vector<double> all_sum(kNumGroups, 0.0);
   int raw_n = 0, all_n = 0;
   for (const EpisodeTrace& e : traces) {
@@ -40,6 +43,9 @@ nlohmann::json RunOne(const std::vector<EpisodeTrace>& traces, int layers) {
       if (r >= -kBefore && r <= kAfter) {
         for (int g = 0; g < kNumGroups; ++g)
           roll_sum[size_t(r + kBefore)][size_t(g)] += s.attention.rollout[size_t(g)];
+        for (int l = 0; l < layers; ++l)
+          for (int g = 0; g < kNumGroups; ++g)
+            raw_steps[size_t(r + kBefore)][size_t(l)][size_t(g)] += s.attention.raw.at(size_t(l))[size_t(g)];
         ++roll_n[size_t(r + kBefore)];
       }
       if (r == 0) {
@@ -65,10 +71,23 @@ nlohmann::json RunOne(const std::vector<EpisodeTrace>& traces, int layers) {
       row.push_back(raw_n ? raw_sum[size_t(l)][size_t(g)] / raw_n : std::nan(""));
     raw.push_back(row);
   }
+  nlohmann::json raw_by_step = nlohmann::json::array();  // [r][layer][group]
+  for (int i = 0; i < R; ++i) {
+    nlohmann::json per_layer = nlohmann::json::array();
+    for (int l = 0; l < layers; ++l) {
+      nlohmann::json row = nlohmann::json::array();
+      for (int g = 0; g < kNumGroups; ++g)
+        row.push_back(roll_n[size_t(i)] ? raw_steps[size_t(i)][size_t(l)][size_t(g)] / roll_n[size_t(i)]
+                                        : std::nan(""));
+      per_layer.push_back(row);
+    }
+    raw_by_step.push_back(per_layer);
+  }
   nlohmann::json all = nlohmann::json::array();
   for (int g = 0; g < kNumGroups; ++g) all.push_back(all_n ? all_sum[size_t(g)] / all_n : std::nan(""));
   return {{"groups", groups}, {"r_from", -kBefore}, {"rollout_by_step", rollout},
           {"steps_n", roll_n}, {"raw_at_reveal", raw}, {"reveal_n", raw_n},
+          {"raw_by_step", raw_by_step},
           {"rollout_all_steps", all}, {"episodes", traces.size()}};
 }
 
@@ -78,11 +97,9 @@ nlohmann::json Run(DiagnoseContext& ctx) {
     for (const std::string& task : ctx.config().tasks) {
       const std::string key = Slug(ctx.runs()[r].label, task);
       out[key] = ctx.Cached("attention/" + key + ".json", [&] {
-        nlohmann::json j = RunOne(ctx.Baseline(int(r), task),
-                                  ctx.runs()[r].policy->checkpoint().model_config.layers);
-        j["run"] = ctx.runs()[r].label;
-        j["task"] = task;
-        j["memory_tokens"] = ctx.runs()[r].memory_tokens();
+        nlohmann::json j = ctx.Tag(int(r), task);
+        j.update(RunOne(ctx.Baseline(int(r), task),
+                        ctx.runs()[r].policy->checkpoint().model_config.layers));
         return j;
       });
     }
@@ -103,7 +120,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
   t.caption = "Rollout share of the action rows per input group: at the reveal (r = 0), and over "
               "every step. Raw MEM share per layer at the reveal.";
   t.header = {"run", "task", "MEM at reveal", "MEM all steps", "VIS+KP at reveal",
-              "PROPRIO at reveal", "TEXT at reveal", "raw MEM per layer at reveal"};
+              "PROPRIO at reveal", "TEXT at reveal", "raw MEM by layer"};
   int series = 0;
   LinePlot mem;
   mem.title = "Rollout share of MEM in the action rows, aligned to the reveal";
@@ -117,7 +134,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     const auto& at = e["rollout_by_step"][reveal];
     std::string raw;
     for (const auto& layer : e["raw_at_reveal"])
-      raw += (raw.empty() ? "" : " / ") + Fixed(Number(layer[kMemory]), 3);
+      raw += (raw.empty() ? "" : "/") + Fixed(Number(layer[kMemory]), 2);
     t.rows.push_back({e["run"], ShortTask(e["task"]), Fixed(Number(at[kMemory]), 3),
                       Fixed(Number(e["rollout_all_steps"][kMemory]), 3),
                       Fixed(Number(at[kVis]) + Number(at[kKeypoint]), 3), Fixed(Number(at[kProprio]), 3),
@@ -134,8 +151,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
 
     // per-run: all groups by step, and raw per layer at the reveal
     LinePlot groups;
-    groups.title = fmt::format("{} on {}: rollout share per group", e["run"].get<std::string>(),
-                               ShortTask(e["task"]));
+    groups.title = fmt::format("{}: rollout share per group", Label(ctx, e));
     groups.x_label = mem.x_label;
     groups.y_label = "share";
     groups.markers = mem.markers;
@@ -154,8 +170,7 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     s.figures.push_back(SvgFigure(RenderLinePlot(groups),
                          "Where the action rows' rollout comes from, step by step."));
     Heatmap hm;
-    hm.title = fmt::format("{} on {}: raw attention share of the action rows at the reveal",
-                           e["run"].get<std::string>(), ShortTask(e["task"]));
+    hm.title = fmt::format("{}: raw shares of the action rows at the reveal", Label(ctx, e));
     hm.x_label = "token group";
     hm.y_label = "layer";
     hm.value_label = "share";
@@ -169,6 +184,25 @@ ReportSection Section(const DiagnoseContext& ctx, const nlohmann::json& j) {
     hm.vmin = 0.0;
     hm.height = 260;
     s.figures.push_back(SvgFigure(RenderHeatmap(hm), "Raw per-layer shares at the reveal."));
+    if (e.contains("raw_by_step") && e["memory_tokens"].get<int>() > 0) {
+      Heatmap steps;
+      steps.title = fmt::format("{}: raw MEM share of the action rows, layer × step", Label(ctx, e));
+      steps.x_label = "steps from the reveal";
+      steps.y_label = "layer";
+      steps.value_label = "MEM share";
+      steps.rows = hm.rows;
+      steps.cols = int(e["raw_by_step"].size());
+      for (int l = 0; l < steps.rows; ++l) {
+        steps.row_labels.push_back("layer " + std::to_string(l));
+        for (int i = 0; i < steps.cols; ++i) steps.values.push_back(Number(e["raw_by_step"][i][l][kMemory]));
+      }
+      for (int i = 0; i < steps.cols; ++i) steps.col_labels.push_back(std::to_string(from + i));
+      steps.markers.push_back({double(-from), "reveal", "#ffffff"});
+      steps.vmin = 0.0;
+      steps.height = 260;
+      s.figures.push_back(SvgFigure(RenderHeatmap(steps), "How much each layer's action rows read "
+                                                          "the memory, step by step."));
+    }
     s.data_files.push_back("attention/" + it.key() + ".json");
   }
   s.figures.insert(s.figures.begin(),

@@ -17,9 +17,9 @@ nlohmann::json Run(DiagnoseContext& ctx) {
       const std::string key = Slug(ctx.runs()[r].label, task);
       const bool mem = ctx.runs()[r].memory_tokens() > 0;
       const int H = ctx.runs()[r].policy->checkpoint().model_config.chunk;
-      nlohmann::json e = {{"run", ctx.runs()[r].label}, {"task", task}, {"memory_tokens",
-                          ctx.runs()[r].memory_tokens()}, {"chunks", nlohmann::json::array()},
-                          {"memory", nlohmann::json::array()}, {"zeroed", nlohmann::json::array()}};
+      nlohmann::json e = ctx.Tag(int(r), task);
+      e.update({{"chunks", nlohmann::json::array()}, {"memory", nlohmann::json::array()},
+                {"zeroed", nlohmann::json::array()}});
       for (int chunk : ctx.config().chunks) {
         if (chunk > H) continue;  // the model predicts H actions
         e["chunks"].push_back(chunk);

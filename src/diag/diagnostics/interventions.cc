@@ -66,8 +66,7 @@ nlohmann::json Run(DiagnoseContext& ctx) {
   for (size_t r = 0; r < ctx.runs().size(); ++r)
     for (const std::string& task : ctx.config().tasks) {
       const std::string key = Slug(ctx.runs()[r].label, task);
-      nlohmann::json e = {{"run", ctx.runs()[r].label}, {"task", task},
-                          {"memory_tokens", ctx.runs()[r].memory_tokens()}};
+      nlohmann::json e = ctx.Tag(int(r), task);
       const nlohmann::json base = ctx.Cached("interventions/" + key + "_none.json", [&] {
         const auto& traces = ctx.Baseline(int(r), task);
         nlohmann::json j = Summarize(traces, ctx.BaselineSeconds(int(r), task)).ToJson();

@@ -110,22 +110,17 @@ nlohmann::json Run(DiagnoseContext& ctx) {
     for (const std::string& task : ctx.config().tasks) {
       const std::string key = Slug(ctx.runs()[r].label, task);
       if (ctx.runs()[r].memory_tokens() == 0) {
-        out[key] = {{"run", ctx.runs()[r].label}, {"task", task}, {"memory_tokens", 0}};
+        out[key] = ctx.Tag(int(r), task);
         continue;
       }
       out[key] = ctx.Cached("linear_probe/" + key + ".json", [&] {
-        eval::RolloutConfig rc;
-        rc.task = task;
-        rc.num_envs = ctx.config().num_envs;
-        rc.env_threads = ctx.config().env_threads;
+        const eval::RolloutConfig rc = ctx.Rollout(task);
         DiagOptions o;
         o.record_memory = true;
         auto traces = RunRecorded(rc, ctx.Policy(int(r), 1), o, ctx.Seeds(ctx.config().probe_episodes),
                                   fmt::format("diagnose: probe episodes {} {}", ctx.runs()[r].label, task));
-        nlohmann::json j = RunOne(traces);
-        j["run"] = ctx.runs()[r].label;
-        j["task"] = task;
-        j["memory_tokens"] = ctx.runs()[r].memory_tokens();
+        nlohmann::json j = ctx.Tag(int(r), task);
+        j.update(RunOne(traces));
         return j;
       });
     }

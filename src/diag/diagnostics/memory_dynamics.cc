@@ -138,14 +138,12 @@ nlohmann::json Run(DiagnoseContext& ctx) {
     for (const std::string& task : ctx.config().tasks) {
       const std::string key = Slug(ctx.runs()[r].label, task);
       if (m == 0) {
-        out[key] = {{"run", ctx.runs()[r].label}, {"task", task}, {"memory_tokens", 0}};
+        out[key] = ctx.Tag(int(r), task);
         continue;
       }
       nlohmann::json j = ctx.Cached("memory_dynamics/" + key + ".json", [&] {
-        nlohmann::json one = RunOne(ctx.Baseline(int(r), task), m);
-        one["run"] = ctx.runs()[r].label;
-        one["task"] = task;
-        one["memory_tokens"] = m;
+        nlohmann::json one = ctx.Tag(int(r), task);
+        one.update(RunOne(ctx.Baseline(int(r), task), m));
         return one;
       });
       // the example episode's numbers as CSV: step, phase, overall, per-token 1-cos and norms

@@ -13,8 +13,8 @@ nlohmann::json RunParamSweep(DiagnoseContext& ctx, const ParamSweep& sweep) {
   nlohmann::json out = nlohmann::json::object();
   for (size_t r = 0; r < ctx.runs().size(); ++r)
     for (const std::string& task : ctx.config().tasks) {
-      nlohmann::json e = {{"run", ctx.runs()[r].label}, {"task", task},
-                          {"values", nlohmann::json::array()}, {"results", nlohmann::json::array()}};
+      nlohmann::json e = ctx.Tag(int(r), task);
+      e.update({{"values", nlohmann::json::array()}, {"results", nlohmann::json::array()}});
       bool any = false;
       for (int v : sweep.values) {
         const std::optional<sim::TaskParams> params = sweep.params(task, v);

@@ -31,8 +31,8 @@ nlohmann::json Run(DiagnoseContext& ctx) {
     const uint64_t seed = pick["seed"].get<uint64_t>();
     for (size_t r = 0; r < ctx.runs().size(); ++r) {
       const std::string key = Slug(ctx.runs()[r].label, task);
-      nlohmann::json e = {{"run", ctx.runs()[r].label}, {"task", task}, {"episode", ep},
-                          {"seed", seed}, {"videos", nlohmann::json::array()}};
+      nlohmann::json e = ctx.Tag(int(r), task);
+      e.update({{"episode", ep}, {"seed", seed}, {"videos", nlohmann::json::array()}});
       for (Intervention iv : kShown) {
         if (ctx.runs()[r].memory_tokens() == 0 && iv != Intervention::kNone) continue;
         const std::string file = fmt::format("videos/{}_{}.mp4", key, InterventionName(iv));
