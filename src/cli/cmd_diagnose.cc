@@ -10,6 +10,7 @@
 
 #include "cli/commands.h"
 #include "core/error.h"
+#include "core/files.h"
 #include "diag/diagnose.h"
 #include "eval/benchmark.h"
 #include "eval/splits.h"
@@ -100,7 +101,8 @@ void AddDiagnoseCommand(CLI::App& app) {
     c.videos = !args->no_videos;
     c.command = CommandOf(c, args->tasks, args->validation);
     diag::RunDiagnose(c);
-    std::printf("report: %s/report.html\n", c.out.c_str());
+    std::printf("%s\nreport: %s/report.html (tables: report.txt, numbers: summary.json)\n",
+                core::ReadFile(c.out + "/report.txt").c_str(), c.out.c_str());
   });
 }
 

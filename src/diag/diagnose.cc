@@ -345,6 +345,7 @@ nlohmann::json RunDiagnose(const DiagnoseConfig& config) {
     WriteReport(config.out + "/report.html", report);  // a partial report after every section
   }
   ctx.WriteText("summary.json", summary.dump(1) + "\n");
+  ctx.WriteText("report.txt", RenderReportText(report));
   return summary;
 }
 

@@ -6,7 +6,8 @@
 //   DIR/<diagnostic>/...         each diagnostic's numbers (JSON, CSV), one file per evaluated
 //                                condition, written atomically when it completes (the resume
 //                                unit)
-//   DIR/report.html              the report (diag/report.h), rebuilt at the end of every run
+//   DIR/report.html              the report (diag/report.h), rebuilt after every diagnostic
+//   DIR/report.txt, summary.json its tables as text, and every diagnostic's numbers
 //   DIR/videos/*.mp4             one rollout per intervention for a chosen episode
 // The diagnostics are a registry (diagnostics/registry.cc), one file each.
 #pragma once

@@ -315,4 +315,42 @@ void WriteReport(const std::string& path, const Report& report) {
   core::WriteFileAtomic(path, RenderReportHtml(report));
 }
 
+namespace {
+
+size_t CodePoints(const std::string& s) {
+  size_t n = 0;
+  for (unsigned char c : s) n += (c & 0xC0) != 0x80 ? 1 : 0;
+  return n;
+}
+
+}  // namespace
+
+std::string RenderReportText(const Report& report) {
+  std::string out = report.title + "\n";
+  for (const auto& [key, value] : report.meta) out += "  " + key + ": " + value + "\n";
+  for (const ReportSection& s : report.sections) {
+    out += "\n## " + s.title + "\n";
+    for (const ReportTable& t : s.tables) {
+      if (!t.caption.empty()) out += t.caption + "\n";
+      std::vector<size_t> width(t.header.size(), 0);
+      auto widen = [&](const std::vector<std::string>& row) {
+        if (width.size() < row.size()) width.resize(row.size(), 0);
+        for (size_t i = 0; i < row.size(); ++i) width[i] = std::max(width[i], CodePoints(row[i]));
+      };
+      widen(t.header);
+      for (const auto& r : t.rows) widen(r);
+      auto line = [&](const std::vector<std::string>& row) {
+        std::string l;
+        for (size_t i = 0; i < row.size(); ++i)
+          l += (i ? "  " : "  ") + row[i] + std::string(width[i] - CodePoints(row[i]), ' ');
+        while (!l.empty() && l.back() == ' ') l.pop_back();
+        return l + "\n";
+      };
+      if (!t.header.empty()) out += line(t.header);
+      for (const auto& r : t.rows) out += line(r);
+    }
+  }
+  return out;
+}
+
 }  // namespace muvla::diag

@@ -74,6 +74,10 @@ struct Report {
 std::string RenderReportHtml(const Report& report);
 // Renders and writes the report atomically (core::WriteFileAtomic).
 void WriteReport(const std::string& path, const Report& report);
+// The report's words and numbers as plain text (for a terminal and report.txt): the title, the
+// meta lines, and per section its title and every table, columns padded to their widest cell
+// (counted in UTF-8 code points); figures are left out.
+std::string RenderReportText(const Report& report);
 
 // The URL-safe form of relative path `path` for a src / href attribute (not yet
 // HTML-escaped); throws core::Error naming the path as described above.

@@ -200,5 +200,29 @@ TEST(Report, WriteIsAtomicAndLeavesNoTempFiles) {
   EXPECT_THROW(WriteReport(dir + "/no/such/dir/report.html", Sample()), core::Error);
 }
 
+// The text form: title, meta, section titles, every table with its columns padded to the widest
+// cell (code points, so "−" and "α" count once); no figure markup.
+TEST(ReportTest, TextFormPadsTablesAndLeavesOutFigures) {
+  Report r;
+  r.title = "T";
+  r.meta = {{"run", "k2"}};
+  ReportSection s;
+  s.title = "Interventions";
+  s.figures = {SvgFigure("<svg data-marks=\"1\"></svg>", "a figure")};
+  ReportTable t;
+  t.caption = "SR";
+  t.header = {"run", "α"};
+  t.rows = {{"rc5-k2-ft", "0.99"}, {"m0", "−0.1"}};
+  s.tables = {t};
+  r.sections = {s};
+  const std::string text = RenderReportText(r);
+  EXPECT_EQ(text,
+            "T\n  run: k2\n\n## Interventions\nSR\n"
+            "  run        α\n"
+            "  rc5-k2-ft  0.99\n"
+            "  m0         −0.1\n")
+      << text;
+}
+
 }  // namespace
 }  // namespace muvla::diag
