@@ -116,6 +116,7 @@ nlohmann::json DescribeRun(const eval::VlaPolicy& policy, const std::string& pat
   d["memory_tokens"] = ck.model_config.memory_tokens;
   d["write_rule"] = ck.train_config.write_rule;
   d["tbptt_k"] = ck.train_config.tbptt_k;
+  d["ema_alpha"] = ck.train_config.ema_alpha;
   const nlohmann::json run_config = eval::CheckpointRunConfigJson(ck);
   d["condition"] = run_config.is_object() ? run_config.value("name", "") : "";
   // a released run: models/manifest.json above it names its chain's signals and results
@@ -308,10 +309,12 @@ nlohmann::json RunDiagnose(const DiagnoseConfig& config) {
       return s.empty() ? std::string("none") : s;
     };
     report.meta.push_back(
-        {r.label, fmt::format("{} — m = {}, write rule {} (K = {}), weights {}…; privileged "
+        {r.label, fmt::format("{} — m = {}, {}, weights {}…; privileged "
                               "training signals: perception: {}; what to remember: {}",
-                              r.path, r.memory_tokens(), r.describe["write_rule"].get<std::string>(),
-                              r.describe["tbptt_k"].get<int>(),
+                              r.path, r.memory_tokens(),
+                              r.describe["write_rule"] == "ema"
+                                  ? fmt::format("EMA write (α = {:.3g})", r.describe["ema_alpha"].get<double>())
+                                  : fmt::format("TBPTT (K = {})", r.describe["tbptt_k"].get<int>()),
                               r.describe["checkpoint"]["weights_sha256"].get<std::string>().substr(0, 12),
                               list("perception"), list("answer"))});
   }
