@@ -247,8 +247,7 @@ nlohmann::json DiagnoseContext::Cached(const std::string& name,
   if (core::FileExists(file)) return core::ReadJsonFile(file);
   // as it reads back (NaN is written as null)
   nlohmann::json j = nlohmann::json::parse(compute().dump());
-  core::MakeDirs(fs::path(file).parent_path().string());
-  core::WriteFileAtomic(file, j.dump(1) + "\n");
+  WriteText(name, j.dump(1) + "\n");
   return j;
 }
 

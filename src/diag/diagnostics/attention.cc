@@ -16,10 +16,10 @@ namespace {
 constexpr int kBefore = 6, kAfter = 6;
 const int kShown[] = {kMemory, kVis, kKeypoint, kProprio, kText, kAction};
 
-// The first step of phase "act" (else the first phase change, else 0).
-int RevealStep(const EpisodeTrace& e) {
-  for (const StepTrace& s : e.steps)
-    if (s.phase == "act" && s.t > 0) return s.t;
+// The step the curves align to: the reveal (else the first phase change, else 0).
+int AlignStep(const EpisodeTrace& e) {
+  const int reveal = RevealStep(e);
+  if (reveal >= 0) return reveal;
   const std::vector<int> c = PhaseChanges(e);
   return c.empty() ? 0 : c.front();
 }
@@ -35,7 +35,7 @@ nlohmann::json RunOne(const std::vector<EpisodeTrace>& traces, int layers) {
   std::vector<double> all_sum(kNumGroups, 0.0);
   int raw_n = 0, all_n = 0;
   for (const EpisodeTrace& e : traces) {
-    const int reveal = RevealStep(e);
+    const int reveal = AlignStep(e);
     for (const StepTrace& s : e.steps) {
       for (int g = 0; g < kNumGroups; ++g) all_sum[size_t(g)] += s.attention.rollout[size_t(g)];
       ++all_n;

@@ -25,10 +25,12 @@ Diagnostic CostDiagnostic();             // cost.cc
 Diagnostic VideosDiagnostic();           // videos.cc
 
 // Shared by the diagnostics' files.
+// The reveal of cue-recall episodes: the first step (t > 0) of phase "act", or -1.
+int RevealStep(const EpisodeTrace& trace);
+
 // interventions.cc: per episode of `traces` the memory it receives under swap (the donor's
-// memory at the donor's reveal; undefined without a donor), and the donors' indices.
-std::vector<torch::Tensor> SwapDonorMemories(const std::vector<EpisodeTrace>& traces,
-                                             std::vector<int>* donor_index);
+// memory at the donor's reveal; undefined without a donor).
+std::vector<torch::Tensor> SwapDonorMemories(const std::vector<EpisodeTrace>& traces);
 
 // sweep.cc: a task-parameter sweep (phase length, colour swap): for each value, every run on
 // every task that `params` accepts (nullopt: the task has no such parameter), `episodes`

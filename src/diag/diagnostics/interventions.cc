@@ -21,16 +21,16 @@ namespace {
 const Intervention kAll[] = {Intervention::kNoise, Intervention::kFreezeFirst, Intervention::kZero,
                              Intervention::kSwap};
 
-// Per episode i: the donor index (the next episode, cyclically, whose target differs), or -1.
-std::vector<int> Donors(const std::vector<EpisodeTrace>& traces) {
-  const int n = int(traces.size());
+// Per episode i with targets[i] (-1: none recorded): the donor index (the next episode,
+// cyclically, whose target differs), or -1.
+std::vector<int> Donors(const std::vector<int>& targets) {
+  const int n = int(targets.size());
   std::vector<int> donor(size_t(n), -1);
   for (int i = 0; i < n; ++i) {
-    if (!traces[size_t(i)].record.info.count("target")) continue;
-    const double ti = traces[size_t(i)].record.info.at("target");
+    if (targets[size_t(i)] < 0) continue;
     for (int d = 1; d < n; ++d) {
-      const EpisodeTrace& o = traces[size_t((i + d) % n)];
-      if (o.record.info.count("target") && o.record.info.at("target") != ti) {
+      const int o = targets[size_t((i + d) % n)];
+      if (o >= 0 && o != targets[size_t(i)]) {
         donor[size_t(i)] = (i + d) % n;
         break;
       }
@@ -39,22 +39,21 @@ std::vector<int> Donors(const std::vector<EpisodeTrace>& traces) {
   return donor;
 }
 
-// The memory an episode read at its swap step (the first step of phase act).
+// The memory an episode read at its swap step (the reveal).
 torch::Tensor SwapMemory(const EpisodeTrace& e) {
-  for (const StepTrace& s : e.steps)
-    if (s.phase == "act" && s.t > 0) return s.memory_in;
-  return torch::Tensor();
+  const int reveal = RevealStep(e);
+  return reveal >= 0 ? e.steps.at(size_t(reveal)).memory_in : torch::Tensor();
 }
 
 }  // namespace
 
 // Shared with videos.cc: the donors' memories of `traces` for the swap intervention.
-std::vector<torch::Tensor> SwapDonorMemories(const std::vector<EpisodeTrace>& traces,
-                                             std::vector<int>* donor_index) {
-  const std::vector<int> donor = Donors(traces);
+std::vector<torch::Tensor> SwapDonorMemories(const std::vector<EpisodeTrace>& traces) {
+  std::vector<int> targets;
+  for (const EpisodeTrace& t : traces)
+    targets.push_back(t.record.info.count("target") ? int(t.record.info.at("target")) : -1);
   std::vector<torch::Tensor> out;
-  for (int d : donor) out.push_back(d >= 0 ? SwapMemory(traces[size_t(d)]) : torch::Tensor());
-  if (donor_index) *donor_index = donor;
+  for (int d : Donors(targets)) out.push_back(d >= 0 ? SwapMemory(traces[size_t(d)]) : torch::Tensor());
   return out;
 }
 
@@ -77,29 +76,23 @@ nlohmann::json Run(DiagnoseContext& ctx) {
       if (ctx.runs()[r].memory_tokens() > 0) {
         for (Intervention iv : kAll) {
           std::vector<torch::Tensor> donors;
-          std::vector<int> donor_index;
           const std::string name = fmt::format("interventions/{}_{}.json", key, InterventionName(iv));
           if (iv == Intervention::kSwap && !core::FileExists(ctx.out() + "/" + name))
-            donors = SwapDonorMemories(ctx.Baseline(int(r), task), &donor_index);
+            donors = SwapDonorMemories(ctx.Baseline(int(r), task));
           ConditionResult c =
               ctx.Evaluate(name, int(r), task, {}, 1, iv, episodes, donors);
           nlohmann::json cj = c.ToJson();
           if (iv == Intervention::kSwap) {
             // the donor's cue, from the baseline's targets in the same seed order
-            const auto& targets = base["extra"]["target"];
-            const std::vector<int> d = Donors([&] {
-              std::vector<EpisodeTrace> shells(targets.size());
-              for (size_t i = 0; i < targets.size(); ++i)
-                if (targets[i].get<int>() >= 0) shells[i].record.info["target"] = targets[i].get<int>();
-              return shells;
-            }());
+            const std::vector<int> targets = base["extra"]["target"].get<std::vector<int>>();
+            const std::vector<int> d = Donors(targets);
             int follow = 0, own = 0, n = 0;
             for (size_t i = 0; i < d.size(); ++i) {
               const int chosen = c.extra["chosen"][i].get<int>();
               if (d[i] < 0 || chosen < 0) continue;
               ++n;
-              follow += chosen == targets[size_t(d[i])].get<int>() ? 1 : 0;
-              own += chosen == targets[i].get<int>() ? 1 : 0;
+              follow += chosen == targets[size_t(d[i])] ? 1 : 0;
+              own += chosen == targets[i] ? 1 : 0;
             }
             cj["donor_follow"] = n ? double(follow) / n : std::nan("");
             cj["own_cue"] = n ? double(own) / n : std::nan("");

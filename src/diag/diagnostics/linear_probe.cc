@@ -21,12 +21,6 @@ namespace {
 constexpr int kBefore = 8, kAfter = 4;
 const double kLambdas[] = {1.0, 10.0, 100.0, 1000.0, 10000.0};
 
-int RevealStep(const EpisodeTrace& e) {
-  for (const StepTrace& s : e.steps)
-    if (s.phase == "act" && s.t > 0) return s.t;
-  return -1;
-}
-
 // Accuracy of argmax(z w) against `labels` over rows [lo, hi).
 double Accuracy(const torch::Tensor& z, const torch::Tensor& w, const std::vector<int>& labels,
                 int64_t lo, int64_t hi) {

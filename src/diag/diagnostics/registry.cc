@@ -48,6 +48,12 @@ std::vector<int> PhaseChanges(const EpisodeTrace& trace, std::vector<std::string
   return out;
 }
 
+int RevealStep(const EpisodeTrace& trace) {
+  for (const StepTrace& s : trace.steps)
+    if (s.phase == "act" && s.t > 0) return s.t;
+  return -1;
+}
+
 std::vector<XBand> PhaseBands(const EpisodeTrace& trace) {
   std::vector<XBand> bands;
   size_t start = 0;

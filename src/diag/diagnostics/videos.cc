@@ -42,9 +42,7 @@ nlohmann::json Run(DiagnoseContext& ctx) {
           DiagOptions o;
           o.intervention = iv;
           if (iv == Intervention::kSwap) {
-            std::vector<int> donor_index;
-            const auto donors = SwapDonorMemories(ctx.Baseline(int(r), task), &donor_index);
-            o.donor_memory = {donors.at(ep)};
+            o.donor_memory = {SwapDonorMemories(ctx.Baseline(int(r), task)).at(ep)};
           }
           eval::RolloutConfig rc;
           rc.task = task;
