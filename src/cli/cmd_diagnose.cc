@@ -13,6 +13,7 @@
 #include "core/files.h"
 #include "diag/diagnose.h"
 #include "eval/benchmark.h"
+#include "eval/rollout.h"
 #include "eval/splits.h"
 
 namespace muvla::cli {
@@ -86,15 +87,18 @@ void AddDiagnoseCommand(CLI::App& app) {
   cmd->add_option("--num-envs", args->config.num_envs, "Environments answered per forward")
       ->capture_default_str()->check(AtLeast(1));
   cmd->add_option("--env-threads", args->config.env_threads,
-                  "Threads stepping the environments (0 = min(num-envs, cores))")
+                  "Threads stepping the environments (0 = half the cores, at most num-envs)")
       ->capture_default_str()->check(AtLeast(0));
-  cmd->add_option("--threads", args->threads, "intra-op threads for the forward")
+  cmd->add_option("--threads", args->threads,
+                  "intra-op threads for the forward (0 = the cores the environment threads leave "
+                  "free)")
       ->check(AtLeast(0));
   cmd->add_flag("--validation", args->validation,
                 "Seed the validation range 3000000000 + i instead of the protocol's");
   cmd->add_flag("--no-videos", args->no_videos, "Skip the rollout videos");
   cmd->callback([args] {
-    if (args->threads > 0) torch::set_num_threads(args->threads);
+    torch::set_num_threads(eval::RolloutForwardThreads(args->threads, args->config.env_threads,
+                                                       args->config.num_envs, true));
     diag::DiagnoseConfig c = args->config;
     c.tasks = eval::ResolveTaskList(args->tasks);
     c.seed_base = args->validation ? eval::kValidationSeedBase : eval::kEvalSeedBase;

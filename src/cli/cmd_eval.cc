@@ -5,8 +5,9 @@
 // Success rates under the benchmark protocol (episode i seeded 4242424242 + i, success_once);
 // --validation seeds the validation range 3000000000 + i instead (for recipe decisions: the
 // file records seed_base, and `muvla release` refuses such results).
-// --task NAME is the repeatable single-task form of --tasks. Environments step in parallel
-// threads (--env-threads) and the policy answers all --num-envs of them in one batched call.
+// --task NAME is the repeatable single-task form of --tasks. Environments step on worker
+// threads (--env-threads) while the policy answers the other half of the --num-envs in one
+// batched call (--serial: all of them, then step all).
 // With --out the results JSON is written after every episode and an interrupted run resumes
 // (refused when the checkpoint's weights, the eval mode, the policy or the episode count differ).
 #include <cstdio>
@@ -17,6 +18,7 @@
 #include "core/error.h"
 #include "eval/benchmark.h"
 #include "eval/policies.h"
+#include "eval/rollout.h"
 #include "eval/splits.h"
 #include "eval/vla_policy.h"
 #include "sim/task_util.h"
@@ -34,6 +36,7 @@ struct EvalArgs {
   std::string trace;
   int num_envs = 1;
   int env_threads = 0;
+  bool serial = false;
   uint64_t policy_seed = 0;
   std::vector<std::string> params;
   bool json = false;
@@ -47,7 +50,8 @@ struct EvalArgs {
 };
 
 void RunEval(const EvalArgs& args) {
-  if (args.threads > 0) torch::set_num_threads(args.threads);
+  torch::set_num_threads(eval::RolloutForwardThreads(args.threads, args.env_threads,
+                                                     args.num_envs, !args.serial));
   eval::BenchmarkConfig config;
   std::vector<std::string> task_args = args.tasks;
   task_args.insert(task_args.end(), args.task_list.begin(), args.task_list.end());
@@ -58,6 +62,7 @@ void RunEval(const EvalArgs& args) {
   config.trace_path = args.trace;
   config.num_envs = args.num_envs;
   config.env_threads = args.env_threads;
+  config.pipeline = !args.serial;
   config.params = sim::ParseTaskParams(args.params);
   config.condition = args.condition;
 
@@ -119,9 +124,13 @@ void AddEvalCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(AtLeast(1));
   cmd->add_option("--env-threads", args->env_threads,
-                  "Threads stepping the environments (0 = min(num-envs, cores))")
+                  "Threads stepping the environments (0 = half the cores, or all with --serial; "
+                  "at most num-envs)")
       ->capture_default_str()
       ->check(AtLeast(0));
+  cmd->add_flag("--serial", args->serial,
+                "Answer all environments in one call, then step them all (default: the policy "
+                "answers half of them while the other half steps)");
   cmd->add_option("--policy-seed", args->policy_seed, "Seed of the random policy")
       ->capture_default_str()
       ->check(AtLeast(0));
@@ -140,7 +149,9 @@ void AddEvalCommand(CLI::App& app) {
                   "VLA: the dtype of its products, float32 or bfloat16 (mixed precision; default: "
                   "the checkpoint's model.compute)")
       ->check(CLI::IsMember({"float32", "bfloat16"}));
-  cmd->add_option("--threads", args->threads, "intra-op threads for the VLA forward")
+  cmd->add_option("--threads", args->threads,
+                  "intra-op threads for the VLA forward (0 = the cores the environment threads "
+                  "leave free)")
       ->check(AtLeast(0));
   cmd->add_flag("--validation", args->validation,
                 "Seed episode i 3000000000 + i (the validation range, for recipe decisions) "

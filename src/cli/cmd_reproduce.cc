@@ -1,4 +1,4 @@
-// muvla reproduce --preset quick|full|synthetic|recall|recall-family|table1|FILE.toml --out DIR
+// muvla reproduce --preset claim|mixture-pilot|full|synthetic|recall|recall-family|table1|FILE.toml --out DIR
 //                 [--conditions a,b]
 //                 [--steps N] [--episodes N] [--collect-episodes N] [--eval-tasks SPLIT|LIST]
 //                 [--set k=v] [--parallel N] [--threads N] [--plan] [--models DIR] [--retrain]
@@ -36,7 +36,7 @@
 //             init = "<other condition>"  (fine-tune from that run: `--init DIR/runs/<other>`;
 //             trained once that run has finished; `--conditions` brings the chain along)
 //             eval = false  (train only: a first stage)  eval_tasks = [...]  (default [eval])
-//   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 2  threads = 2
+//   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 0  threads = 0
 //   [preset]  task_params = ["cue_steps=2", ...]  (optional; collect and eval both use them)
 // Command-line overrides win over the preset; --set applies to every condition's run file.
 #include <fcntl.h>
@@ -73,6 +73,7 @@
 #include "core/process.h"
 #include "core/progress.h"
 #include "eval/benchmark.h"
+#include "eval/rollout.h"
 #include "eval/collect.h"
 #include "eval/splits.h"
 #include "eval/table.h"
@@ -541,7 +542,8 @@ void RunReproduce(const ReproduceArgs& args) {
       continue;
     }
     core::MakeDirs(out + "/results");
-    if (p.eval_threads > 0) torch::set_num_threads(p.eval_threads);
+    torch::set_num_threads(eval::RolloutForwardThreads(p.eval_threads, p.eval_env_threads,
+                                                       p.eval_num_envs, true));
     eval::VlaPolicyOptions options;
     options.chunk_exec = c.chunk;
     eval::VlaPolicy policy(ck, options);
@@ -589,8 +591,8 @@ void AddReproduceCommand(CLI::App& app) {
       "reproduce", "collect -> train -> eval -> table for a preset, skipping finished stages");
   // the last --preset / --out wins, so `scripts/run --preset synthetic --out DIR` overrides
   cmd->add_option("--preset", args->preset.preset,
-                  "a name in configs/presets/ (quick, synthetic, recall, recall-family, table1, "
-                  "full) or a preset TOML file")
+                  "a name in configs/presets/ (claim, mixture-pilot, synthetic, recall, "
+                  "recall-family, table1, full) or a preset TOML file")
       ->capture_default_str()
       ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast);
   cmd->add_option("--out", args->out, "Output directory (data/, runs/, results/, table.*)")

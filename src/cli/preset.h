@@ -19,7 +19,7 @@ namespace muvla::cli {
 
 // What the command line changes in a preset (0 / empty: the preset's own value).
 struct PresetRequest {
-  std::string preset = "quick";         // a name in configs/presets/ or a TOML file
+  std::string preset = "claim";         // a name in configs/presets/ or a TOML file
   std::vector<std::string> conditions;  // only these (comma lists allowed) and their init chains
   int collect_episodes = 0;
   int episodes = 0;                     // evaluation episodes per task

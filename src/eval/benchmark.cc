@@ -203,7 +203,7 @@ nlohmann::json RunBenchmark(const BenchmarkConfig& config, Policy* policy) {
         ++done;
       }
     }
-    RolloutConfig rc{task, config.params, config.num_envs, config.env_threads};
+    RolloutConfig rc{task, config.params, config.num_envs, config.env_threads, config.pipeline};
     int successes = 0, finished = 0;
     // wall time spent on this task, summed over the runs that wrote its episodes
     const double seconds_before = t.value("seconds", 0.0);

@@ -50,7 +50,8 @@ struct BenchmarkConfig {
   uint64_t seed_base = kEvalSeedBase;  // kEvalSeedBase (protocol) or kValidationSeedBase
   sim::TaskParams params;          // applied to every task
   int num_envs = 1;
-  int env_threads = 0;             // threads stepping the environments (0 = min(num_envs, cores))
+  int env_threads = 0;             // threads stepping the environments (0: RolloutEnvThreads)
+  bool pipeline = true;            // RolloutConfig::pipeline
   std::string out_path;            // empty: no file, no resume
   // Per-step CSV of the episodes this call runs (episodes kept from a resumed file are not in
   // it): task,i,seed,t,phase, the proprio o_t (tcp_x…gripper), the executed action a0…a6,

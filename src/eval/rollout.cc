@@ -13,14 +13,15 @@ namespace muvla::eval {
 
 namespace {
 
-// A fixed pool of worker threads running one job at a time: Run(envs, fn) calls fn(env) for
-// every env of the list, env on worker env % size(), and returns when all are done. With one
-// worker the calls happen inline on the calling thread. Exceptions are rethrown by Run, the
-// lowest env's first, so errors do not depend on thread timing.
+// A fixed pool of worker threads running one job at a time: Start(envs, fn) hands fn(env) for
+// every env of the list to the workers (env on worker env % size()) and returns; Wait() returns
+// when all are done. Run = Start + Wait. Without workers (threads = 1 and not asynchronous) the
+// calls happen inline in Start, on the calling thread. Exceptions are rethrown by Wait, the
+// lowest list entry's first, so errors do not depend on thread timing.
 class EnvPool {
  public:
-  explicit EnvPool(int threads) : threads_(std::max(1, threads)) {
-    if (threads_ == 1) return;
+  EnvPool(int threads, bool asynchronous) : threads_(std::max(1, threads)) {
+    if (threads_ == 1 && !asynchronous) return;
     for (int w = 0; w < threads_; ++w) workers_.emplace_back([this, w] { Work(w); });
   }
   ~EnvPool() {
@@ -35,18 +36,25 @@ class EnvPool {
   EnvPool(const EnvPool&) = delete;
   EnvPool& operator=(const EnvPool&) = delete;
 
-  void Run(const std::vector<int>& envs, const std::function<void(int)>& fn) {
-    if (envs.empty()) return;
+  // `envs` and `fn` must stay alive and unchanged until Wait() returns.
+  void Start(const std::vector<int>& envs, const std::function<void(int)>& fn) {
     errors_.assign(envs.size(), nullptr);
+    if (envs.empty()) return;
     if (workers_.empty()) {
       for (size_t i = 0; i < envs.size(); ++i) Call(envs, fn, i);
-    } else {
+      return;
+    }
+    std::lock_guard<std::mutex> lock(mu_);
+    envs_ = &envs;
+    fn_ = &fn;
+    pending_ = threads_;
+    ++generation_;
+    wake_.notify_all();
+  }
+
+  void Wait() {
+    if (!workers_.empty()) {
       std::unique_lock<std::mutex> lock(mu_);
-      envs_ = &envs;
-      fn_ = &fn;
-      pending_ = threads_;
-      ++generation_;
-      wake_.notify_all();
       done_.wait(lock, [this] { return pending_ == 0; });
       envs_ = nullptr;
       fn_ = nullptr;
@@ -54,6 +62,11 @@ class EnvPool {
     for (const std::exception_ptr& e : errors_) {
       if (e) std::rethrow_exception(e);
     }
+  }
+
+  void Run(const std::vector<int>& envs, const std::function<void(int)>& fn) {
+    Start(envs, fn);
+    Wait();
   }
 
  private:
@@ -112,93 +125,181 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
   const int num_envs = std::min<int>(config.num_envs, std::max<size_t>(1, seeds.size()));
   std::vector<EpisodeRecord> records;
   if (seeds.empty()) return records;
-  int threads = config.env_threads;
-  if (threads == 0) threads = std::max(1, int(std::thread::hardware_concurrency()));
-  threads = std::min(threads, num_envs);
+  const bool pipelined = config.pipeline && num_envs >= 2;
+  const int threads = RolloutEnvThreads(config.env_threads, num_envs, pipelined);
 
+  // What a slot does next: be answered by the policy, be stepped with its action, start its
+  // next episode (its seed is assigned), or nothing (no seed left).
+  enum class Next { kAct, kStep, kReset, kIdle };
   struct Slot {
     std::unique_ptr<sim::Task> task;
     core::Observation obs;
     sim::StepResult result;
     EpisodeRecord record;
-    bool active = false;
+    core::Action action{};
+    Next next = Next::kIdle;
+    int parity = 0;  // pipelined: answered in the phases of this parity
   };
   std::vector<Slot> slots(num_envs);
   for (Slot& s : slots) s.task = sim::MakeTask(config.task, config.params);
   policy->Reset(num_envs);
-  EnvPool pool(threads);
+  EnvPool pool(threads, pipelined);
 
-  // assigns the next seeds to `envs` in slot order (calling thread), then resets them in
-  // parallel; slots left without a seed become inactive
-  size_t next = 0;
-  std::vector<int> starting;
-  auto start = [&](const std::vector<int>& envs) {
-    starting.clear();
-    for (int env : envs) {
-      Slot& s = slots[env];
-      s.active = false;
-      if (next >= seeds.size()) continue;
-      s.record = EpisodeRecord{};
-      s.record.index = int(next);
-      s.record.seed = seeds[next++];
-      starting.push_back(env);
+  // assigns the next seed to a slot (calling thread, so in a fixed order)
+  size_t next_seed = 0;
+  auto assign = [&](Slot& s) {
+    if (next_seed >= seeds.size()) {
+      s.next = Next::kIdle;
+      return;
     }
-    pool.Run(starting,
-             [&](int env) { slots[env].obs = slots[env].task->Reset(slots[env].record.seed); });
-    for (int env : starting) {
-      policy->BeginEpisode(env);
-      slots[env].active = true;
+    s.record = EpisodeRecord{};
+    s.record.index = int(next_seed);
+    s.record.seed = seeds[next_seed++];
+    s.next = Next::kReset;
+  };
+  // the workers' job for a slot: its step or its reset
+  const std::function<void(int)> work = [&](int env) {
+    Slot& s = slots[env];
+    if (s.next == Next::kStep) {
+      s.result = s.task->Step(s.action);
+    } else {
+      s.obs = s.task->Reset(s.record.seed);
     }
   };
-  std::vector<int> all(num_envs);
-  for (int env = 0; env < num_envs; ++env) all[env] = env;
-  start(all);
-
+  // the policy answers `envs` (calling thread)
   std::vector<PolicyInput> inputs;
-  std::vector<int> stepping, finished;
-  while (true) {
+  auto act = [&](const std::vector<int>& envs) {
+    if (envs.empty()) return;
     inputs.clear();
-    stepping.clear();
-    for (int env = 0; env < num_envs; ++env) {
-      if (!slots[env].active) continue;
-      inputs.push_back({env, &slots[env].obs, slots[env].task.get()});
-      stepping.push_back(env);
-    }
-    if (inputs.empty()) break;
+    for (int env : envs) inputs.push_back({env, &slots[env].obs, slots[env].task.get()});
     const std::vector<core::Action> actions = policy->Act(inputs);
     MUVLA_CHECK(actions.size() == inputs.size(), "policy '{}' returned {} actions for {} inputs",
                 policy->name(), actions.size(), inputs.size());
-
-    // step every running environment in parallel; inputs[i].env == stepping[i]
-    std::vector<const core::Action*> action_of(num_envs, nullptr);
-    for (size_t i = 0; i < inputs.size(); ++i) action_of[stepping[i]] = &actions[i];
-    pool.Run(stepping,
-             [&](int env) { slots[env].result = slots[env].task->Step(*action_of[env]); });
-
-    // bookkeeping in slot order on this thread
-    finished.clear();
-    for (int env : stepping) {
+    for (size_t i = 0; i < envs.size(); ++i) {
+      slots[envs[i]].action = actions[i];
+      slots[envs[i]].next = Next::kStep;
+    }
+  };
+  // bookkeeping of finished jobs (calling thread): episodes started, in the order their seeds
+  // were assigned, then steps in slot order
+  std::vector<int> started;
+  auto finish = [&](const std::vector<int>& jobs, int phase) {
+    started.clear();
+    for (int env : jobs)
+      if (slots[env].next == Next::kReset) started.push_back(env);
+    std::sort(started.begin(), started.end(), [&](int a, int b) {
+      return slots[a].record.index < slots[b].record.index;
+    });
+    for (int env : started) {
+      policy->BeginEpisode(env);
       Slot& s = slots[env];
+      s.next = Next::kAct;
+      if (!pipelined) continue;
+      // the new episode joins the smaller of the two groups (the next phase's on a tie)
+      int size[2] = {0, 0};
+      for (const Slot& o : slots)
+        if (&o != &s && (o.next == Next::kAct || o.next == Next::kStep)) ++size[o.parity];
+      const int soon = (phase + 1) % 2;
+      s.parity = size[1 - soon] < size[soon] ? 1 - soon : soon;
+    }
+    for (int env : jobs) {
+      Slot& s = slots[env];
+      if (s.next != Next::kStep) continue;
       sim::StepResult& r = s.result;
-      if (on_step) on_step(env, s.record.index, s.obs, *action_of[env], r);
+      if (on_step) on_step(env, s.record.index, s.obs, s.action, r);
       s.record.length = s.task->elapsed_steps();
       s.record.episode_return += r.reward;
       if (r.success && s.record.first_success < 0) s.record.first_success = s.record.length;
       s.obs = std::move(r.observation);
+      s.next = Next::kAct;
       if (s.task->done()) {
         s.record.success_once = s.task->success_once();
         s.record.info = s.task->episode_info();
         s.record.outcome = s.task->episode_outcome();
         records.push_back(s.record);
         if (on_episode) on_episode(s.record);
-        finished.push_back(env);
+        assign(s);
       }
     }
-    start(finished);
+  };
+  auto slots_where = [&](auto&& pred, std::vector<int>* out) {
+    out->clear();
+    for (int env = 0; env < num_envs; ++env)
+      if (pred(slots[env])) out->push_back(env);
+  };
+
+  // every slot starts an episode, in slot order
+  std::vector<int> acting, jobs;
+  for (int env = 0; env < num_envs; ++env) {
+    assign(slots[env]);
+    slots[env].parity = pipelined ? env % 2 : 0;
+  }
+  slots_where([](const Slot& s) { return s.next == Next::kReset; }, &jobs);
+  pool.Run(jobs, work);
+  finish(jobs, 0);
+  for (int env = 0; env < num_envs; ++env) slots[env].parity = pipelined ? env % 2 : 0;
+
+  if (!pipelined) {
+    // answer every running slot, step them all in parallel, then start the finished ones' next
+    // episodes
+    while (true) {
+      slots_where([](const Slot& s) { return s.next == Next::kAct; }, &acting);
+      if (acting.empty()) break;
+      act(acting);
+      pool.Run(acting, work);
+      finish(acting, 0);
+      slots_where([](const Slot& s) { return s.next == Next::kReset; }, &jobs);
+      pool.Run(jobs, work);
+      finish(jobs, 0);
+    }
+  } else {
+    // phase k: the policy answers the slots of parity k % 2 on this thread while the workers
+    // step the slots it answered in phase k - 1 and start the episodes that follow finished ones
+    for (int phase = 1;; ++phase) {
+      const int parity = phase % 2;
+      slots_where([](const Slot& s) { return s.next == Next::kStep || s.next == Next::kReset; },
+                  &jobs);
+      slots_where([&](const Slot& s) { return s.next == Next::kAct && s.parity == parity; },
+                  &acting);
+      if (jobs.empty() && acting.empty()) {
+        if (std::all_of(slots.begin(), slots.end(),
+                        [](const Slot& s) { return s.next == Next::kIdle; }))
+          break;
+        continue;
+      }
+      pool.Start(jobs, work);
+      try {
+        act(acting);
+      } catch (...) {
+        try {
+          pool.Wait();
+        } catch (...) {
+        }
+        throw;
+      }
+      pool.Wait();
+      finish(jobs, phase);
+    }
   }
   std::sort(records.begin(), records.end(),
             [](const EpisodeRecord& a, const EpisodeRecord& b) { return a.index < b.index; });
   return records;
+}
+
+namespace {
+int Cores() { return std::max(1, int(std::thread::hardware_concurrency())); }
+}  // namespace
+
+int RolloutEnvThreads(int env_threads, int num_envs, bool pipelined) {
+  int threads = env_threads;
+  if (threads == 0) threads = pipelined ? std::max(1, Cores() / 2) : Cores();
+  return std::max(1, std::min(threads, num_envs));
+}
+
+int RolloutForwardThreads(int requested, int env_threads, int num_envs, bool pipelined) {
+  if (requested > 0) return requested;
+  if (!pipelined || num_envs < 2) return Cores();
+  return std::max(1, Cores() - RolloutEnvThreads(env_threads, num_envs, pipelined));
 }
 
 }  // namespace muvla::eval

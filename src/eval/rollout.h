@@ -1,13 +1,21 @@
 // The rollout loop: runs episodes of one task with a batched Policy over `num_envs` Task
-// instances. Every step, all running environments are answered by one Policy::Act call on the
-// calling thread (so a VLA batches its forward pass and libtorch's thread-local grad mode and
-// intra-op pool are those of the caller); the environments are then stepped (and reset) in
-// parallel on `env_threads` worker threads. Env slot e is always stepped by worker e % threads,
-// so each Task instance is owned by one thread at a time (sim/task.h). Everything that orders
-// the run (seed assignment, Policy::BeginEpisode, observers, records) happens on the calling
-// thread in slot order, so the records and actions are identical for any env_threads, and
-// identical to num_envs = 1 for policies whose actions do not depend on the batch (reference
-// policies; a VLA up to the float rounding of batched matrix products).
+// instances. The policy is always called on the calling thread (so a VLA batches its forward
+// pass and libtorch's thread-local grad mode and intra-op pool are those of the caller); the
+// environments are stepped (and reset) on `env_threads` worker threads. Env slot e is always
+// stepped by worker e % threads, and no Task is stepped while the policy reads it, so each Task
+// instance is owned by one thread at a time (sim/task.h).
+//
+// Pipelined (the default for num_envs >= 2): the slots form two groups, and the policy answers
+// one group while the workers step the other, so the forward and the simulator overlap on
+// different cores. A finished episode's successor joins the smaller group. Serial: every running
+// slot is answered in one call, then all are stepped.
+//
+// Everything that orders the run (seed assignment, Policy::BeginEpisode in seed order,
+// observers, records) happens on the calling thread in an order fixed by the schedule, never
+// by thread timing, so the records and actions are identical for any env_threads, and
+// identical to num_envs = 1 (and between pipelined and serial) for policies whose actions do
+// not depend on the batch (reference policies; a VLA up to the float rounding of batched
+// matrix products).
 //
 // Protocol: episode i uses seed seeds[i]; success_once is the headline metric; an episode runs
 // until Task::done() (horizon, or termination for tasks whose success terminates).
@@ -46,8 +54,20 @@ struct RolloutConfig {
   std::string task;           // registry id
   sim::TaskParams params;     // task parameter overrides
   int num_envs = 1;
-  int env_threads = 0;        // threads stepping the environments; 0 = min(num_envs, cores)
+  int env_threads = 0;        // threads stepping the environments; 0: RolloutEnvThreads
+  // Overlap the policy with the environments (num_envs >= 2): the slots form two groups, and
+  // while the policy answers one group on the calling thread the workers step the other.
+  bool pipeline = true;
 };
+
+// The worker threads RunEpisodes uses: env_threads, or when it is 0 the cores (half of them
+// when pipelined: the calling thread's forward has the rest), at most num_envs.
+int RolloutEnvThreads(int env_threads, int num_envs, bool pipelined);
+
+// The intra-op threads for the policy's forward beside those workers: `requested` when > 0,
+// else the cores the workers leave free when pipelined (at least one), else all cores.
+// Oversubscribing the cores (2 intra-op threads beside a stepping worker on 2 cores) costs ~15%.
+int RolloutForwardThreads(int requested, int env_threads, int num_envs, bool pipelined);
 
 // Runs one episode per seed (in order of completion when num_envs > 1) and returns the records
 // sorted by index. `on_step` / `on_episode` may be empty. Errors from tasks or policies

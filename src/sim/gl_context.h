@@ -7,6 +7,12 @@
 // Threading: one GlContext per renderer; MakeCurrent() binds it to the *calling* thread and
 // must be called before every batch of GL work (a Task may be driven by different threads over
 // its lifetime, and several Tasks may share one thread).
+//
+// Reuse: a destroyed GlContext returns its OSMesa context to a process-wide pool, and a new
+// one of the same size takes it from there (llvmpipe's compiled shader variants live in the
+// context; compiling them is most of the cost of a new task). Whoever owns GL objects in it
+// (MuJoCo's mjrContext) must free them, with the context current, before destroying it.
+// Rendering through a reused context is bit-identical (tested).
 #pragma once
 
 #include <memory>
@@ -26,8 +32,12 @@ class GlContext {
   // Makes this context current on the calling thread. Throws Error on failure.
   void MakeCurrent();
 
+  // Contexts waiting in the pool for reuse.
+  static size_t PooledContexts();
+
+  struct Impl;  // public for the pool of reusable contexts (gl_context.cc)
+
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

@@ -33,6 +33,11 @@ Renderer::Renderer(const mjModel* m, int width, int height)
   rgb_.resize(size_t(width) * height * 3);
 }
 
+Renderer::~Renderer() {
+  gl_.MakeCurrent();
+  context_.reset();
+}
+
 void Renderer::Render(const mjModel* m, mjData* d, int camera_id, core::Image* out) {
   RenderCameras(m, d, {camera_id}, {out});
 }

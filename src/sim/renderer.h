@@ -28,6 +28,7 @@ class Renderer {
   // `m` must outlive the renderer; width/height must fit the model's offscreen buffer
   // (<visual><global offwidth offheight>). Throws Error otherwise.
   Renderer(const mjModel* m, int width, int height);
+  ~Renderer();  // frees MuJoCo's GL objects in its own context, then returns the context
 
   // Renders fixed camera `camera_id` of the current state of `d` (kinematics must be up to
   // date, i.e. after mj_forward) into `out` (resized to height×width×3).

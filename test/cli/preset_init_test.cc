@@ -110,5 +110,37 @@ TEST(Presets, RecallAblationChainsTrainOnTheSameBatches) {
   EXPECT_GE(chains, 10);
 }
 
+// scripts/run's `claim` preset is the recall preset's RememberColor5 chain with bfloat16 products
+// and nothing else changed: the same run files, overrides, inits and evaluation.
+TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
+  PresetRequest claim_request, recall_request;
+  claim_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
+  recall_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
+  const Preset claim = LoadPreset(claim_request), recall = LoadPreset(recall_request);
+  ASSERT_EQ(claim.conditions.size(), 5u);
+  for (const Condition& c : claim.conditions) {
+    const Condition* r = FindByName(recall.conditions, c.name);
+    ASSERT_NE(r, nullptr) << c.name << " is not in the recall preset";
+    EXPECT_EQ(c.init, r->init) << c.name;
+    EXPECT_EQ(c.evaluate, r->evaluate) << c.name;
+    if (c.evaluate) {
+      EXPECT_EQ(c.eval_tasks, std::vector<std::string>{"RememberColor5-VLA-v0"}) << c.name;
+    }
+    RunConfig from_claim = LoadRunConfig(c.config, TrainOverrides(claim, c, "/data"));
+    const RunConfig from_recall = LoadRunConfig(r->config, TrainOverrides(recall, *r, "/data"));
+    EXPECT_EQ(from_claim.model.compute, "bfloat16") << c.name;
+    EXPECT_EQ(from_recall.model.compute, "float32") << c.name;
+    from_claim.model.compute = from_recall.model.compute;
+    EXPECT_EQ(RunConfigJson(from_claim), RunConfigJson(from_recall)) << c.name;
+  }
+  EXPECT_EQ(claim.eval_episodes, 100);
+  EXPECT_EQ(claim.collect_tasks, std::vector<std::string>{"RememberColor5-VLA-v0"});
+  EXPECT_EQ(claim.collect_episodes.at("RememberColor5-VLA-v0"),
+            recall.collect_episodes.at("RememberColor5-VLA-v0"));
+  EXPECT_EQ(claim.collect_seed, recall.collect_seed);
+  EXPECT_EQ(claim.collect_hold, recall.collect_hold);
+  EXPECT_EQ(claim.collect_min_length, recall.collect_min_length);
+}
+
 }  // namespace
 }  // namespace muvla::cli

@@ -44,11 +44,12 @@ size_t HashObservation(const core::Observation& obs) {
 }
 
 Trace RunTrace(const std::string& task, const sim::TaskParams& params, Policy* policy,
-               const std::vector<uint64_t>& seeds, int num_envs, int env_threads) {
+               const std::vector<uint64_t>& seeds, int num_envs, int env_threads,
+               bool pipeline = true) {
   Trace t;
   t.actions.resize(seeds.size());
   t.frames.resize(seeds.size());
-  RolloutConfig rc{task, params, num_envs, env_threads};
+  RolloutConfig rc{task, params, num_envs, env_threads, pipeline};
   t.records = RunEpisodes(rc, policy, seeds,
                           [&](int, int episode, const core::Observation& obs, const core::Action& a,
                               const sim::StepResult&) {
@@ -92,6 +93,50 @@ TEST(ParallelRolloutTest, ReferencePoliciesOnDelayedCueMatchSequential) {
     ExpectSame(seq, par, name);
     const Trace odd = RunTrace("DelayedCue3-v0", {}, p8.get(), seeds, 7, 3);  // envs % threads != 0
     ExpectSame(seq, odd, std::string(name) + " 7 envs / 3 threads");
+    const Trace serial = RunTrace("DelayedCue3-v0", {}, p8.get(), seeds, 8, 2, false);
+    ExpectSame(seq, serial, std::string(name) + " 8 envs serial");
+    const Trace one_worker = RunTrace("DelayedCue3-v0", {}, p8.get(), seeds, 5, 1);
+    ExpectSame(seq, one_worker, std::string(name) + " 5 envs pipelined on one worker");
+  }
+}
+
+// The policy's view of the schedule: every query of an env comes after its previous action was
+// stepped (o_t advances by one step, from 0 after BeginEpisode), BeginEpisode comes in seed
+// order, and pipelined the policy answers at most about half of the slots per call.
+TEST(ParallelRolloutTest, PipelinedPolicyCallsFollowTheProtocol) {
+  class CheckingPolicy : public Policy {
+   public:
+    std::string name() const override { return "checking"; }
+    void Reset(int num_envs) override { last_step_.assign(size_t(num_envs), -2); }
+    void BeginEpisode(int env) override { last_step_[size_t(env)] = -1; ++begun; }
+    std::vector<core::Action> Act(const std::vector<PolicyInput>& in) override {
+      largest_call = std::max(largest_call, in.size());
+      ++calls;
+      for (const PolicyInput& p : in) {
+        const int step = p.observation->step;
+        if (step != last_step_[size_t(p.env)] + 1 || p.task->elapsed_steps() != step)
+          ++violations;
+        last_step_[size_t(p.env)] = step;
+      }
+      return std::vector<core::Action>(in.size(), core::Action{});
+    }
+    std::vector<int> last_step_;
+    size_t largest_call = 0;
+    int calls = 0, begun = 0, violations = 0;
+  };
+  for (bool pipeline : {true, false}) {
+    CheckingPolicy policy;
+    const auto records =
+        RunEpisodes({"DelayedCue3-v0", {}, 8, 2, pipeline}, &policy, Seeds(30));
+    ASSERT_EQ(records.size(), 30u);
+    EXPECT_EQ(policy.begun, 30) << "pipeline " << pipeline;
+    EXPECT_EQ(policy.violations, 0) << "pipeline " << pipeline;
+    // pipelined, a finished episode's successor joins the smaller group: at most 5 of 8 at once
+    if (pipeline) {
+      EXPECT_LE(policy.largest_call, 5u);
+    } else {
+      EXPECT_EQ(policy.largest_call, 8u);
+    }
   }
 }
 

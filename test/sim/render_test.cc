@@ -2,12 +2,15 @@
 // deterministic, the cue object is visible during the cue phase, absent in the empty phase,
 // and all candidates are visible after the reveal; the ShellGame ball never shows in either
 // camera once the mugs cover it, also while the expert pushes a mug (wrist camera housing).
+// A task rendering through a reused GL context (another task's, of another family) gives the
+// same pixels as one with a fresh context.
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 
+#include "sim/gl_context.h"
 #include "sim/tasks/common/shapes.h"
 #include "sim_fixture.h"
 
@@ -144,6 +147,35 @@ TEST_F(RenderTest, ImagesAreUprightAndDeterministic) {
       bl += wrist.at(y, x)[2];
     }
   EXPECT_GT(r, bl);
+}
+
+TEST_F(RenderTest, ReusedContextsRenderLikeFreshOnes) {
+  // take every pooled context, so the next task gets a fresh one
+  std::vector<std::unique_ptr<Task>> holders;
+  while (GlContext::PooledContexts() > 0) holders.push_back(MakeTask("RememberColor3-VLA-v0"));
+  auto fresh = MakeTask("RememberShape5-VLA-v0");
+  // another family's task renders a few frames, then leaves its context as the only pooled one
+  {
+    auto other = MakeTask("ShellGamePush-VLA-v0");
+    other->Reset(5);
+    for (int t = 0; t < 3; ++t) other->Step(other->ExpertAction());
+  }
+  ASSERT_EQ(GlContext::PooledContexts(), 1u);
+  auto reused = MakeTask("RememberShape5-VLA-v0");
+  ASSERT_EQ(GlContext::PooledContexts(), 0u);
+  core::Observation a = fresh->Reset(31), b = reused->Reset(31);
+  for (int t = 0; t < 8; ++t) {
+    for (const char* cam : {"base", "wrist"}) {
+      const core::Image &ia = a.camera(cam), &ib = b.camera(cam);
+      ASSERT_EQ(ia.pixels.size(), ib.pixels.size());
+      int differ = 0;
+      for (size_t i = 0; i < ia.pixels.size(); ++i) differ += ia.pixels[i] != ib.pixels[i];
+      EXPECT_EQ(differ, 0) << cam << " camera, step " << t << ": " << differ << " bytes differ";
+    }
+    const core::Action act = fresh->ExpertAction();
+    a = fresh->Step(act).observation;
+    b = reused->Step(act).observation;
+  }
 }
 
 // Regression (wrist-view leak): while the ShellGamePush expert pushed the ball's cup, the
