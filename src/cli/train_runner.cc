@@ -260,6 +260,10 @@ std::vector<std::string> TrainCommandArgs(const TrainRequest& req, int threads) 
 }
 
 std::string TrainCondition(const TrainRequest& args) {
+  // SIGTERM / SIGINT: a checkpoint after the step in progress, then exit 128 + signal. Caught
+  // from the start: a signal during loading is not lost (nor ignored, as a background job's
+  // inherited SIGINT disposition would have it)
+  const core::StopSignals stop_signals;
   RunConfig rc = LoadRunConfig(args.config, args.set);
   if (!args.out.empty()) rc.train.out = args.out;
   if (args.steps > 0) rc.train.steps = args.steps;
@@ -294,6 +298,10 @@ std::string TrainCondition(const TrainRequest& args) {
   PrintResolvedConfig(rc, pool->episodes().size(), pool->num_steps());
   train::Trainer trainer(rc.model, rc.train, pool, stats, tokenizer);
   if (resuming) trainer.Resume(resume_from);
+  if (const int sig = core::StopSignals::received())
+    throw core::Interrupted(fmt::format("training stopped by signal {} before its first step: {}",
+                                        sig, resuming ? "the run is as it was" : "nothing saved"),
+                            sig);
   core::MakeDirs(rc.train.out);
   core::WriteFileAtomic(rc.train.out + "/run_config.json", RunConfigJson(rc));
   AppendProvenance(args, rc.train.out);
@@ -307,7 +315,6 @@ std::string TrainCondition(const TrainRequest& args) {
     WriteTrainingCost(rc, before, trainer.step(),
                       std::chrono::duration<double>(last_write - start).count());
   };
-  const core::StopSignals stop_signals;  // SIGTERM / SIGINT: checkpoint, then exit 128 + signal
   try {
     trainer.Run(0, [&](const train::StepMetrics& m) {
       const int64_t every = rc.train.checkpoint_every;

@@ -31,7 +31,8 @@ void ReexecWithPassiveThreadWaits(char** argv);
 // received() and the long command polls it at a safe point (a training step's end, an
 // episode's end), saves what it has and stops with core::Interrupted. A second such signal ends
 // the process at once (the signal's default action). Nested objects share the first one's
-// handlers; the outermost restores the previous ones.
+// handlers; the outermost restores the previous ones. A SIGHUP that the process was started to
+// ignore (nohup) stays ignored.
 class StopSignals {
  public:
   StopSignals();

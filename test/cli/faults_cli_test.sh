@@ -16,6 +16,14 @@ expect_error() {
   grep -qE -- "$pattern" "$WORK/$name.err" || fail "$name: no '$pattern' in: $(cat "$WORK/$name.err")"
 }
 sha() { sha256sum "$1" | cut -d' ' -f1; }
+# await PID WHAT: waits up to 60 s for PID to end and sets rc to its exit status; a process still
+# running then is killed and named (a stop signal it lost would otherwise hang the test)
+await() {
+  local pid="$1" what="$2" i
+  for ((i = 0; i < 600; ++i)); do kill -0 "$pid" 2> /dev/null || break; sleep 0.1; done
+  if kill -0 "$pid" 2> /dev/null; then kill -9 "$pid"; fail "$what: still running 60 s later"; fi
+  rc=0; wait "$pid" || rc=$?
+}
 
 "$MUVLA" collect --task DelayedCue3-v0 --episodes 6 --seed 0 --out "$WORK/data" > /dev/null 2>&1
 CONFIG="$SRC/configs/synthetic-k2.toml"
@@ -55,7 +63,7 @@ while [ "$(cat "$WORK/sig/metrics.jsonl" 2> /dev/null | wc -l)" -lt 3 ]; do
   kill -0 $pid 2> /dev/null || fail "training died: $(tail -3 "$WORK/sig.txt")"; sleep 0.1
 done
 kill -TERM $pid
-rc=0; wait $pid || rc=$?
+await $pid "training after SIGTERM"
 [ "$rc" -eq 143 ] || fail "SIGTERM: exit $rc, expected 143: $(tail -3 "$WORK/sig.txt")"
 steps="$(wc -l < "$WORK/sig/metrics.jsonl")"
 [ "$(cat "$WORK/sig/latest")" = "$(printf 'step-%06d' "$steps")" ] \
@@ -67,14 +75,16 @@ pid=$!
 while ! grep -q "resumed from" "$WORK/sig2.txt"; do
   kill -0 $pid 2> /dev/null || fail "resumed training died: $(tail -3 "$WORK/sig2.txt")"; sleep 0.1
 done
-kill -INT $pid; kill -INT $pid
-rc=0; wait $pid || rc=$?
+kill -INT $pid; kill -INT $pid  # (a background job starts with SIGINT ignored: still caught)
+await $pid "training after two SIGINTs (resumed: $(tail -1 "$WORK/sig2.txt"))"
 [ "$rc" -eq 130 ] || fail "two SIGINTs: exit $rc, expected 130"
 # kill -9, then resume: cost.json counts both processes' time
 "$MUVLA" train "${TRAIN[@]}" --out "$WORK/kill" --steps 100000 --set train.checkpoint_every=2 \
   > /dev/null 2>&1 &
 pid=$!
-while [ ! -e "$WORK/kill/step-000004" ]; do sleep 0.1; done
+while [ ! -e "$WORK/kill/step-000004" ]; do
+  kill -0 $pid 2> /dev/null || fail "training (for kill -9) died"; sleep 0.1
+done
 sleep 0.5
 kill -9 $pid; wait $pid 2> /dev/null || true
 grep -q '"sessions": 1' "$WORK/kill/cost.json" || fail "no cost.json while training"
@@ -142,11 +152,16 @@ ls "$WORK/run" | grep -q "\.tmp\." && fail "a failed checkpoint left its temp di
 "$MUVLA" eval --policy zero --task DelayedCue3-v0 --episodes 2 --out "$WORK/r.json" > /dev/null 2>&1
 cp "$WORK/r.json" "$WORK/r.before"
 rc=0
+# (the run resumes the file and adds a task, so the rewrite is larger than the 1 KiB limit)
 ( trap '' XFSZ; ulimit -f 1
-  exec "$MUVLA" eval --policy zero --task DelayedCue3-v0 --episodes 40 --out "$WORK/r.json" ) \
-  > "$WORK/full_eval.txt" 2>&1 || rc=$?
+  exec "$MUVLA" eval --policy zero --task DelayedCue3-v0 --task DelayedCue5-v0 --episodes 2 \
+    --out "$WORK/r.json" ) > "$WORK/full_eval.txt" 2>&1 || rc=$?
 [ "$rc" -ne 0 ] || fail "results larger than the disk were written"
+grep -q "write to .*r.json.*failed.*File too large" "$WORK/full_eval.txt" \
+  || fail "results disk-full message: $(tail -2 "$WORK/full_eval.txt")"
 cmp -s "$WORK/r.json" "$WORK/r.before" || fail "a failed results write changed the file"
+"$MUVLA" eval --policy zero --task DelayedCue3-v0 --task DelayedCue5-v0 --episodes 2 \
+  --out "$WORK/r.json" > "$WORK/eval_after.txt" 2>&1 || fail "the results no longer resume: $(tail -2 "$WORK/eval_after.txt")"
 rc=0
 ( trap '' XFSZ; ulimit -f 4
   exec "$MUVLA" collect --task DelayedCue3-v0 --episodes 8 --seed 0 --out "$WORK/data" ) \

@@ -6,4 +6,5 @@ muvla_add_test(core_safetensors_test SOURCES safetensors_test.cc LIBS muvla::cor
 muvla_add_test(core_safetensors_mutation_test SOURCES safetensors_mutation_test.cc
                LIBS muvla::core LABELS unit)
 muvla_add_test(core_json_file_test SOURCES json_file_test.cc LIBS muvla::core LABELS unit)
+muvla_add_test(core_process_test SOURCES process_test.cc LIBS muvla::core LABELS unit)
 muvla_scale_timeouts()
