@@ -110,14 +110,15 @@ TEST(Presets, RecallAblationChainsTrainOnTheSameBatches) {
   EXPECT_GE(chains, 10);
 }
 
-// scripts/run's `claim` preset is the recall preset's RememberColor5 chain with bfloat16 products
+// the `claim` preset (scripts/run) is the recall preset's RememberColor5 chains (the recipe, and
+// its action-loss-only ablation) with bfloat16 products
 // and nothing else changed: the same run files, overrides, inits and evaluation.
 TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   PresetRequest claim_request, recall_request;
   claim_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   recall_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
   const Preset claim = LoadPreset(claim_request), recall = LoadPreset(recall_request);
-  ASSERT_EQ(claim.conditions.size(), 5u);
+  ASSERT_EQ(claim.conditions.size(), 9u);
   for (const Condition& c : claim.conditions) {
     const Condition* r = FindByName(recall.conditions, c.name);
     ASSERT_NE(r, nullptr) << c.name << " is not in the recall preset";
