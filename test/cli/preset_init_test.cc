@@ -4,6 +4,7 @@
 // the whole perception stage: no keypoint or object-head tensor starts fresh.
 #include <filesystem>
 #include <map>
+#include <regex>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -111,29 +112,43 @@ TEST(Presets, RecallAblationChainsTrainOnTheSameBatches) {
 }
 
 // the `claim` preset (scripts/run) is the recall preset's RememberColor5 chains (the recipe, and
-// its action-loss-only ablation) with bfloat16 products
-// and nothing else changed: the same run files, overrides, inits and evaluation.
+// its action-loss-only ablation) with bfloat16 products, and the recipe's chains with other
+// training seeds (NAME-seedN: recall's NAME with train.seed = N), and nothing else changed: the
+// same run files, overrides, inits and evaluation.
 TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   PresetRequest claim_request, recall_request;
   claim_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   recall_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
   const Preset claim = LoadPreset(claim_request), recall = LoadPreset(recall_request);
-  ASSERT_EQ(claim.conditions.size(), 9u);
+  ASSERT_EQ(claim.conditions.size(), 17u);
+  const std::regex seeded("-seed([0-9]+)");
+  const auto base = [&](const std::string& name) { return std::regex_replace(name, seeded, ""); };
+  int seeded_runs = 0;
   for (const Condition& c : claim.conditions) {
-    const Condition* r = FindByName(recall.conditions, c.name);
+    const Condition* r = FindByName(recall.conditions, base(c.name));
     ASSERT_NE(r, nullptr) << c.name << " is not in the recall preset";
-    EXPECT_EQ(c.init, r->init) << c.name;
+    EXPECT_EQ(base(c.init), r->init) << c.name;
     EXPECT_EQ(c.evaluate, r->evaluate) << c.name;
     if (c.evaluate) {
       EXPECT_EQ(c.eval_tasks, std::vector<std::string>{"RememberColor5-VLA-v0"}) << c.name;
     }
     RunConfig from_claim = LoadRunConfig(c.config, TrainOverrides(claim, c, "/data"));
-    const RunConfig from_recall = LoadRunConfig(r->config, TrainOverrides(recall, *r, "/data"));
+    RunConfig from_recall = LoadRunConfig(r->config, TrainOverrides(recall, *r, "/data"));
     EXPECT_EQ(from_claim.model.compute, "bfloat16") << c.name;
     EXPECT_EQ(from_recall.model.compute, "float32") << c.name;
     from_claim.model.compute = from_recall.model.compute;
+    std::smatch m;
+    if (std::regex_search(c.name, m, seeded)) {
+      ++seeded_runs;
+      EXPECT_EQ(from_claim.train.seed, std::stoull(m[1])) << c.name;
+      EXPECT_NE(from_claim.train.seed, from_recall.train.seed) << c.name;
+      EXPECT_EQ(c.init.find("-seed" + m[1].str()) != std::string::npos,
+                c.init != "rc5-perception") << c.name << ": a seed's chain mixes seeds";
+      from_recall.train.seed = from_claim.train.seed;
+    }
     EXPECT_EQ(RunConfigJson(from_claim), RunConfigJson(from_recall)) << c.name;
   }
+  EXPECT_EQ(seeded_runs, 8);
   EXPECT_EQ(claim.eval_episodes, 100);
   EXPECT_EQ(claim.collect_tasks, std::vector<std::string>{"RememberColor5-VLA-v0"});
   EXPECT_EQ(claim.collect_episodes.at("RememberColor5-VLA-v0"),
