@@ -262,8 +262,7 @@ void TrainInParallel(std::vector<PendingTrain> pending, int parallel, int thread
   std::stable_sort(pending.begin(), pending.end(), [&](const PendingTrain& a, const PendingTrain& b) {
     return chain.at(a.name) > chain.at(b.name);
   });
-  const int hw = int(std::max(1u, std::thread::hardware_concurrency()));
-  const int all_threads = threads > 0 ? threads : hw;
+  const int all_threads = threads > 0 ? threads : core::Cores();
   const int shared_threads = std::max(1, all_threads / parallel);
   core::MakeDirs(runs_dir);
   struct Running {

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <csignal>
+#include <thread>
 
 namespace muvla::core {
 
@@ -69,6 +70,8 @@ StopSignals::~StopSignals() {
 }
 
 int StopSignals::received() { return g_stop_signal; }
+
+int Cores() { return std::max(1, int(std::thread::hardware_concurrency())); }
 
 void StopWithParent() {
   const char* v = std::getenv("MUVLA_STOP_WITH_PARENT");

@@ -51,6 +51,9 @@ class StopSignals {
 // StopSignals the repeats are the same stop request, not a second signal. A no-op without the variable. Linux only (prctl PR_SET_PDEATHSIG).
 void StopWithParent();
 
+// The hardware threads of this machine (std::thread::hardware_concurrency), at least 1.
+int Cores();
+
 // The threads of OpenBLAS's own pool in this process (openblas_get_num_threads), or -1 when
 // OpenBLAS is not the BLAS loaded. Recorded in a run's cost.json: anything but 1 beside
 // libtorch's intra-op threads oversubscribes the cores.

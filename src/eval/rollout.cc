@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "core/process.h"
 
 namespace muvla::eval {
 
@@ -125,7 +126,7 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
   const int num_envs = std::min<int>(config.num_envs, std::max<size_t>(1, seeds.size()));
   std::vector<EpisodeRecord> records;
   if (seeds.empty()) return records;
-  const bool pipelined = config.pipeline && num_envs >= 2;
+  const bool pipelined = RolloutPipelines(config.pipeline, num_envs);
   const int threads = RolloutEnvThreads(config.env_threads, num_envs, pipelined);
 
   // What a slot does next: be answered by the policy, be stepped with its action, start its
@@ -230,10 +231,8 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
 
   // every slot starts an episode, in slot order
   std::vector<int> acting, jobs;
-  for (int env = 0; env < num_envs; ++env) {
-    assign(slots[env]);
-    slots[env].parity = pipelined ? env % 2 : 0;
-  }
+  // (the groups by slot parity: finish's balancing is for the episodes that follow)
+  for (int env = 0; env < num_envs; ++env) assign(slots[env]);
   slots_where([](const Slot& s) { return s.next == Next::kReset; }, &jobs);
   pool.Run(jobs, work);
   finish(jobs, 0);
@@ -286,20 +285,16 @@ std::vector<EpisodeRecord> RunEpisodes(const RolloutConfig& config, Policy* poli
   return records;
 }
 
-namespace {
-int Cores() { return std::max(1, int(std::thread::hardware_concurrency())); }
-}  // namespace
-
 int RolloutEnvThreads(int env_threads, int num_envs, bool pipelined) {
   int threads = env_threads;
-  if (threads == 0) threads = pipelined ? std::max(1, Cores() / 2) : Cores();
+  if (threads == 0) threads = pipelined ? std::max(1, core::Cores() / 2) : core::Cores();
   return std::max(1, std::min(threads, num_envs));
 }
 
-int RolloutForwardThreads(int requested, int env_threads, int num_envs, bool pipelined) {
+int RolloutForwardThreads(int requested, int env_threads, int num_envs, bool pipeline) {
   if (requested > 0) return requested;
-  if (!pipelined || num_envs < 2) return Cores();
-  return std::max(1, Cores() - RolloutEnvThreads(env_threads, num_envs, pipelined));
+  if (!RolloutPipelines(pipeline, num_envs)) return core::Cores();
+  return std::max(1, core::Cores() - RolloutEnvThreads(env_threads, num_envs, true));
 }
 
 }  // namespace muvla::eval

@@ -60,14 +60,18 @@ struct RolloutConfig {
   bool pipeline = true;
 };
 
+// Whether RunEpisodes pipelines: asked for (RolloutConfig::pipeline) and two slots at least.
+inline bool RolloutPipelines(bool pipeline, int num_envs) { return pipeline && num_envs >= 2; }
+
 // The worker threads RunEpisodes uses: env_threads, or when it is 0 the cores (half of them
 // when pipelined: the calling thread's forward has the rest), at most num_envs.
 int RolloutEnvThreads(int env_threads, int num_envs, bool pipelined);
 
 // The intra-op threads for the policy's forward beside those workers: `requested` when > 0,
-// else the cores the workers leave free when pipelined (at least one), else all cores.
+// else the cores the workers leave free when it pipelines (RolloutPipelines(pipeline, num_envs);
+// at least one), else all cores.
 // Oversubscribing the cores (2 intra-op threads beside a stepping worker on 2 cores) costs ~15%.
-int RolloutForwardThreads(int requested, int env_threads, int num_envs, bool pipelined);
+int RolloutForwardThreads(int requested, int env_threads, int num_envs, bool pipeline);
 
 // Runs one episode per seed (in order of completion when num_envs > 1) and returns the records
 // sorted by index. `on_step` / `on_episode` may be empty. Errors from tasks or policies

@@ -32,6 +32,7 @@
 #include "core/process.h"
 #include "eval/benchmark.h"
 #include "eval/policies.h"
+#include "eval/rollout.h"
 #include "eval/splits.h"
 #include "eval/vla_policy.h"
 #include "sim/task.h"
@@ -259,13 +260,16 @@ class Env {
 
 class PyPolicy {
  public:
-  PyPolicy(std::unique_ptr<eval::Policy> policy, std::string kind, std::string path)
-      : policy_(std::move(policy)), kind_(std::move(kind)), path_(std::move(path)) {}
+  PyPolicy(std::unique_ptr<eval::Policy> policy, std::string kind, std::string path,
+           int threads = 0)
+      : policy_(std::move(policy)), kind_(std::move(kind)), path_(std::move(path)),
+        threads_(threads) {}
 
   eval::Policy* get() { return policy_.get(); }
   eval::VlaPolicy* vla() { return dynamic_cast<eval::VlaPolicy*>(policy_.get()); }
   const std::string& kind() const { return kind_; }
   const std::string& path() const { return path_; }
+  int threads() const { return threads_; }  // load_policy(threads=...); 0: automatic
   int num_envs() const { return num_envs_; }
   // evaluate() reset the policy to its own slots: the caller's reset(n_envs) no longer holds
   void ForgetSlots() { num_envs_ = 0; }
@@ -507,10 +511,26 @@ py::object Evaluate(const py::object& policy, const std::vector<std::string>& ta
   }
   run = owned.get();
   nlohmann::json doc;
-  if (py::isinstance<PyPolicy>(policy)) policy.cast<PyPolicy&>().ForgetSlots();
+  // a model's forward gets the cores the stepping workers leave free (as in `muvla eval`),
+  // unless load_policy was given its threads; the caller's setting comes back after
+  const int threads_before = torch::get_num_threads();
+  int forward_threads = threads_before;
+  if (py::isinstance<PyPolicy>(policy)) {
+    PyPolicy& p = policy.cast<PyPolicy&>();
+    p.ForgetSlots();
+    if (p.vla() != nullptr && p.threads() == 0)
+      forward_threads = eval::RolloutForwardThreads(0, env_threads, num_envs, config.pipeline);
+  }
   {
     py::gil_scoped_release release;
-    doc = eval::RunBenchmark(config, run);
+    torch::set_num_threads(forward_threads);
+    try {
+      doc = eval::RunBenchmark(config, run);
+    } catch (...) {
+      torch::set_num_threads(threads_before);
+      throw;
+    }
+    torch::set_num_threads(threads_before);
   }
   return ToPython(doc);
 }
@@ -605,7 +625,7 @@ PYBIND11_MODULE(_muvla, m) {
             options.compute = compute;
             p = eval::LoadVlaPolicy(run, options);
           }
-          return PyPolicy(std::move(p), "vla", run);
+          return PyPolicy(std::move(p), "vla", run, threads);
         },
         py::arg("run"), py::arg("chunk") = 1, py::arg("hard_goal") = false, py::arg("threads") = 0,
         py::arg("compute") = "",
