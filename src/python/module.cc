@@ -405,6 +405,7 @@ class PyPolicy {
   std::unique_ptr<eval::Policy> policy_;
   std::string kind_;  // "vla" | "expert" | "random" | "zero"
   std::string path_;  // the checkpoint as given
+  int threads_ = 0;   // load_policy(threads=...)
   int num_envs_ = 0;
 };
 
