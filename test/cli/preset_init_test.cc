@@ -120,7 +120,7 @@ TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   claim_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   recall_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
   const Preset claim = LoadPreset(claim_request), recall = LoadPreset(recall_request);
-  ASSERT_EQ(claim.conditions.size(), 17u);
+  ASSERT_EQ(claim.conditions.size(), 25u);
   const std::regex seeded("-seed([0-9]+)");
   const auto base = [&](const std::string& name) { return std::regex_replace(name, seeded, ""); };
   int seeded_runs = 0;
@@ -148,7 +148,7 @@ TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
     }
     EXPECT_EQ(RunConfigJson(from_claim), RunConfigJson(from_recall)) << c.name;
   }
-  EXPECT_EQ(seeded_runs, 8);
+  EXPECT_EQ(seeded_runs, 16);
   EXPECT_EQ(claim.eval_episodes, 100);
   EXPECT_EQ(claim.collect_tasks, std::vector<std::string>{"RememberColor5-VLA-v0"});
   EXPECT_EQ(claim.collect_episodes.at("RememberColor5-VLA-v0"),
