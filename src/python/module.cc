@@ -459,6 +459,21 @@ class CallbackPolicy final : public eval::Policy {
   std::vector<bool> first_;
 };
 
+// torch's intra-op thread count for a scope; the caller's setting comes back after, on a throw
+// too.
+class ScopedTorchThreads {
+ public:
+  explicit ScopedTorchThreads(int threads) : before_(torch::get_num_threads()) {
+    torch::set_num_threads(threads);
+  }
+  ~ScopedTorchThreads() { torch::set_num_threads(before_); }
+  ScopedTorchThreads(const ScopedTorchThreads&) = delete;
+  ScopedTorchThreads& operator=(const ScopedTorchThreads&) = delete;
+
+ private:
+  int before_;
+};
+
 // A native policy that lets Ctrl-C through once per query.
 class Interruptible final : public eval::Policy {
  public:
@@ -514,8 +529,7 @@ py::object Evaluate(const py::object& policy, const std::vector<std::string>& ta
   nlohmann::json doc;
   // a model's forward gets the cores the stepping workers leave free (as in `muvla eval`),
   // unless load_policy was given its threads; the caller's setting comes back after
-  const int threads_before = torch::get_num_threads();
-  int forward_threads = threads_before;
+  int forward_threads = torch::get_num_threads();
   if (py::isinstance<PyPolicy>(policy)) {
     PyPolicy& p = policy.cast<PyPolicy&>();
     p.ForgetSlots();
@@ -524,14 +538,8 @@ py::object Evaluate(const py::object& policy, const std::vector<std::string>& ta
   }
   {
     py::gil_scoped_release release;
-    torch::set_num_threads(forward_threads);
-    try {
-      doc = eval::RunBenchmark(config, run);
-    } catch (...) {
-      torch::set_num_threads(threads_before);
-      throw;
-    }
-    torch::set_num_threads(threads_before);
+    const ScopedTorchThreads scoped(forward_threads);
+    doc = eval::RunBenchmark(config, run);
   }
   return ToPython(doc);
 }

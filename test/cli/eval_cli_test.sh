@@ -1,12 +1,7 @@
 #!/usr/bin/env bash
 # Shell test of eval --tasks, table and reproduce: runs the built binary and greps its reports.
 #   usage: eval_cli_test.sh path/to/muvla path/to/source
-set -euo pipefail
-MUVLA="$1"
-SRC="$2"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/../common/shell_test.sh" "$@"
 # the PIDs whose parent is $1 (from /proc: procps may not be installed)
 children_of() {
   local d

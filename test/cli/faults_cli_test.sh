@@ -2,12 +2,7 @@
 # Shell test of the CLI under bad input, signals and a full disk (issue "nothing lost, nothing
 # silent"): every case names what was wrong, exits non-zero, and leaves what was there intact.
 #   usage: faults_cli_test.sh path/to/muvla path/to/source
-set -euo pipefail
-MUVLA="$1"
-SRC="$2"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/../common/shell_test.sh" "$@"
 # expect_error NAME PATTERN CMD...: CMD must exit non-zero with PATTERN (grep -E) on stderr
 expect_error() {
   local name="$1" pattern="$2"
@@ -15,7 +10,6 @@ expect_error() {
   if "$@" > "$WORK/$name.out" 2> "$WORK/$name.err"; then fail "$name: exit 0: $*"; fi
   grep -qE -- "$pattern" "$WORK/$name.err" || fail "$name: no '$pattern' in: $(cat "$WORK/$name.err")"
 }
-sha() { sha256sum "$1" | cut -d' ' -f1; }
 # await PID WHAT: waits up to 60 s for PID to end and sets rc to its exit status; a process still
 # running then is killed and named (a stop signal it lost would otherwise hang the test)
 await() {
@@ -32,10 +26,10 @@ TRAIN=(--config "$CONFIG" --set "train.data=[\"$WORK/data/DelayedCue3-v0\"]" --s
 
 # --- a run directory holds exactly one run --------------------------------------------------
 "$MUVLA" train "${TRAIN[@]}" --out "$WORK/run" --steps 3 > /dev/null 2>&1
-sha3="$(sha "$WORK/run/step-000003/model.safetensors")"
+sha3="$(sha256 "$WORK/run/step-000003/model.safetensors")"
 expect_error existing "$WORK/run already holds a run \(latest -> step-000003, 1 checkpoint, metrics.jsonl.*--resume.*--overwrite" \
   "$MUVLA" train "${TRAIN[@]}" --out "$WORK/run" --steps 2
-[ "$(sha "$WORK/run/step-000003/model.safetensors")" = "$sha3" ] || fail "a refused train touched the run"
+[ "$(sha256 "$WORK/run/step-000003/model.safetensors")" = "$sha3" ] || fail "a refused train touched the run"
 [ "$(wc -l < "$WORK/run/metrics.jsonl")" -eq 3 ] || fail "a refused train appended to metrics.jsonl"
 touch "$WORK/run/notes.txt"
 expect_error overwrite_foreign "also holds entries no training run writes \(notes.txt\)" \
@@ -136,7 +130,7 @@ expect_error nan_weights "nan/model.safetensors: tensor '.*' holds 1 non-finite 
 
 # --- a full disk: the write fails, what was there stays intact and readable -----------------
 # (RLIMIT_FSIZE stands in for a full disk: a write past it fails with EFBIG; SIGXFSZ ignored)
-before="$(sha "$WORK/run/step-000004/model.safetensors")"
+before="$(sha256 "$WORK/run/step-000004/model.safetensors")"
 size_kib=$(( $(stat -c %s "$WORK/run/step-000004/model.safetensors") / 2048 ))
 rc=0
 ( trap '' XFSZ; ulimit -f "$size_kib"
@@ -144,7 +138,7 @@ rc=0
 [ "$rc" -ne 0 ] || fail "a checkpoint larger than the disk was written"
 grep -q "write to .*failed.*File too large" "$WORK/full.txt" || fail "disk-full message: $(tail -2 "$WORK/full.txt")"
 [ "$(cat "$WORK/run/latest")" = "step-000004" ] || fail "a failed checkpoint moved latest"
-[ "$(sha "$WORK/run/step-000004/model.safetensors")" = "$before" ] || fail "the previous checkpoint changed"
+[ "$(sha256 "$WORK/run/step-000004/model.safetensors")" = "$before" ] || fail "the previous checkpoint changed"
 ls "$WORK/run" | grep -q "\.tmp\." && fail "a failed checkpoint left its temp dir: $(ls "$WORK/run")"
 "$MUVLA" eval --checkpoint "$WORK/run" --task DelayedCue3-v0 --episodes 1 > /dev/null 2>&1 \
   || fail "the previous checkpoint no longer loads"

@@ -3,13 +3,7 @@
 # at random points, a bounded number of times, then run again to the end; what they leave must
 # equal an uninterrupted run's, byte for byte (the results: all but the wall times).
 #   usage: kill_cli_test.sh path/to/muvla path/to/source
-set -euo pipefail
-MUVLA="$1"
-SRC="$2"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
-sha() { sha256sum "$1" | cut -d' ' -f1; }
+source "$(dirname "${BASH_SOURCE[0]}")/../common/shell_test.sh" "$@"
 lines() { if [ -e "$1" ]; then wc -l < "$1"; else echo 0; fi; }
 RANDOM=20261221  # the kill points are random, and the same on every run of the test
 KILLS=0
@@ -76,7 +70,7 @@ KILLS=0
 kill_at_random 6 300 1500 "$MUVLA" "${TRAIN[@]}" --out "$WORK/run" --resume
 [ "$KILLS" -ge 3 ] || fail "train: only $KILLS kills landed"
 [ "$(cat "$WORK/run/latest")" = "step-000040" ] || fail "train: latest $(cat "$WORK/run/latest")"
-[ "$(sha "$WORK/run/step-000040/model.safetensors")" = "$(sha "$WORK/ref_run/step-000040/model.safetensors")" ] \
+[ "$(sha256 "$WORK/run/step-000040/model.safetensors")" = "$(sha256 "$WORK/ref_run/step-000040/model.safetensors")" ] \
   || fail "train: the weights after $KILLS kills differ from the uninterrupted run's"
 [ "$(grep -o '"step":[0-9]*' "$WORK/run/metrics.jsonl" | sort -u | wc -l)" -eq 40 ] && \
   [ "$(wc -l < "$WORK/run/metrics.jsonl")" -eq 40 ] || fail "train: metrics.jsonl has repeated steps"

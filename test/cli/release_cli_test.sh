@@ -4,12 +4,7 @@
 # released run as a checkpoint, and `muvla reproduce` treats a released run as a finished stage
 # (a released chain head: only what follows it trains, with the same weights as from scratch).
 #   usage: release_cli_test.sh path/to/muvla path/to/source
-set -euo pipefail
-MUVLA="$1"
-SRC="$2"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/../common/shell_test.sh" "$@"
 sha() { grep -o '"weights_sha256": "[0-9a-f]*"' "$1"; }
 
 # a tiny chain: head (2 steps, not evaluated) -> ft (2 steps from head, evaluated), and solo

@@ -9,6 +9,7 @@
 #include "cli/release_manifest.h"
 #include "core/error.h"
 #include "core/json_file.h"
+#include "../common/error_of.h"
 
 namespace muvla::cli {
 namespace {
@@ -52,12 +53,7 @@ nlohmann::json Manifest() {
 }
 
 std::string ErrorOf(const nlohmann::json& m) {
-  try {
-    CheckReleaseManifest(m, "models/manifest.json");
-  } catch (const core::Error& e) {
-    return e.what();
-  }
-  return "";
+  return testing::ErrorOf([&] { CheckReleaseManifest(m, "models/manifest.json"); });
 }
 
 TEST(ReleaseManifest, TheRepositorysManifestAndAWellFormedOnePass) {

@@ -3,11 +3,7 @@
 # from the release instead of training it again (an option added with a default that keeps the
 # old behaviour must not make the released runs stale; scripts/run would retrain otherwise).
 #   usage: release_presets_test.sh path/to/muvla path/to/source
-set -euo pipefail
-MUVLA="$1"
-SRC="$2"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
+source "$(dirname "${BASH_SOURCE[0]}")/../common/shell_test.sh" "$@"
 cd "$SRC"
 python3 - models/manifest.json > "$WORK/conditions.txt" <<'PY'
 import collections, json, sys
@@ -18,7 +14,7 @@ for entry in runs.values():
 for preset, conditions in sorted(by_preset.items()):
     print(preset, ",".join(sorted(conditions)), len(conditions))
 PY
-[ -s "$WORK/conditions.txt" ] || { echo "FAIL: models/manifest.json lists no run" >&2; exit 1; }
+[ -s "$WORK/conditions.txt" ] || fail "models/manifest.json lists no run"
 while read -r preset conditions count; do
   "$MUVLA" reproduce --preset "$preset" --conditions "$conditions" --out "$WORK/plan" --plan \
     > "$WORK/plan.txt" 2>&1 || { cat "$WORK/plan.txt" >&2; exit 1; }

@@ -1,11 +1,7 @@
 #!/usr/bin/env bash
 # Shell test of the simulator subcommands: runs the built binary and greps its reports.
 #   usage: sim_cli_test.sh path/to/muvla
-set -euo pipefail
-MUVLA="$1"
-WORK="$(mktemp -d)"
-trap 'rm -rf "$WORK"' EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$(dirname "${BASH_SOURCE[0]}")/../common/shell_test.sh" "$@"
 
 # tasks: table and JSON list the nine Remember tasks with horizon 25
 "$MUVLA" tasks > "$WORK/tasks.txt"

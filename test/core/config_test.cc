@@ -4,18 +4,12 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "../common/error_of.h"
 
 namespace muvla::core {
 namespace {
 
-std::string ErrorOf(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
-}
+using muvla::testing::ErrorOf;
 
 constexpr const char* kText = R"(
 seed = 7

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "../common/error_of.h"
 #include "../common/temp_dir.h"
 #include "core/files.h"
 
@@ -37,12 +38,7 @@ SafetensorsFile Parse(const std::string& bytes, const std::string& source = "tes
 
 // The Error message of parsing `bytes`, or "" when it parses.
 std::string ParseError(const std::string& bytes) {
-  try {
-    Parse(bytes);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "";
+  return testing::ErrorOf([&] { Parse(bytes); });
 }
 
 #define EXPECT_MESSAGE(msg, ...)                                                         \
