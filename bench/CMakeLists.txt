@@ -27,3 +27,8 @@ add_executable(square_toy square_toy.cc)
 target_link_libraries(square_toy PRIVATE muvla_cli muvla::core muvla::model muvla::train
                       muvla_warnings ${CMAKE_DL_LIBS})
 target_compile_definitions(square_toy PRIVATE MUVLA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# A policy query op by op under libtorch's profiler (docs/PERFORMANCE.md, evaluation).
+add_executable(profile_forward profile_forward.cc)
+target_link_libraries(profile_forward PRIVATE muvla::core muvla::model muvla::train
+                      muvla_warnings ${CMAKE_DL_LIBS})

@@ -2,6 +2,9 @@
 
 #include <cmath>
 #include <limits>
+#include <tuple>
+#include <utility>
+#include <vector>
 
 #include "core/error.h"
 
@@ -20,6 +23,7 @@ void LoraLinearImpl::reset() {
     lora_b = register_parameter("lora_b", torch::zeros({out, r}));
   }
   merged_ = false;
+  cast_cache_ = std::make_shared<CastCache>();
 }
 
 torch::ScalarType ComputeDtype(const std::string& name) {
@@ -55,9 +59,13 @@ torch::Tensor LoraLinearImpl::forward(const torch::Tensor& x) {
   const torch::ScalarType in = x.scalar_type();
   const bool cast = Rounds(in, compute);
   const torch::Tensor xc = cast ? x.to(compute) : x;
-  const torch::Tensor w = cast ? weight.to(compute) : weight;
-  torch::Tensor b;
-  if (bias.defined()) b = cast ? bias.to(compute) : bias;
+  torch::Tensor w = weight, b = bias;
+  if (cast && !torch::GradMode::is_enabled()) {
+    std::tie(w, b) = cast_cache_->Get(weight, bias, compute);
+  } else if (cast) {
+    w = weight.to(compute);
+    if (bias.defined()) b = bias.to(compute);
+  }
   torch::Tensor y = torch::nn::functional::linear(xc, w, b);
   if (options.rank() > 0 && !merged_) {
     const torch::Tensor a = cast ? lora_a.to(compute) : lora_a;
@@ -65,6 +73,27 @@ torch::Tensor LoraLinearImpl::forward(const torch::Tensor& x) {
     y = y + torch::matmul(torch::matmul(xc, a.t()), bb.t()) * scaling();
   }
   return cast ? y.to(in) : y;
+}
+
+std::pair<torch::Tensor, torch::Tensor> CastCache::Get(const torch::Tensor& weight,
+                                                        const torch::Tensor& bias,
+                                                        torch::ScalarType dtype) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const auto same = [](const Source& s, const torch::Tensor& t) {
+    return s.tensor.defined() == t.defined() &&
+           (!t.defined() ||
+            (s.tensor.unsafeGetTensorImpl() == t.unsafeGetTensorImpl() && s.version == t._version()));
+  };
+  if (dtype_ != dtype || !same(weight_, weight) || !same(bias_, bias)) {
+    const c10::InferenceMode normal_tensors(false);
+    const torch::NoGradGuard no_grad;
+    weight_ = {weight, weight._version()};
+    bias_ = {bias, bias.defined() ? bias._version() : 0};
+    dtype_ = dtype;
+    cast_weight_ = weight.to(dtype);
+    cast_bias_ = bias.defined() ? bias.to(dtype) : torch::Tensor();
+  }
+  return {cast_weight_, cast_bias_};
 }
 
 void LoraLinearImpl::Merge() {
@@ -86,13 +115,43 @@ torch::Tensor CellCentres(int64_t n, const torch::TensorOptions& options) {
   return (torch::arange(n, options) + 0.5) / double(n) * 2.0 - 1.0;
 }
 
-torch::Tensor ApplyRope(const torch::Tensor& x, double theta) {
-  const int64_t L = x.size(2), dh = x.size(3), half = dh / 2;
-  auto opts = torch::TensorOptions().dtype(torch::kFloat32).device(x.device());
+namespace {
+
+// The (L, dh) cos and sin tables of ApplyRope, in the dtype and on the device of x. They depend
+// only on their key, so each thread keeps the ones it made (a forward recomputed them for every
+// q and k of every block: ~12 ops each). Made outside inference mode and without grad, they
+// serve training and inference alike.
+std::pair<torch::Tensor, torch::Tensor> RopeTables(int64_t L, int64_t dh, double theta,
+                                                   torch::ScalarType dtype, torch::Device device) {
+  struct Entry {
+    int64_t L, dh;
+    double theta;
+    torch::ScalarType dtype;
+    torch::Device device;
+    torch::Tensor cos, sin;
+  };
+  thread_local std::vector<Entry> cache;
+  for (const Entry& e : cache)
+    if (e.L == L && e.dh == dh && e.theta == theta && e.dtype == dtype && e.device == device)
+      return {e.cos, e.sin};
+  const c10::InferenceMode normal_tensors(false);
+  const torch::NoGradGuard no_grad;
+  const int64_t half = dh / 2;
+  auto opts = torch::TensorOptions().dtype(torch::kFloat32).device(device);
   torch::Tensor inv = torch::pow(theta, -torch::arange(0, half, opts) * 2.0 / double(dh));  // (half)
   torch::Tensor ang = torch::outer(torch::arange(0, L, opts), inv);                       // (L, half)
-  torch::Tensor cos = torch::cat({ang.cos(), ang.cos()}, -1).to(x.scalar_type());          // (L, dh)
-  torch::Tensor sin = torch::cat({ang.sin(), ang.sin()}, -1).to(x.scalar_type());
+  torch::Tensor cos = torch::cat({ang.cos(), ang.cos()}, -1).to(dtype);                    // (L, dh)
+  torch::Tensor sin = torch::cat({ang.sin(), ang.sin()}, -1).to(dtype);
+  if (cache.size() >= 32) cache.clear();  // sequence lengths vary with the prompts: a bound
+  cache.push_back({L, dh, theta, dtype, device, cos, sin});
+  return {cos, sin};
+}
+
+}  // namespace
+
+torch::Tensor ApplyRope(const torch::Tensor& x, double theta) {
+  const int64_t L = x.size(2), dh = x.size(3), half = dh / 2;
+  const auto [cos, sin] = RopeTables(L, dh, theta, x.scalar_type(), x.device());
   torch::Tensor x1 = x.slice(-1, 0, half), x2 = x.slice(-1, half, dh);
   torch::Tensor rotated = torch::cat({-x2, x1}, -1);
   return x * cos + rotated * sin;

@@ -3,6 +3,11 @@
 // same code builds against libtorch 1.13 (no public SDPA) and 2.x.
 #pragma once
 
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <utility>
+
 #include <torch/torch.h>
 
 namespace muvla::model {
@@ -33,6 +38,26 @@ struct LoraLinearOptions {
   TORCH_ARG(double, alpha) = 16.0;
 };
 
+// A weight and bias in a product dtype, cast once and reused while neither changes (no grad:
+// inference). An in-place update (an optimizer step, Merge, loading) bumps the tensor's version
+// and a new tensor has another identity, so a stale copy is never returned. Thread-safe; the
+// copies are normal tensors (made outside inference mode), usable in and out of it.
+class CastCache {
+ public:
+  std::pair<torch::Tensor, torch::Tensor> Get(const torch::Tensor& weight,
+                                              const torch::Tensor& bias, torch::ScalarType dtype);
+
+ private:
+  struct Source {
+    torch::Tensor tensor;  // held: its identity cannot be reused while it is the key
+    int64_t version = 0;
+  };
+  std::mutex mutex_;
+  Source weight_, bias_;
+  torch::ScalarType dtype_ = torch::kFloat32;
+  torch::Tensor cast_weight_, cast_bias_;
+};
+
 class LoraLinearImpl : public torch::nn::Cloneable<LoraLinearImpl> {
  public:
   explicit LoraLinearImpl(const LoraLinearOptions& options);
@@ -51,6 +76,8 @@ class LoraLinearImpl : public torch::nn::Cloneable<LoraLinearImpl> {
 
  private:
   bool merged_ = false;
+  // forward's product-dtype weight and bias without grad; made anew by reset (a clone's too)
+  std::shared_ptr<CastCache> cast_cache_;
 };
 TORCH_MODULE(LoraLinear);
 

@@ -131,6 +131,100 @@ TEST(LoraLinear, BfloatProductsTrainTheFloatWeights) {
   EXPECT_LE(rel, 3e-2) << "bfloat16 gradient vs float32: worst relative error " << rel;
 }
 
+// Without grad the bfloat16 weight is cast once and reused (CastCache). The reused copy must
+// give what a fresh cast gives, in and out of inference mode, and never outlive a change of the
+// weight: an in-place update (an optimizer step), Merge, new tensors, another dtype.
+TEST(LoraLinear, CachedBfloatWeightsFollowEveryChange) {
+  torch::manual_seed(5);
+  LoraLinear lin(LoraLinearOptions(32, 16).rank(2));
+  lin->compute = torch::kBFloat16;
+  torch::Tensor x = torch::randn({6, 32});
+  auto fresh = [&] {  // the uncached path: with grad, every call casts
+    torch::Tensor y = lin->forward(x).detach();
+    return y;
+  };
+  auto cached = [&](bool inference) {
+    torch::NoGradGuard no_grad;
+    c10::optional<c10::InferenceMode> mode;
+    if (inference) mode.emplace();
+    return lin->forward(x).clone();
+  };
+  auto expect_same = [&](const char* what) {
+    const torch::Tensor ref = fresh();
+    for (bool inference : {false, true}) {
+      const double err = MaxAbsDiff(cached(inference), ref);
+      EXPECT_EQ(err, 0.0) << what << (inference ? " (inference mode)" : "") << ": worst " << err;
+    }
+  };
+  expect_same("first call");
+  expect_same("second call, from the cache");
+  {
+    torch::NoGradGuard g;
+    lin->weight.add_(0.5);  // an optimizer's in-place step
+  }
+  expect_same("after an in-place update of the weight");
+  {
+    torch::NoGradGuard g;
+    lin->bias.mul_(-3.0);
+  }
+  expect_same("after an in-place update of the bias");
+  {
+    torch::NoGradGuard g;
+    lin->lora_b.normal_();
+  }
+  lin->Merge();
+  expect_same("after Merge");
+  lin->weight = torch::randn({16, 32});  // a new tensor (loading replaces it)
+  expect_same("after a new weight tensor");
+  lin->compute = torch::kFloat32;
+  expect_same("after a change of the products' dtype");
+  // a clone has its own cache: its changed weight changes its output, not the original's
+  LoraLinear other(LoraLinearOptions(32, 16));
+  other->compute = torch::kBFloat16;
+  torch::NoGradGuard g;
+  const torch::Tensor before = other->forward(x).clone();  // fills the original's cache
+  LoraLinear copy = std::dynamic_pointer_cast<LoraLinearImpl>(other->clone());
+  copy->weight.mul_(2.0);
+  EXPECT_GT(MaxAbsDiff(copy->forward(x), before), 1e-2) << "the clone used a stale weight";
+  EXPECT_EQ(MaxAbsDiff(other->forward(x), before), 0.0) << "the clone changed the original";
+}
+
+// RoPE's tables are kept per thread by sequence length, width, theta and dtype: each must be
+// the one its key computes, whatever was made before, and serve training (gradients) too.
+TEST(Rope, KeptTablesMatchTheirKey) {
+  torch::manual_seed(6);
+  for (int round = 0; round < 2; ++round) {
+    for (int64_t L : {3, 7, 5}) {
+      for (double theta : {100.0, 10000.0}) {
+        torch::Tensor x = torch::randn({2, 2, L, 8}, torch::kFloat64);
+        torch::Tensor out = ApplyRope(x, theta);
+        // the reference: position p, pair (i, i + 4) rotated by p · theta^(-2i/8)
+        torch::Tensor ref = torch::empty_like(x);
+        for (int64_t p = 0; p < L; ++p)
+          for (int64_t i = 0; i < 4; ++i) {
+            const double a = double(p) * std::pow(theta, -2.0 * double(i) / 8.0);
+            auto x1 = x.select(2, p).select(-1, i), x2 = x.select(2, p).select(-1, i + 4);
+            ref.select(2, p).select(-1, i).copy_(x1 * std::cos(a) - x2 * std::sin(a));
+            ref.select(2, p).select(-1, i + 4).copy_(x2 * std::cos(a) + x1 * std::sin(a));
+          }
+        const double err = MaxAbsDiff(out, ref);
+        EXPECT_LT(err, 1e-6) << "L " << L << " theta " << theta << " round " << round
+                             << ": worst " << err;
+      }
+    }
+  }
+  torch::Tensor x = torch::randn({1, 1, 4, 8}, torch::requires_grad());
+  {
+    const c10::InferenceMode inference;  // tables made here must still serve autograd below
+    ApplyRope(torch::randn({1, 1, 9, 8}), 500.0);
+  }
+  torch::Tensor y = ApplyRope(torch::randn({1, 1, 9, 8}, torch::requires_grad()), 500.0);
+  EXPECT_NO_THROW(y.sum().backward());
+  ApplyRope(x, 500.0).pow(2).sum().backward();
+  // a rotation keeps the norm: d/dx sum((Rx)^2) = 2x
+  EXPECT_LT(MaxAbsDiff(x.grad(), 2 * x.detach()), 1e-5);
+}
+
 TEST(Conv2dIn, MatchesTheModuleInFloatAndRoundsInBfloat) {
   torch::manual_seed(5);
   torch::nn::Conv2d conv(torch::nn::Conv2dOptions(3, 6, 5).stride(2).padding(2));

@@ -1,0 +1,158 @@
+// Where a policy query's time goes, op by op: runs a checkpoint's forward at batch B (the
+// evaluation's path: no grad, the memory advancing every query) under libtorch's profiler and
+// prints the ops by self CPU time, with their share of the profiled wall time and calls per query.
+//
+//   profile_forward CHECKPOINT [--batch B] [--queries N] [--compute float32|bfloat16]
+//                   [--threads T] [--inference-mode] [--trace FILE.json]
+//
+// Inputs are random images and proprio with the task's instruction length (12 tokens): op costs
+// do not depend on the pixel values. --trace keeps the profiler's chrome trace.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <torch/csrc/autograd/profiler_legacy.h>
+#include <torch/torch.h>
+
+#include "core/error.h"
+#include "core/process.h"
+#include "model/vla.h"
+#include "train/checkpoint.h"
+
+using namespace muvla;
+
+namespace {
+
+struct Args {
+  std::string checkpoint, compute, trace;
+  int64_t batch = 5;
+  int queries = 50, threads = 1;
+  bool inference_mode = false;
+};
+
+Args Parse(int argc, char** argv) {
+  MUVLA_CHECK(argc >= 2, "usage: profile_forward CHECKPOINT [--batch B] [--queries N] [--compute "
+              "float32|bfloat16] [--threads T] [--inference-mode] [--trace FILE.json]");
+  Args a;
+  a.checkpoint = argv[1];
+  for (int i = 2; i < argc; ++i) {
+    const std::string k = argv[i];
+    auto value = [&] {
+      MUVLA_CHECK(i + 1 < argc, "profile_forward: {} needs a value", k);
+      return std::string(argv[++i]);
+    };
+    if (k == "--batch") a.batch = std::stoll(value());
+    else if (k == "--queries") a.queries = std::stoi(value());
+    else if (k == "--compute") a.compute = value();
+    else if (k == "--threads") a.threads = std::stoi(value());
+    else if (k == "--trace") a.trace = value();
+    else if (k == "--inference-mode") a.inference_mode = true;
+    else MUVLA_FAIL("profile_forward: unknown argument '{}'", k);
+  }
+  MUVLA_CHECK(a.batch >= 1 && a.queries >= 1 && a.threads >= 1,
+              "profile_forward: --batch, --queries and --threads must be >= 1");
+  return a;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) try {
+  core::ConfigureProcess();
+  const Args args = Parse(argc, argv);
+  torch::set_num_threads(args.threads);
+  auto ck = train::LoadCheckpoint(args.checkpoint);
+  if (!args.compute.empty()) ck.model->set_compute(args.compute);
+  const model::ModelConfig& c = ck.model_config;
+  const int64_t B = args.batch, T = 12;
+  torch::manual_seed(0);
+  model::VlaInput in;
+  in.images = torch::rand({B, c.num_images(), 3, c.image_size, c.image_size});
+  in.proprio = torch::randn({B, c.proprio_dim});
+  in.text = torch::randint(4, c.vocab_size, {B, T}, torch::kLong);
+  in.text_len = torch::full({B}, T, torch::kLong);
+  torch::NoGradGuard no_grad;
+  c10::optional<c10::InferenceMode> inference;
+  if (args.inference_mode) inference.emplace();
+  torch::Tensor memory = ck.model->InitialMemory(B).clone();
+  auto query = [&] {
+    in.memory = memory;
+    model::VlaOutput out = ck.model->forward(in);
+    memory = out.memory;
+    return out.actions.sum().item<float>();
+  };
+  for (int i = 0; i < 5; ++i) query();  // warm-up: allocations, oneDNN's kernel generation
+
+  // untimed by the profiler first: the plain wall time per query
+  auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < args.queries; ++i) query();
+  const double plain_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
+      args.queries;
+
+  const std::string trace = args.trace.empty() ? "/tmp/profile_forward_trace.json" : args.trace;
+  t0 = std::chrono::steady_clock::now();
+  {
+    torch::autograd::profiler::RecordProfile profile(trace);
+    for (int i = 0; i < args.queries; ++i) query();
+  }
+  const double profiled_us =
+      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
+
+  // self time per op name: an event's duration less that of the events nested directly in it
+  // (chrome trace "X" events of one thread, sorted by start)
+  std::ifstream f(trace);
+  nlohmann::json j = nlohmann::json::parse(f);
+  struct Ev { double ts, dur; std::string name; };
+  std::vector<Ev> evs;
+  for (const auto& e : j) {
+    if (e.value("ph", "") != "X") continue;
+    evs.push_back({e["ts"].get<double>(), e["dur"].get<double>(), e["name"].get<std::string>()});
+  }
+  std::sort(evs.begin(), evs.end(), [](const Ev& a, const Ev& b) {
+    return a.ts != b.ts ? a.ts < b.ts : a.dur > b.dur;
+  });
+  std::map<std::string, std::pair<double, int>> self;  // name -> (self us, calls)
+  std::vector<size_t> stack;
+  std::vector<double> child(evs.size(), 0.0);
+  auto close = [&](size_t k) { self[evs[k].name].first += evs[k].dur - child[k]; };
+  for (size_t k = 0; k < evs.size(); ++k) {
+    while (!stack.empty() && evs[stack.back()].ts + evs[stack.back()].dur <= evs[k].ts) {
+      close(stack.back());
+      stack.pop_back();
+    }
+    if (!stack.empty()) child[stack.back()] += evs[k].dur;
+    self[evs[k].name].second += 1;
+    stack.push_back(k);
+  }
+  while (!stack.empty()) { close(stack.back()); stack.pop_back(); }
+  std::vector<std::pair<std::string, std::pair<double, int>>> rows(self.begin(), self.end());
+  std::sort(rows.begin(), rows.end(),
+            [](const auto& a, const auto& b) { return a.second.first > b.second.first; });
+  double total_self = 0;
+  int total_calls = 0;
+  for (const auto& r : rows) { total_self += r.second.first; total_calls += r.second.second; }
+  std::printf("%s: batch %lld, %d queries, %d thread(s), products %s%s\n", args.checkpoint.c_str(),
+              (long long)B, args.queries, args.threads,
+              args.compute.empty() ? c.compute.c_str() : args.compute.c_str(),
+              args.inference_mode ? ", inference mode" : "");
+  std::printf("wall per query: %.3f ms unprofiled, %.3f ms profiled; %d ops per query\n",
+              plain_ms, profiled_us / 1000.0 / args.queries, total_calls / args.queries);
+  std::printf("%-40s %10s %8s %8s\n", "op", "self ms/q", "share", "calls/q");
+  for (size_t i = 0; i < rows.size() && i < 30; ++i)
+    std::printf("%-40s %10.3f %7.1f%% %8.1f\n", rows[i].first.c_str(),
+                rows[i].second.first / 1000.0 / args.queries,
+                100.0 * rows[i].second.first / profiled_us,
+                double(rows[i].second.second) / args.queries);
+  std::printf("%-40s %10.3f %7.1f%%\n", "(outside any op)",
+              (profiled_us - total_self) / 1000.0 / args.queries,
+              100.0 * (profiled_us - total_self) / profiled_us);
+  return 0;
+} catch (const std::exception& e) {
+  std::fprintf(stderr, "profile_forward: %s\n", e.what());
+  return 1;
+}
