@@ -70,8 +70,8 @@ std::vector<core::Action> VlaPolicy::Act(const std::vector<PolicyInput>& inputs)
     if (queues_[size_t(env)].empty()) query.push_back(i);
   }
   if (!query.empty()) {
-    // inference mode: no version counters or view tracking on the forward's tensors (~13 %
-    // of a batch-5 query, docs/PERFORMANCE.md); memory_ stays a normal tensor
+    // inference mode: no version counters or view tracking on the forward's tensors (~5 % of
+    // a batch-1 query, docs/PERFORMANCE.md); memory_ stays a normal tensor
     const c10::InferenceMode inference;
     const int64_t B = int64_t(query.size());
     std::vector<float> images(size_t(B) * c.num_images() * plane);
