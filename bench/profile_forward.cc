@@ -6,7 +6,10 @@
 //                   [--threads T] [--inference-mode] [--trace FILE.json]
 //
 // Inputs are random images and proprio with the task's instruction length (12 tokens): op costs
-// do not depend on the pixel values. --trace keeps the profiler's chrome trace.
+// do not depend on the pixel values. --trace keeps the profiler's chrome trace (otherwise a
+// temporary file of the process's own, removed after).
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -15,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
@@ -94,7 +98,9 @@ int main(int argc, char** argv) try {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
       args.queries;
 
-  const std::string trace = args.trace.empty() ? "/tmp/profile_forward_trace.json" : args.trace;
+  // without --trace, a file of this process's own, removed once read
+  const std::string trace = args.trace.empty() ? fmt::format("/tmp/profile_forward_{}.json", getpid())
+                                               : args.trace;
   t0 = std::chrono::steady_clock::now();
   {
     torch::autograd::profiler::RecordProfile profile(trace);
@@ -113,6 +119,7 @@ int main(int argc, char** argv) try {
     if (e.value("ph", "") != "X") continue;
     evs.push_back({e["ts"].get<double>(), e["dur"].get<double>(), e["name"].get<std::string>()});
   }
+  if (args.trace.empty()) std::remove(trace.c_str());
   std::sort(evs.begin(), evs.end(), [](const Ev& a, const Ev& b) {
     return a.ts != b.ts ? a.ts < b.ts : a.dur > b.dur;
   });
@@ -153,6 +160,6 @@ int main(int argc, char** argv) try {
               100.0 * (profiled_us - total_self) / profiled_us);
   return 0;
 } catch (const std::exception& e) {
-  std::fprintf(stderr, "profile_forward: %s\n", e.what());
+  std::fprintf(stderr, "%s\n", e.what());  // the messages name the program
   return 1;
 }
