@@ -240,6 +240,30 @@ TEST_P(RememberPhases, OutcomeSaysWhetherTheArmWentToTheTarget) {
   }
 }
 
+// name_target = 1 (the fully observable control of the cue-recall tasks): the instruction names
+// the episode's target by colour and shape, in every observation of the episode; the default
+// instruction never changes with the target.
+TEST_P(RememberPhases, NameTargetPutsTheAnswerInTheInstruction) {
+  auto named = MakeTask(GetParam(), {{"render", 0}, {"name_target", 1}});
+  auto plain = MakeTask(GetParam(), {{"render", 0}});
+  const int n = int(named->spec().params.count("num_candidates")
+                        ? named->spec().params.at("num_candidates") : 0);
+  std::set<std::string> seen;
+  for (int cue = 0; cue < std::max(n, 3); ++cue) {
+    const core::Observation o = named->ResetCounterfactual(7, cue);
+    const core::Observation p = plain->ResetCounterfactual(7, cue);
+    EXPECT_EQ(p.instruction, plain->spec().instruction);
+    EXPECT_EQ(o.instruction, named->instruction());
+    EXPECT_NE(o.instruction, p.instruction) << o.instruction;
+    EXPECT_EQ(o.instruction.rfind('.'), o.instruction.size() - 1) << o.instruction;
+    const core::Observation later = named->Step(core::Action{}).observation;
+    EXPECT_EQ(later.instruction, o.instruction) << "the instruction must hold for the episode";
+    seen.insert(o.instruction);
+  }
+  EXPECT_GE(seen.size(), 2u) << "different targets must be named differently";
+  EXPECT_THROW(MakeTask(GetParam(), {{"render", 0}, {"name_target", 2}}), core::Error);
+}
+
 INSTANTIATE_TEST_SUITE_P(Remember, RememberPhases, ::testing::ValuesIn(RememberTaskNames()),
                          [](const auto& info) { return TestName(info.param); });
 

@@ -1,6 +1,7 @@
 #include "sim/tasks/common/cue_recall.h"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -105,13 +106,13 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
   // --- parameters: defaults, then overrides (unknown names are an error)
   TaskParams params = {{"cue_steps", 0},  {"empty_steps", 0}, {"cue_min", 1},   {"cue_max", 5},
                        {"empty_min", 1},  {"empty_max", 5},   {"horizon", 0},   {"render", 1},
-                       {"expert_hover", kDefaultExpertHover}};
+                       {"expert_hover", kDefaultExpertHover}, {"name_target", 0}};
   for (const auto& [key, value] : overrides) {
     if (key == "num_candidates" || key == "palette" || key == "ood_colours")
       continue;  // consumed by the family
     MUVLA_CHECK(params.count(key), "{}: unknown task parameter '{}' (known: cue_steps, "
                 "empty_steps, cue_min, cue_max, empty_min, empty_max, horizon, render, "
-                "expert_hover, num_candidates, palette, ood_colours)", variant_.name, key);
+                "expert_hover, name_target, num_candidates, palette, ood_colours)", variant_.name, key);
     MUVLA_CHECK(std::isfinite(value), "{}: parameter '{}' is not finite", variant_.name, key);
     params[key] = value;
   }
@@ -122,6 +123,9 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
   empty_min_ = Param(params, "empty_min");
   empty_max_ = Param(params, "empty_max");
   render_ = Param(params, "render") != 0;
+  name_target_ = Param(params, "name_target");
+  MUVLA_CHECK(name_target_ == 0 || name_target_ == 1, "{}: name_target must be 0 or 1, got {}",
+              variant_.name, name_target_);
   expert_hover_ = params.at("expert_hover");
   MUVLA_CHECK(expert_hover_ >= 0.01 && expert_hover_ <= 0.045,
               "{}: expert_hover {} m is outside [0.01, 0.045] (below, the fingers press into the "
@@ -176,6 +180,21 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
   }
   if (render_) renderer_ = std::make_unique<Renderer>(m, kImageSize, kImageSize);
   Reset(0);
+}
+
+std::string CueRecallTask::instruction() const {
+  if (name_target_ == 0) return variant_.instruction;
+  const CueRecallObject& o = variant_.objects[size_t(target_)];
+  std::string colour = o.colour.name;
+  std::transform(colour.begin(), colour.end(), colour.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
+  std::string shape = ShapeName(o.shape);
+  std::replace(shape.begin(), shape.end(), '_', '-');
+  const std::string& base = variant_.instruction;
+  const size_t at = base.rfind(" touch the ");
+  MUVLA_CHECK(at != std::string::npos, "{}: instruction '{}' has no ' touch the ' to name the "
+              "target after (name_target)", variant_.name, base);
+  return base.substr(0, at) + " touch the " + colour + " " + shape + ".";
 }
 
 std::string CueRecallTask::phase() const {
@@ -398,7 +417,7 @@ double CueRecallTask::TcpDistance(int k) const {
 core::Observation CueRecallTask::Observe() {
   core::Observation obs;
   obs.proprio = ReadProprio(model_.get(), data_.get(), panda_);
-  obs.instruction = variant_.instruction;
+  obs.instruction = instruction();
   obs.step = t_;
   obs.phase = phase();
   if (render_) {

@@ -72,6 +72,7 @@ struct CueRecallVariant {
 //   cue_min, cue_max, empty_min, empty_max   sampling ranges (1, 5)
 //   horizon                  default 25, or C_max + E_max + 15 when that is longer
 //   render                   1 = render both cameras (default), 0 = no images (fast checks)
+//   name_target              1 = the instruction names the target (see instruction()), 0 = not
 // Family-level parameters (num_candidates, palette) are resolved by the family's factory
 // before the variant reaches this class.
 class CueRecallTask : public Task {
@@ -87,7 +88,10 @@ class CueRecallTask : public Task {
   bool success_once() const override { return success_once_; }
   bool done() const override { return t_ >= spec_.horizon; }
   std::string phase() const override;
-  std::string instruction() const override { return variant_.instruction; }
+  // The variant's instruction; with name_target = 1 its last words name the target instead
+  // ("... then touch the red cube."): the answer in the language, so the task is fully
+  // observable (a control for the read of a class, not a memory task).
+  std::string instruction() const override;
   std::map<std::string, double> episode_info() const override;
   // After the reveal, with "chosen" the candidate whose centre the TCP came closest to in the act
   // phase: "chosen_correct" (1 when that is the target), "chosen_min_distance" and
@@ -127,6 +131,7 @@ class CueRecallTask : public Task {
   int fixed_cue_ = 0, fixed_empty_ = 0;
   int cue_min_ = 1, cue_max_ = 5, empty_min_ = 1, empty_max_ = 5;
   bool render_ = true;
+  int name_target_ = 0;
   double expert_hover_ = 0.02;  // task parameter expert_hover (m)
 
   // episode state
