@@ -24,16 +24,4 @@ TaskParams ParseTaskParams(const std::vector<std::string>& args) {
   return params;
 }
 
-core::Action ActionFromVector(const std::vector<float>& values) {
-  MUVLA_CHECK(values.size() == size_t(core::kActionDim),
-              "action has {} values, expected {} [dx, dy, dz, droll, dpitch, dyaw, gripper]",
-              values.size(), core::kActionDim);
-  core::Action a;
-  for (int i = 0; i < core::kActionDim; ++i) {
-    MUVLA_CHECK(std::isfinite(values[i]), "action[{}] is {} (must be finite)", i, values[i]);
-    a[i] = values[i];
-  }
-  return a;
-}
-
 }  // namespace muvla::sim
