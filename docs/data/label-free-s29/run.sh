@@ -1,13 +1,15 @@
 #!/bin/bash
-# Issue 25, session 29: two label-free probes of the read on RememberColor5 (validation seeds
-# 3000000000 + i only; docs/RESULTS.md). Run from the repository root after the build:
+# Issue 25, session 29: five label-free probes on RememberColor5 (validation seeds 3000000000 + i
+# only; docs/RESULTS.md, "Where the label-free runs fail"). Run from the repository root after the
+# build:
 #   docs/data/label-free-s29/run.sh OUT [STD_DATA]
 # STD_DATA: the claim preset's RememberColor5 demonstrations (default OUT/data-std, collected
-# here as `muvla reproduce --preset claim` does: 1000 episodes, seeds 0…, --hold 5). Both parts
-# start from the released claim perception run (models/claim/rc5-perception) or train their own.
+# here as `muvla reproduce --preset claim` does: 1000 episodes, seeds 0…, --hold 5). The parts on
+# the task start from the released claim perception run (models/claim/rc5-perception); the named
+# control trains its own (its tokenizer must know the colour words).
 # Every stage: the action loss alone after perception (no cue loss, no goal loss), bfloat16
 # products, one intra-op thread (the two chains of each part ran side by side, as here), except
-# part 4 (two threads, alone).
+# part 4 (two threads; it ran beside part 5).
 set -euo pipefail
 OUT=${1:?usage: run.sh OUT [STD_DATA]}; M=${MUVLA:-build/bin/muvla}
 mkdir -p "$OUT"

@@ -96,6 +96,20 @@ std::vector<Vec2> NominalLayout(CueRecallLayout layout, int n) {
 
 int Param(const TaskParams& p, const char* key) { return int(std::lround(p.at(key))); }
 
+// The variant's instruction with its last words naming object `target` (name_target = 1).
+std::string NamingInstruction(const CueRecallVariant& variant, int target) {
+  const CueRecallObject& o = variant.objects[size_t(target)];
+  std::string colour = o.colour.name;
+  std::transform(colour.begin(), colour.end(), colour.begin(),
+                 [](unsigned char c) { return char(std::tolower(c)); });
+  std::string shape = ShapeName(o.shape);
+  std::replace(shape.begin(), shape.end(), '_', '-');
+  const size_t at = variant.instruction.rfind(" touch the ");
+  MUVLA_CHECK(at != std::string::npos, "{}: instruction '{}' has no ' touch the ' to name the "
+              "target after (name_target)", variant.name, variant.instruction);
+  return variant.instruction.substr(0, at) + " touch the " + colour + " " + shape + ".";
+}
+
 }  // namespace
 
 CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrides)
@@ -112,7 +126,8 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
       continue;  // consumed by the family
     MUVLA_CHECK(params.count(key), "{}: unknown task parameter '{}' (known: cue_steps, "
                 "empty_steps, cue_min, cue_max, empty_min, empty_max, horizon, render, "
-                "expert_hover, name_target, num_candidates, palette, ood_colours)", variant_.name, key);
+                "expert_hover, name_target, num_candidates, palette, ood_colours)",
+                variant_.name, key);
     MUVLA_CHECK(std::isfinite(value), "{}: parameter '{}' is not finite", variant_.name, key);
     params[key] = value;
   }
@@ -180,21 +195,6 @@ CueRecallTask::CueRecallTask(CueRecallVariant variant, const TaskParams& overrid
   }
   if (render_) renderer_ = std::make_unique<Renderer>(m, kImageSize, kImageSize);
   Reset(0);
-}
-
-std::string CueRecallTask::instruction() const {
-  if (name_target_ == 0) return variant_.instruction;
-  const CueRecallObject& o = variant_.objects[size_t(target_)];
-  std::string colour = o.colour.name;
-  std::transform(colour.begin(), colour.end(), colour.begin(),
-                 [](unsigned char c) { return char(std::tolower(c)); });
-  std::string shape = ShapeName(o.shape);
-  std::replace(shape.begin(), shape.end(), '_', '-');
-  const std::string& base = variant_.instruction;
-  const size_t at = base.rfind(" touch the ");
-  MUVLA_CHECK(at != std::string::npos, "{}: instruction '{}' has no ' touch the ' to name the "
-              "target after (name_target)", variant_.name, base);
-  return base.substr(0, at) + " touch the " + colour + " " + shape + ".";
 }
 
 std::string CueRecallTask::phase() const {
@@ -272,6 +272,7 @@ core::Observation CueRecallTask::ResetWithTarget(uint64_t seed, int forced_targe
   core::Rng target_rng(core::DeriveSeed(seed, kStreamTarget));
   const int drawn = int(target_rng.UniformInt(0, n - 1));
   target_ = forced_target >= 0 ? forced_target : drawn;
+  instruction_ = name_target_ != 0 ? NamingInstruction(variant_, target_) : variant_.instruction;
 
   core::Rng layout_rng(core::DeriveSeed(seed, kStreamLayout));
   Layout(&layout_rng);
@@ -417,7 +418,7 @@ double CueRecallTask::TcpDistance(int k) const {
 core::Observation CueRecallTask::Observe() {
   core::Observation obs;
   obs.proprio = ReadProprio(model_.get(), data_.get(), panda_);
-  obs.instruction = instruction();
+  obs.instruction = instruction_;
   obs.step = t_;
   obs.phase = phase();
   if (render_) {

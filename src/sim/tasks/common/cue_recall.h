@@ -90,8 +90,8 @@ class CueRecallTask : public Task {
   std::string phase() const override;
   // The variant's instruction; with name_target = 1 its last words name the target instead
   // ("... then touch the red cube."): the answer in the language, so the task is fully
-  // observable (a control for the read of a class, not a memory task).
-  std::string instruction() const override;
+  // observable (a control for the read of a class, not a memory task). Set at each reset.
+  std::string instruction() const override { return instruction_; }
   std::map<std::string, double> episode_info() const override;
   // After the reveal, with "chosen" the candidate whose centre the TCP came closest to in the act
   // phase: "chosen_correct" (1 when that is the target), "chosen_min_distance" and
@@ -139,6 +139,7 @@ class CueRecallTask : public Task {
   int t_ = 0;
   int cue_steps_ = 0, empty_steps_ = 0;
   int target_ = 0;
+  std::string instruction_;  // this episode's (instruction())
   bool success_once_ = false;
   std::vector<std::array<double, 3>> candidates_;  // candidate position of object k
   std::vector<bool> frozen_;                        // object k held at frozen_pose_[k]
