@@ -37,7 +37,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   ::unlink(path.c_str());
   ::rmdir(dir);
   if (back.length() != ep.length() || back.phases != ep.phases || back.images != ep.images ||
-      back.seed != ep.seed || back.task != ep.task || back.info.size() != ep.info.size())
+      back.seed != ep.seed || back.task != ep.task || back.info.size() != ep.info.size() ||
+      back.num_objects != ep.num_objects || back.object_places != ep.object_places ||
+      back.object_visible != ep.object_visible)
     std::abort();
   return 0;
 }

@@ -109,7 +109,10 @@ class SlotFiller {
         g.objects.emplace_back();
         g.object_known.push_back(InfoPoint(ep.info, "object" + std::to_string(k) + "_", &g.objects.back()));
       }
-      if (options_.cue_is_object && g.cue >= 0 && !g.object_known[size_t(g.cue)]) g.cue = -1;
+      // the pointer's class is an object slot: one the episode knows
+      if (options_.cue_is_object && g.cue >= 0 &&
+          !(ep.has_object_tracks() ? g.cue < ep.num_objects : g.object_known[size_t(g.cue)]))
+        g.cue = -1;
       goals_.push_back(g);
     }
   }
@@ -197,8 +200,9 @@ class SlotFiller {
     const int K = options_.object_slots;
     for (int k = 0; k < K; ++k) {
       const size_t i = size_t(b) * K + k;
-      std::copy(g.objects[k].begin(), g.objects[k].end(), batch->objects.begin() + ptrdiff_t(i) * 3);
-      batch->objects_mask[i] = g.object_known[k] && t >= g.from ? 1.0f : 0.0f;
+      std::array<float, 3> o;
+      batch->objects_mask[i] = ObjectAt(e, k, t, &o) ? 1.0f : 0.0f;
+      std::copy(o.begin(), o.end(), batch->objects.begin() + ptrdiff_t(i) * 3);
     }
     if (options_.cue_classes > 0) {
       batch->cue[b] = std::max(g.cue, 0);
@@ -210,14 +214,12 @@ class SlotFiller {
   void ProjectObjects(StepBatch* batch, int b, int64_t e, int c, int t, const CropBox& box) const {
     const int K = options_.object_slots;
     const Episode& ep = episode(e);
-    const EpisodeGoal& g = goals_[size_t(e)];
     const core::CameraPose pose = ep.CameraPoseAt(c, t);
     for (int k = 0; k < K; ++k) {
       const size_t i = (size_t(b) * K + k) * num_cameras_ + c;
       double u = 0, v = 0, cu = 0, cv = 0;
-      const std::array<float, 3>& o = g.objects[k];
-      bool in_view = g.object_known[k] && t >= g.from &&
-                     core::ProjectToImage(pose, {o[0], o[1], o[2]}, &u, &v);
+      std::array<float, 3> o;
+      bool in_view = ObjectAt(e, k, t, &o) && core::ProjectToImage(pose, {o[0], o[1], o[2]}, &u, &v);
       if (in_view) {
         MapToCrop(box, ep.image_height, ep.image_width, options_.image.out_size, u, v, &cu, &cv);
         in_view = std::abs(cu) < 1.0 && std::abs(cv) < 1.0;
@@ -247,6 +249,25 @@ class SlotFiller {
   NormStats stats_;
   LoaderOptions options_;
   int num_cameras_ = 0;
+  // Object slot k of episode e at step t into *out (zeros when unknown); true when it is known
+  // and visible there: from the episode's per-step tracks when it has them (slots past its N
+  // are unknown), else from info.object<k>_* from info.goal_from on.
+  bool ObjectAt(int64_t e, int k, int t, std::array<float, 3>* out) const {
+    const Episode& ep = episode(e);
+    if (ep.has_object_tracks()) {
+      const size_t i = size_t(t) * ep.num_objects + k;
+      const bool known = k < ep.num_objects && ep.object_visible[i] != 0;
+      *out = known ? std::array<float, 3>{ep.object_places[3 * i], ep.object_places[3 * i + 1],
+                                          ep.object_places[3 * i + 2]}
+                   : std::array<float, 3>{};
+      return known;
+    }
+    const EpisodeGoal& g = goals_[size_t(e)];
+    const bool known = g.object_known[size_t(k)] && t >= g.from;
+    *out = known ? g.objects[size_t(k)] : std::array<float, 3>{};
+    return known;
+  }
+
   // info.<prefix>x/y/z into *out (zeros unless all three are recorded); true when they are.
   static bool InfoPoint(const std::map<std::string, double>& info, const std::string& prefix,
                         std::array<float, 3>* out) {

@@ -188,11 +188,34 @@ core::CameraPose Episode::CameraPoseAt(int camera, int t) const {
   return pose;
 }
 
+void Episode::AppendObjects(const std::vector<std::array<float, 3>>& places,
+                            const std::vector<uint8_t>& visible) {
+  const int n = int(places.size());
+  MUVLA_CHECK(n >= 1 && visible.size() == places.size(),
+              "Episode::AppendObjects: {} places and {} visibility flags (want as many, >= 1)",
+              places.size(), visible.size());
+  MUVLA_CHECK(num_objects == 0 || n == num_objects,
+              "Episode::AppendObjects: {} objects at step {}, the episode tracks {}", n,
+              object_visible.size() / size_t(num_objects), num_objects);
+  num_objects = n;
+  MUVLA_CHECK(object_visible.size() / size_t(n) + 1 == size_t(length()),
+              "Episode::AppendObjects: the tracks of step {} come after step {} was appended",
+              object_visible.size() / size_t(n), length() - 1);
+  for (int k = 0; k < n; ++k) {
+    MUVLA_CHECK(visible[size_t(k)] <= 1, "Episode::AppendObjects: object {} visibility {} is not 0/1",
+                k, int(visible[size_t(k)]));
+    object_places.insert(object_places.end(), places[size_t(k)].begin(), places[size_t(k)].end());
+    object_visible.push_back(visible[size_t(k)]);
+  }
+}
+
 void Episode::Truncate(int n) {
   MUVLA_CHECK(n >= 0 && n <= length(), "Episode::Truncate: n {} out of range [0, {}]", n, length());
   const size_t frame = size_t(image_height) * image_width * 3;
   for (auto& cam : images) cam.Truncate(size_t(n) * frame);
   for (auto& cam : camera_poses) cam.resize(size_t(n) * kPoseFloats);
+  object_places.resize(size_t(n) * num_objects * 3);
+  object_visible.resize(size_t(n) * num_objects);
   proprio.resize(n);
   actions.resize(n);
   phases.resize(n);
@@ -235,6 +258,15 @@ void WriteEpisode(const std::string& path, const Episode& ep) {
                 ep.camera_names[c], ep.camera_poses[c].size(), size_t(T) * kPoseFloats);
     file.tensors["camera_pose." + ep.camera_names[c]] =
         core::MakeTensor(DType::kF32, {T, kPoseFloats}, ep.camera_poses[c].data());
+  }
+  if (ep.num_objects > 0) {
+    const int64_t N = ep.num_objects;
+    MUVLA_CHECK(ep.object_places.size() == size_t(T * N * 3) && ep.object_visible.size() == size_t(T * N),
+                "WriteEpisode '{}': object tracks of {} places and {} flags, expected T*N*3 = {} "
+                "and T*N = {} (T {}, N {})", path, ep.object_places.size(),
+                ep.object_visible.size(), T * N * 3, T * N, T, N);
+    file.tensors["object_place"] = core::MakeTensor(DType::kF32, {T, N, 3}, ep.object_places.data());
+    file.tensors["object_visible"] = core::MakeTensor(DType::kU8, {T, N}, ep.object_visible.data());
   }
   file.tensors["proprio"] =
       core::MakeTensor(DType::kF32, {T, core::kProprioDim}, ep.proprio.data());
@@ -401,6 +433,27 @@ Episode ReadEpisode(const std::string& path, ImageStorage storage, EpisodeCheck 
       MUVLA_CHECK(std::isfinite(ep.camera_poses.back()[i]),
                   "episode '{}': field 'camera_pose.{}' holds a non-finite value at t = {}", path,
                   ep.camera_names[c], i / kPoseFloats);
+  }
+  // object tracks: both fields or neither, N >= 1, finite places, 0/1 flags
+  MUVLA_CHECK(file.has("object_place") == file.has("object_visible"),
+              "episode '{}': field '{}' without '{}' (the object tracks need both)", path,
+              file.has("object_place") ? "object_place" : "object_visible",
+              file.has("object_place") ? "object_visible" : "object_place");
+  if (file.has("object_place")) {
+    const TensorData& place = CheckTensor(file, path, "object_place", DType::kF32, {T, -1, 3});
+    const int64_t N = place.shape[1];
+    MUVLA_CHECK(N >= 1 && N <= 1024, "episode '{}': field 'object_place' tracks {} objects (want "
+                "1 to 1024)", path, N);
+    const TensorData& visible = CheckTensor(file, path, "object_visible", DType::kU8, {T, N});
+    ep.num_objects = int(N);
+    ep.object_places.resize(size_t(T * N * 3));
+    copy(place, ep.object_places.data());
+    check_finite("object_place", ep.object_places.data(), N * 3);
+    ep.object_visible.assign(bytes(visible), bytes(visible) + T * N);
+    for (int64_t i = 0; i < T * N; ++i)
+      MUVLA_CHECK(ep.object_visible[size_t(i)] <= 1, "episode '{}': field 'object_visible' is {} "
+                  "at t = {}, object {} (want 0 or 1)", path, int(ep.object_visible[size_t(i)]),
+                  i / N, i % N);
   }
   for (const auto& [name, t] : file.tensors) {
     if (name.rfind("camera_pose.", 0) == 0) {

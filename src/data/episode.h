@@ -9,12 +9,15 @@
 //   reward          F32 (T)
 //   camera_pose.<camera> F32 (T, 13)   optional, for every camera or none: the pose before
 //                                      step t's action (pos 3, row-major cam_xmat 9, fovy deg)
+//   object_place   F32 (T, N, 3)      optional, with object_visible: privileged per-step object
+//   object_visible U8  (T, N)         tracks (sim::Task::ObjectPlaces), 0/1, slot k by identity
 // Metadata (string -> string): format ("muvla-episode"), format_version ("1"), task,
 //   instruction, seed, cameras (comma list), phase_names (comma list), success_once,
 //   data_sha256 (SHA-256 of the tensors' bytes in name order; absent in older files), and every
 //   entry of `info` as "info.<key>" (e.g. info.cue_steps).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -79,11 +82,22 @@ struct Episode {
   // camera_poses[c] holds T*13 floats for camera c (core::CameraPose per step), or the vector
   // is empty when the source recorded no poses (then for no camera).
   std::vector<std::vector<float>> camera_poses;
+  // Per-step object tracks (sim::Task::ObjectPlaces before step t's action), or none: num_objects
+  // N = 0. object_places holds T*N*3 floats (world frame, m), object_visible T*N flags (0/1).
+  int num_objects = 0;
+  std::vector<float> object_places;
+  std::vector<uint8_t> object_visible;
 
   int length() const { return int(actions.size()); }
   // Appends (obs_t, action_t, reward_t). The first call fixes cameras and image size, and
   // whether camera poses are recorded; later observations must match them (Error otherwise).
   void Append(const core::Observation& obs, const core::Action& action, float reward);
+  // Appends step t's object tracks, after Append of step t: `places` (N × xyz) and `visible` (N
+  // flags). The first call fixes N (≥ 1); a later N must match, and the tracks are recorded for
+  // every step or none (WriteEpisode checks).
+  void AppendObjects(const std::vector<std::array<float, 3>>& places,
+                     const std::vector<uint8_t>& visible);
+  bool has_object_tracks() const { return num_objects > 0; }
   // Frame t of camera c as an Image (copy).
   core::Image Frame(int camera, int t) const;
   bool has_camera_poses() const { return !camera_poses.empty(); }

@@ -106,6 +106,16 @@ CollectStats CollectDemonstrations(const CollectConfig& config) {
           core::Action clipped = expert.clean(0);  // the label, not the executed action
           for (float& v : clipped) v = std::min(1.0f, std::max(-1.0f, v));
           ep.Append(obs, clipped, r.reward);
+          const std::vector<sim::ObjectPlace>& places = expert.places(0);
+          if (!places.empty()) {
+            std::vector<std::array<float, 3>> xyz;
+            std::vector<uint8_t> visible;
+            for (const sim::ObjectPlace& o : places) {
+              xyz.push_back({float(o.pos[0]), float(o.pos[1]), float(o.pos[2])});
+              visible.push_back(o.visible ? 1 : 0);
+            }
+            ep.AppendObjects(xyz, visible);
+          }
           if (r.success && first_success < 0) first_success = ep.length();
         },
         [&](const EpisodeRecord& r) {

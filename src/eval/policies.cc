@@ -29,6 +29,7 @@ void NoisyExpertPolicy::Reset(int num_envs) {
   // streams are kept (a new slot starts at Rng(0) until seeded), only the labels are cleared
   rngs_.resize(size_t(num_envs), core::Rng(0));
   clean_.assign(num_envs, core::Action{});
+  places_.assign(num_envs, {});
 }
 
 void NoisyExpertPolicy::SeedEpisode(int env, uint64_t episode_seed) {
@@ -42,6 +43,7 @@ std::vector<core::Action> NoisyExpertPolicy::Act(const std::vector<PolicyInput>&
     MUVLA_CHECK(env >= 0 && env < int(clean_.size()), "NoisyExpertPolicy: env {} outside 0..{}",
                 env, clean_.size() - 1);
     clean_[env] = actions[i];
+    places_[env] = inputs[i].task->ObjectPlaces();
     if (sigma_ == 0) continue;
     float speed = 0;  // the noise scales with the commanded translation: none once settled
     for (int d = 0; d < 3; ++d) speed = std::max(speed, std::abs(actions[i][d]));

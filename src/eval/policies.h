@@ -13,6 +13,7 @@
 
 #include "core/rng.h"
 #include "eval/policy.h"
+#include "sim/task.h"
 
 namespace muvla::eval {
 
@@ -42,12 +43,16 @@ class NoisyExpertPolicy : public Policy {
   void SeedEpisode(int env, uint64_t episode_seed);
   std::vector<core::Action> Act(const std::vector<PolicyInput>& inputs) override;
   const core::Action& clean(int env) const { return clean_.at(env); }
+  // The task's object tracks when it was last asked to act for `env` (Task::ObjectPlaces, so of
+  // the observation that action answers): what `muvla collect` records beside the label.
+  const std::vector<sim::ObjectPlace>& places(int env) const { return places_.at(env); }
 
  private:
   double sigma_;
   ExpertPolicy expert_;
   std::vector<core::Rng> rngs_;
   std::vector<core::Action> clean_;
+  std::vector<std::vector<sim::ObjectPlace>> places_;
 };
 
 class RandomPolicy : public Policy {

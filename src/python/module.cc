@@ -232,6 +232,19 @@ class Env {
     return out;
   }
 
+  // Task::ObjectPlaces: (places (N, 3) float64, visible (N,) bool); N = 0 for a task with none.
+  py::tuple ObjectPlaces() {
+    if (!started_) throw py::value_error("object_places() needs reset() first");
+    const std::vector<sim::ObjectPlace> places = task_->ObjectPlaces();
+    py::array_t<double> pos({py::ssize_t(places.size()), py::ssize_t(3)});
+    py::array_t<bool> visible(py::ssize_t(places.size()));
+    for (size_t k = 0; k < places.size(); ++k) {
+      std::copy(places[k].pos.begin(), places[k].pos.end(), pos.mutable_data(py::ssize_t(k), 0));
+      visible.mutable_data()[k] = places[k].visible;
+    }
+    return py::make_tuple(pos, visible);
+  }
+
   py::dict ObservationSpace() const {
     py::dict images;
     for (const std::string& cam : spec().cameras)
@@ -579,6 +592,9 @@ PYBIND11_MODULE(_muvla, m) {
            "step(action) -> (obs, reward, terminated, truncated, info)")
       .def("render", &Env::Render, "The last observation's cameras side by side, H×(W·cameras)×3 uint8.")
       .def("expert_action", &Env::ExpertAction, "The privileged scripted expert's action now.")
+      .def("object_places", &Env::ObjectPlaces,
+           "object_places() -> (places (N, 3), visible (N,)): the privileged place of each tracked "
+           "object now (world frame, m) and whether the cameras can see it (docs/TASKS.md).")
       .def("close", [](Env&) {})
       .def_property_readonly("observation_space", &Env::ObservationSpace)
       .def_property_readonly("action_space", [](const Env&) {

@@ -190,6 +190,14 @@ void LoggingWarning(const char* msg) { LOG_WRN("MuJoCo warning: {}", msg); }
 
 std::array<double, 3> ParkingPosition(int k) { return {double(k), 0.0, 1000.0}; }
 
+bool IsParked(const std::array<double, 3>& pos) { return pos[2] > 100.0; }
+
+bool BodyRendered(const mjModel* m, int body) {
+  for (int g = 0; g < m->ngeom; ++g)
+    if (m->geom_bodyid[g] == body && m->geom_group[g] != 3) return true;
+  return false;
+}
+
 std::string BuildTabletopXml(const std::vector<SceneObject>& objects) {
   std::string xml = kHeader;
   xml += kPandaXml;

@@ -52,6 +52,10 @@ struct SceneObject {
 
 // Where hidden object k is parked (its qpos0): z = 1000 m, 1 m apart in x.
 std::array<double, 3> ParkingPosition(int k);
+// Whether a body at `pos` is parked (above every camera's view, as ParkingPosition puts it).
+bool IsParked(const std::array<double, 3>& pos);
+// Whether the sensor cameras render any geom of `body` (one outside the hidden group 3).
+bool BodyRendered(const mjModel* m, int body);
 
 // The full MJCF document for the tabletop world with these objects.
 std::string BuildTabletopXml(const std::vector<SceneObject>& objects);

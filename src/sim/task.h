@@ -8,6 +8,7 @@
 // Episode i of the benchmark protocol is seeded 4242424242 + i; seeds are uint64.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -39,6 +40,16 @@ struct StepResult {
   float reward = 0.0f;       // normalized dense reward when the task defines one, else success
 };
 
+// Where one of the task's objects is now (world frame, m; its body origin) and whether the
+// sensor cameras can see it: in the scene (not parked), rendered (not only in the hidden group
+// 3) and not hidden by the task (the ShellGame ball under its cup). Privileged: for the
+// perception stage's object and heatmap losses, recorded per step by `muvla collect`; never part
+// of the observation.
+struct ObjectPlace {
+  std::array<double, 3> pos{0, 0, 0};
+  bool visible = false;
+};
+
 class Task {
  public:
   virtual ~Task() = default;
@@ -55,6 +66,9 @@ class Task {
 
   // The privileged scripted expert's action for the current state (deterministic).
   virtual core::Action ExpertAction() = 0;
+  // Every tracked object of the task now, slot k by identity (the same object in every episode
+  // of the task: docs/TASKS.md, "Object tracks"); empty for a task that tracks none.
+  virtual std::vector<ObjectPlace> ObjectPlaces() const { return {}; }
 
   virtual int elapsed_steps() const = 0;
   virtual bool success_once() const = 0;

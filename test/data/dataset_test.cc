@@ -264,8 +264,9 @@ TEST(EpisodicStreamsTest, ObjectPlacesByIdentity) {
                                   std::to_string(t) + " object " + std::to_string(k);
         const bool known = b.episode[s] == 0 && k < 2;
         EXPECT_EQ(b.objects_mask[i], known && t >= 2 ? 1.0f : 0.0f) << where;
-        EXPECT_EQ(b.objects[i * 3 + 0], known ? float(0.1 * (k + 1)) : 0.0f) << where;
-        EXPECT_EQ(b.objects[i * 3 + 1], known ? float(-0.2 * (k + 1)) : 0.0f) << where;
+        const bool shown = known && t >= 2;  // a masked place is zeros
+        EXPECT_EQ(b.objects[i * 3 + 0], shown ? float(0.1 * (k + 1)) : 0.0f) << where;
+        EXPECT_EQ(b.objects[i * 3 + 1], shown ? float(-0.2 * (k + 1)) : 0.0f) << where;
         visible += b.objects_mask[i] > 0;
       }
     }
@@ -273,6 +274,77 @@ TEST(EpisodicStreamsTest, ObjectPlacesByIdentity) {
   EXPECT_GT(visible, 10);
   opt.object_slots = -1;
   EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
+}
+
+// Per-step object tracks (Episode::AppendObjects, what `muvla collect` records) take the place
+// of info.object<k>_*: the place of step t, masked where the track says hidden, slots past the
+// episode's N unknown; and they project through the step's camera pose. Episode 0 tracks two
+// objects, object 0 moving 1 cm in x per step and hidden at odd t, object 1 always visible; its
+// static info (which must be ignored) says otherwise. Episode 1 has only the static info.
+TEST(EpisodicStreamsTest, PerStepObjectTracksTakePrecedence) {
+  const int T = 6;
+  Episode tracked = MakeEpisode(0, T, 8, 8);
+  Episode moving;  // the same steps with tracks appended
+  tracked.camera_poses.assign(2, {});
+  for (int t = 0; t < T; ++t) {
+    const float down[13] = {0, 0, 1, 1, 0, 0, 0, 1, 0, 0, 0, 1, 90};
+    for (int c = 0; c < 2; ++c)
+      tracked.camera_poses[size_t(c)].insert(tracked.camera_poses[size_t(c)].end(), down, down + 13);
+    tracked.object_places.insert(tracked.object_places.end(),
+                                 {0.1f + 0.01f * t, 0.2f, 0.02f, -0.3f, 0.05f, 0.02f});
+    tracked.object_visible.insert(tracked.object_visible.end(), {uint8_t(t % 2 == 0), 1});
+  }
+  tracked.num_objects = 2;
+  for (const char* c : {"x", "y", "z"}) {
+    tracked.info[std::string("object0_") + c] = 9;
+    tracked.info[std::string("object2_") + c] = 9;
+  }
+  Episode plain = MakeEpisode(1, T, 8, 8);
+  plain.camera_poses = tracked.camera_poses;
+  plain.info["goal_from"] = 3;
+  for (const char* c : {"x", "y", "z"}) plain.info[std::string("object1_") + c] = 0.5;
+  auto pool = EpisodePool::FromEpisodes({tracked, plain});
+  NormStats stats = pool->ComputeStats(false, "test");
+  LoaderOptions opt = Options(2, 2);
+  opt.augment = false;
+  opt.image.crop = false;
+  opt.object_slots = 3;
+  opt.object_pixels = true;
+  auto loader = MakeEpisodicStreams(pool, stats, opt);
+  int checked = 0;
+  for (int n = 0; n < 3 * T; ++n) {
+    StepBatch b = loader->Next();
+    for (int s = 0; s < 2; ++s) {
+      const int t = b.step[s];
+      const std::string where = "episode " + std::to_string(b.episode[s]) + " t " + std::to_string(t);
+      const float* o = b.objects.data() + size_t(s) * 3 * 3;
+      const float* m = b.objects_mask.data() + size_t(s) * 3;
+      const float* uv = b.object_uv.data() + size_t(s) * 3 * 2 * 2;  // (slot, camera, uv)
+      if (b.episode[s] == 0) {
+        EXPECT_EQ(m[0], t % 2 == 0 ? 1.0f : 0.0f) << where;
+        EXPECT_EQ(o[0], t % 2 == 0 ? 0.1f + 0.01f * t : 0.0f) << where;
+        EXPECT_EQ(m[1], 1.0f) << where;
+        EXPECT_EQ(o[3], -0.3f) << where;
+        EXPECT_EQ(o[4], 0.05f) << where;
+        EXPECT_EQ(m[2], 0.0f) << where << ": slot 2 is past the tracked objects";
+        EXPECT_EQ(o[6], 0.0f) << where;
+        // object 1 straight below a camera at height 1 looking down: u = x / 0.98, v = -y / 0.98
+        EXPECT_EQ(b.object_uv_mask[size_t(s) * 6 + 2], 1.0f) << where;
+        EXPECT_NEAR(uv[4], -0.3 / 0.98, 1e-5) << where;
+        EXPECT_NEAR(uv[5], -0.05 / 0.98, 1e-5) << where;
+        EXPECT_EQ(b.object_uv_mask[size_t(s) * 6 + 0], t % 2 == 0 ? 1.0f : 0.0f) << where;
+        if (t % 2 == 0) {
+          EXPECT_NEAR(uv[0], (0.1 + 0.01 * t) / 0.98, 1e-5) << where;
+        }
+      } else {
+        EXPECT_EQ(m[0] + m[2], 0.0f) << where;
+        EXPECT_EQ(m[1], t >= 3 ? 1.0f : 0.0f) << where;
+        EXPECT_EQ(o[3], t >= 3 ? 0.5f : 0.0f) << where;
+      }
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, 6 * T);
 }
 
 // LoaderOptions::cue_classes: info.target at every step of its episode (mask 1), class 0 and

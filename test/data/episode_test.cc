@@ -3,6 +3,7 @@
 #include "data/episode.h"
 
 #include <cmath>
+#include <functional>
 
 #include <gtest/gtest.h>
 
@@ -182,6 +183,89 @@ TEST(EpisodeTest, CameraPosesRoundTripAndAreAllOrNothing) {
   } catch (const core::Error& e) {
     EXPECT_NE(std::string(e.what()).find("camera_pose"), std::string::npos) << e.what();
   }
+}
+
+// Per-step object tracks: written as object_place (T, N, 3) F32 and object_visible (T, N) U8,
+// read back equal, truncated with the steps, and refused when half there, misshapen, not 0/1 or
+// non-finite.
+TEST(EpisodeTest, ObjectTracksRoundTripAndAreCheckedOnRead) {
+  Episode ep = MakeEpisode(3, 5);
+  EXPECT_FALSE(ep.has_object_tracks());
+  // tracks come after their step: none may be appended for a step not yet there
+  Episode early;
+  EXPECT_THROW(early.AppendObjects({{0, 0, 0}}, {1}), core::Error);
+  Episode tracked;
+  for (int t = 0; t < 5; ++t) {
+    Episode one = MakeEpisode(3, 5);
+    core::Observation obs;
+    obs.cameras.emplace_back("base", one.Frame(0, t));
+    obs.cameras.emplace_back("wrist1", one.Frame(1, t));
+    tracked.Append(obs, one.actions[size_t(t)], one.rewards[size_t(t)]);
+    tracked.AppendObjects({{0.1f * t, -0.2f, 0.02f}, {0.3f, 0.01f * t, 1000.0f}, {0, 0, 0.5f}},
+                          {1, uint8_t(t % 2), 0});
+    EXPECT_THROW(tracked.AppendObjects({{0, 0, 0}}, {1}), core::Error);  // another N
+  }
+  EXPECT_THROW(tracked.AppendObjects({{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}, {1, 1, 1}), core::Error);
+  EXPECT_THROW(tracked.AppendObjects({{0, 0, 0}}, {}), core::Error);
+  ASSERT_TRUE(tracked.has_object_tracks());
+  EXPECT_EQ(tracked.num_objects, 3);
+
+  const std::string dir = MakeTempDir("episode_objects");
+  const std::string path = dir + "/ep.safetensors";
+  WriteEpisode(path, tracked);
+  core::SafetensorsFile f = core::ReadSafetensors(path);
+  EXPECT_EQ(f.at("object_place").dtype, core::DType::kF32);
+  EXPECT_EQ(f.at("object_place").shape, (std::vector<int64_t>{5, 3, 3}));
+  EXPECT_EQ(f.at("object_visible").dtype, core::DType::kU8);
+  EXPECT_EQ(f.at("object_visible").bytes,
+            (std::vector<uint8_t>{1, 0, 0, 1, 1, 0, 1, 0, 0, 1, 1, 0, 1, 0, 0}));
+  Episode back = ReadEpisode(path, ImageStorage::kMapped, EpisodeCheck::kChecksum);
+  EXPECT_EQ(back.num_objects, 3);
+  EXPECT_EQ(back.object_places, tracked.object_places);
+  EXPECT_EQ(back.object_visible, tracked.object_visible);
+  EXPECT_FLOAT_EQ(back.object_places[(4 * 3 + 1) * 3 + 1], 0.04f);  // t = 4, object 1, y
+  back.Truncate(2);
+  EXPECT_EQ(back.object_places.size(), 2u * 3 * 3);
+  EXPECT_EQ(back.object_visible.size(), 2u * 3);
+  // an episode without tracks writes neither field
+  WriteEpisode(dir + "/bare.safetensors", ep);
+  EXPECT_FALSE(core::ReadSafetensors(dir + "/bare.safetensors").has("object_place"));
+  EXPECT_FALSE(ReadEpisode(dir + "/bare.safetensors").has_object_tracks());
+
+  const auto refused = [&](const std::string& name,
+                           const std::function<void(core::SafetensorsFile*)>& corrupt,
+                           const std::vector<std::string>& expect) {
+    core::SafetensorsFile bad = core::ReadSafetensors(path);
+    bad.metadata.erase("data_sha256");
+    corrupt(&bad);
+    const std::string p = dir + "/" + name + ".safetensors";
+    core::WriteSafetensors(p, bad);
+    try {
+      ReadEpisode(p);
+      ADD_FAILURE() << name << ": read";
+    } catch (const core::Error& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(p), std::string::npos) << name << ": " << m;
+      for (const std::string& x : expect)
+        EXPECT_NE(m.find(x), std::string::npos) << name << ": '" << x << "' not in: " << m;
+    }
+  };
+  refused("half", [](core::SafetensorsFile* b) { b->tensors.erase("object_visible"); },
+          {"'object_place' without 'object_visible'"});
+  refused("flag", [](core::SafetensorsFile* b) { b->tensors.at("object_visible").bytes[7] = 2; },
+          {"'object_visible' is 2", "t = 2", "object 1"});
+  refused("nan", [](core::SafetensorsFile* b) {
+            core::TensorData& t = b->tensors.at("object_place");
+            t.as<float>()[3 * 3 * 3 + 4] = std::nanf("");
+          }, {"'object_place' holds a non-finite value", "t = 3"});
+  refused("steps", [](core::SafetensorsFile* b) {
+            std::vector<uint8_t> v(4 * 3);
+            b->tensors["object_visible"] = core::MakeTensor(core::DType::kU8, {4, 3}, v.data());
+          }, {"'object_visible'", "(5, 3)", "(4, 3)"});
+  refused("shape", [](core::SafetensorsFile* b) {
+            std::vector<float> v(5 * 3 * 2);
+            b->tensors["object_place"] = core::MakeTensor(core::DType::kF32, {5, 3, 2}, v.data());
+          }, {"'object_place'", "(5, *, 3)"});
 }
 
 TEST(EpisodeTest, OnDiskLayoutMatchesDocumentation) {

@@ -254,6 +254,24 @@ TEST(CollectTest, KeepsSuccessfulEpisodesCutAtFirstSuccessAndResumes) {
   EXPECT_EQ(ep.phases.back(), "act");
   EXPECT_FLOAT_EQ(ep.rewards.back(), 1.0f);  // the success step is the last one kept
   EXPECT_GT(ep.info.at("cue_steps"), 0);
+  // the object tracks of o_t, step by step: the expert replayed on the same seed
+  auto replay = sim::MakeTask(kTask, {{"render", 0}});
+  replay->Reset(ep.seed);
+  ASSERT_TRUE(ep.has_object_tracks());
+  ASSERT_EQ(size_t(ep.num_objects), replay->ObjectPlaces().size());
+  int visible = 0;
+  for (int t = 0; t < ep.length(); ++t) {
+    const std::vector<sim::ObjectPlace> places = replay->ObjectPlaces();
+    for (int k = 0; k < ep.num_objects; ++k) {
+      const size_t i = size_t(t) * ep.num_objects + k;
+      EXPECT_EQ(ep.object_visible[i], places[size_t(k)].visible ? 1 : 0) << "t " << t << " k " << k;
+      for (int d = 0; d < 3; ++d)
+        EXPECT_EQ(ep.object_places[3 * i + d], float(places[size_t(k)].pos[d])) << "t " << t << " k " << k;
+      visible += ep.object_visible[i];
+    }
+    replay->Step(replay->ExpertAction());
+  }
+  EXPECT_GT(visible, 0);
   // resume: nothing is re-run, and the mean length counts the episodes already on disk
   const CollectStats again = CollectDemonstrations(config);
   EXPECT_EQ(again.kept, 2);

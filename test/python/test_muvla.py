@@ -91,6 +91,32 @@ def test_a_python_expert_loop_matches_the_benchmarks_expert_episodes():
     assert mine == episodes_of(doc, TASK)
 
 
+def test_object_places_are_the_cue_then_every_candidate():
+    """Env.object_places(): RememberColor's candidates by identity, the target alone visible
+    during the cue, none in the empty phase, all from the reveal on."""
+    env = muvla.make("RememberColor3-VLA-v0", render=0)
+    with pytest.raises(ValueError):
+        env.object_places()
+    obs, info = env.reset(seed=5)
+    target = int(info["target"])
+    phases = set()
+    while True:
+        places, visible = env.object_places()
+        assert places.shape == (3, 3) and visible.shape == (3,) and visible.dtype == bool
+        phases.add(obs["phase"])
+        if obs["phase"] == "empty":
+            assert not visible.any()
+        elif obs["phase"] == "cue":
+            assert visible.sum() == 1 and visible[target]
+        else:
+            assert visible.all()
+            assert (abs(places[:, 2] - 0.02) < 0.01).all(), places
+        obs, reward, terminated, truncated, info = env.step(env.expert_action())
+        if terminated or truncated:
+            break
+    assert phases == {"cue", "empty", "act"}
+
+
 def test_evaluate_gives_muvla_evals_episodes_natively_and_through_a_python_policy(tmp_path):
     out = tmp_path / "cli.json"
     subprocess.run([MUVLA, "eval", "--checkpoint", RUN, "--task", TASK, "--episodes", "3",

@@ -106,6 +106,41 @@ TEST_P(RegistrySweep, RandomActionEpisodesAreDeterministic) {
   ExpectNoDataWarnings(*task);
 }
 
+// Task::ObjectPlaces over an expert episode: a fixed number of tracked objects (at least one),
+// slot k at scene body k's place (TabletopTask::ObjectPos; the cue-recall candidates against
+// their recorded places once revealed), and a parked body never visible.
+TEST_P(RegistrySweep, ObjectTracksFollowTheBodies) {
+  auto task = MakeTask(GetParam(), {{"render", 0}});
+  auto* tt = dynamic_cast<TabletopTask*>(task.get());
+  task->Reset(7);
+  const size_t n = task->ObjectPlaces().size();
+  ASSERT_GE(n, 1u) << "a MuJoCo task tracks its objects";
+  int visible = 0;
+  while (!task->done()) {
+    const std::vector<ObjectPlace> places = task->ObjectPlaces();
+    ASSERT_EQ(places.size(), n) << "t " << task->elapsed_steps();
+    const auto info = task->episode_info();
+    for (size_t k = 0; k < n; ++k) {
+      const std::string where = "t " + std::to_string(task->elapsed_steps()) + " object " +
+                                std::to_string(k);
+      if (places[k].pos[2] > 100) {
+        EXPECT_FALSE(places[k].visible) << where << ": parked";
+      }
+      visible += places[k].visible;
+      if (tt) {
+        EXPECT_EQ(places[k].pos, tt->ObjectPos(int(k))) << where;
+      } else if (places[k].visible && task->phase() == "act") {
+        const std::string p = "object" + std::to_string(k) + "_";
+        // free bodies: revealed at the recorded place, then under physics (contacts settle them)
+        EXPECT_NEAR(places[k].pos[0], info.at(p + "x"), 0.02) << where;
+        EXPECT_NEAR(places[k].pos[1], info.at(p + "y"), 0.02) << where;
+      }
+    }
+    task->Step(task->ExpertAction());
+  }
+  EXPECT_GT(visible, 0) << "no object was ever visible";
+}
+
 INSTANTIATE_TEST_SUITE_P(AllTasks, RegistrySweep, ::testing::ValuesIn(MujocoTaskNames()),
                          [](const auto& info) { return TestName(info.param); });
 
@@ -264,6 +299,29 @@ TEST_P(RememberPhases, NameTargetPutsTheAnswerInTheInstruction) {
   EXPECT_THROW(MakeTask(GetParam(), {{"render", 0}, {"name_target", 2}}), core::Error);
 }
 
+// The cue-recall tracks: the target alone during the cue (the object shown), nothing in the
+// empty phase (nothing of the answer is supervised there), every candidate from the reveal on.
+TEST_P(RememberPhases, ObjectTracksShowTheCueThenEveryCandidate) {
+  auto task = MakeTask(GetParam(), {{"render", 0}});
+  for (uint64_t seed : {2u, 9u}) {
+    task->Reset(seed);
+    const auto info = task->episode_info();
+    const int n = int(info.at("num_candidates")), target = int(info.at("target"));
+    while (!task->done()) {
+      const std::vector<ObjectPlace> places = task->ObjectPlaces();
+      ASSERT_EQ(int(places.size()), n);
+      const std::string phase = task->phase();
+      for (int k = 0; k < n; ++k) {
+        const bool want = phase == "act" || (phase == "cue" && k == target);
+        EXPECT_EQ(places[size_t(k)].visible, want)
+            << "seed " << seed << " t " << task->elapsed_steps() << " (" << phase << ") object "
+            << k << ", target " << target;
+      }
+      task->Step(task->ExpertAction());
+    }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Remember, RememberPhases, ::testing::ValuesIn(RememberTaskNames()),
                          [](const auto& info) { return TestName(info.param); });
 
@@ -299,6 +357,43 @@ TEST_P(ShellGamePhases, CueFreezesActionsThenMugsAppear) {
   }
   EXPECT_GE(cues.size(), 3u) << "cue length is not sampled";
   ExpectNoDataWarnings(*task);
+}
+
+// The ShellGame tracks: the ball in view during the cue (the mugs parked), hidden under its mug
+// from the reveal until a pick lifts the mug off it; the mugs from the reveal on; the goal
+// marker (hidden group 3) never.
+TEST_P(ShellGamePhases, ObjectTracksHideTheBallUnderItsCup) {
+  auto task = MakeTask(GetParam(), {{"render", 0}});
+  bool released = false;
+  for (uint64_t seed : {3u, 4u, 5u}) {
+    task->Reset(seed);
+    const int target = int(task->episode_info().at("target"));
+    double rest_z = -1;  // the target mug's height at the reveal
+    bool lifted = false;  // more than the 5 cm the ball follows its cup
+    while (!task->done()) {
+      const std::vector<ObjectPlace> p = task->ObjectPlaces();
+      ASSERT_EQ(p.size(), 5u);
+      const bool cue = task->phase() == "cue";
+      const std::string where = "seed " + std::to_string(seed) + " t " +
+                                std::to_string(task->elapsed_steps());
+      for (int k = 0; k < 3; ++k) EXPECT_EQ(p[size_t(k)].visible, !cue) << where << " mug " << k;
+      EXPECT_FALSE(p[4].visible) << where << ": the goal marker is not rendered";
+      if (!cue && rest_z < 0) rest_z = p[size_t(target)].pos[2];
+      lifted = lifted || (rest_z >= 0 && p[size_t(target)].pos[2] - rest_z > 0.051);
+      if (!lifted) {
+        EXPECT_EQ(p[3].visible, cue) << where << ": the ball";
+      }
+      if (lifted && p[size_t(target)].pos[2] - rest_z > 0.055) {
+        EXPECT_TRUE(p[3].visible) << where << ": the mug is lifted off the ball";
+        released = true;
+      }
+      const StepResult r = task->Step(task->ExpertAction());
+      if (r.terminated) break;
+    }
+  }
+  if (GetParam() != "ShellGamePick-VLA-v0") {
+    EXPECT_FALSE(released) << "only a pick lifts a mug";
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(ShellGame, ShellGamePhases,

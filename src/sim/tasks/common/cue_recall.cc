@@ -407,6 +407,17 @@ StepResult CueRecallTask::Step(const core::Action& action) {
   return result;
 }
 
+std::vector<ObjectPlace> CueRecallTask::ObjectPlaces() const {
+  const mjData* d = data_.get();
+  std::vector<ObjectPlace> places(variant_.objects.size());
+  for (size_t k = 0; k < places.size(); ++k) {
+    const mjtNum* c = d->xpos + 3 * body_id_[k];
+    places[k].pos = {c[0], c[1], c[2]};
+    places[k].visible = !IsParked(places[k].pos);
+  }
+  return places;
+}
+
 double CueRecallTask::TcpDistance(int k) const {
   const mjData* d = data_.get();
   const mjtNum* c = d->xpos + 3 * body_id_[k];

@@ -84,6 +84,9 @@ class CueRecallTask : public Task {
   core::Observation ResetCounterfactual(uint64_t seed, int cue_variant) override;
   StepResult Step(const core::Action& action) override;
   core::Action ExpertAction() override;
+  // Candidate k (by identity, as info.object<k>_*), visible unless parked: the target during the
+  // cue, none in the empty phase, all from the reveal on.
+  std::vector<ObjectPlace> ObjectPlaces() const override;
   int elapsed_steps() const override { return t_; }
   bool success_once() const override { return success_once_; }
   bool done() const override { return t_ >= spec_.horizon; }

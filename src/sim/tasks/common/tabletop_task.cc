@@ -87,6 +87,7 @@ void TabletopTask::Init(const std::vector<SceneObject>& objects) {
       ids.dof_adr = m->jnt_dofadr[joint];
     }
     objects_.push_back(ids);
+    rendered_.push_back(BodyRendered(m, ids.body));
   }
   const int fingers[2] = {mj_name2id(m, mjOBJ_BODY, "left_finger"),
                           mj_name2id(m, mjOBJ_BODY, "right_finger")};
@@ -179,6 +180,15 @@ core::Observation TabletopTask::Observe() {
 std::array<double, 3> TabletopTask::ObjectPos(int k) const {
   const mjtNum* p = data_->xpos + 3 * objects_.at(size_t(k)).body;
   return {p[0], p[1], p[2]};
+}
+
+std::vector<ObjectPlace> TabletopTask::ObjectPlaces() const {
+  std::vector<ObjectPlace> places(objects_.size());
+  for (size_t k = 0; k < objects_.size(); ++k) {
+    places[k].pos = ObjectPos(int(k));
+    places[k].visible = rendered_[k] && !IsParked(places[k].pos) && !ObjectHidden(int(k));
+  }
+  return places;
 }
 
 std::array<double, 4> TabletopTask::ObjectQuat(int k) const {

@@ -54,6 +54,9 @@ class TabletopTask : public Task {
   bool success_once() const override { return success_once_; }
   bool done() const override { return terminated_ || t_ >= spec_.horizon; }
   std::string instruction() const override { return instruction_; }
+  // Every scene object k ("obj<k>"), visible unless parked, rendered only in the hidden group 3
+  // or hidden by the family (ObjectHidden).
+  std::vector<ObjectPlace> ObjectPlaces() const override;
 
   // --- for tests, benchmarks and tools (not part of the Task contract)
   const mjModel* model() const { return model_.get(); }
@@ -85,6 +88,9 @@ class TabletopTask : public Task {
   virtual void ResetEpisode(uint64_t seed, int forced_cue) = 0;
   virtual bool ActionsFrozen() const { return false; }
   virtual void AfterSubstep() {}
+  // Whether the family hides object k from the cameras now although it is in the scene and
+  // rendered (the ShellGame ball under its cup). Default: never.
+  virtual bool ObjectHidden(int /*k*/) const { return false; }
   virtual void Transition() {}
   // Success of the current state and the normalized dense reward (1 on success).
   virtual bool Evaluate(const core::Action& applied, float* reward) = 0;
@@ -119,6 +125,7 @@ class TabletopTask : public Task {
   PandaIds panda_;
   std::unique_ptr<Renderer> renderer_;
   std::vector<ObjectIds> objects_;
+  std::vector<bool> rendered_;  // per object: BodyRendered
   std::array<int, 2> pad_geom_{-1, -1};
   bool render_ = true;
   bool terminated_ = false;

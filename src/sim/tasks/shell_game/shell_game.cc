@@ -157,6 +157,10 @@ class ShellGameTask final : public TabletopTask {
 
   bool ActionsFrozen() const override { return t_ < cue_steps_; }
   void AfterSubstep() override { Hold(); }
+  // the ball is under its cup from the reveal until the cup is lifted off it
+  bool ObjectHidden(int k) const override {
+    return k == kBall && ball_held_ && !mug_frozen_[target_];
+  }
 
   void Transition() override {
     if (t_ == cue_steps_) {  // reveal the mugs in place with zero velocity
