@@ -109,9 +109,13 @@ class SlotFiller {
         g.objects.emplace_back();
         g.object_known.push_back(InfoPoint(ep.info, "object" + std::to_string(k) + "_", &g.objects.back()));
       }
+      // the static places when the episode records any (the Remember* families: what the
+      // released recall runs trained on), else its per-step tracks
+      g.tracks = ep.has_object_tracks() &&
+                 std::none_of(g.object_known.begin(), g.object_known.end(), [](bool b) { return b; });
       // the pointer's class is an object slot: one the episode knows
       if (options_.cue_is_object && g.cue >= 0 &&
-          !(ep.has_object_tracks() ? g.cue < ep.num_objects : g.object_known[size_t(g.cue)]))
+          !(g.tracks ? g.cue < ep.num_objects : g.object_known[size_t(g.cue)]))
         g.cue = -1;
       goals_.push_back(g);
     }
@@ -250,11 +254,12 @@ class SlotFiller {
   LoaderOptions options_;
   int num_cameras_ = 0;
   // Object slot k of episode e at step t into *out (zeros when unknown); true when it is known
-  // and visible there: from the episode's per-step tracks when it has them (slots past its N
-  // are unknown), else from info.object<k>_* from info.goal_from on.
+  // and visible there: from info.object<k>_*, from info.goal_from on, when the episode records
+  // any of them, else from its per-step tracks (slots past its N are unknown).
   bool ObjectAt(int64_t e, int k, int t, std::array<float, 3>* out) const {
     const Episode& ep = episode(e);
-    if (ep.has_object_tracks()) {
+    const EpisodeGoal& g = goals_[size_t(e)];
+    if (g.tracks) {
       const size_t i = size_t(t) * ep.num_objects + k;
       const bool known = k < ep.num_objects && ep.object_visible[i] != 0;
       *out = known ? std::array<float, 3>{ep.object_places[3 * i], ep.object_places[3 * i + 1],
@@ -262,7 +267,6 @@ class SlotFiller {
                    : std::array<float, 3>{};
       return known;
     }
-    const EpisodeGoal& g = goals_[size_t(e)];
     const bool known = g.object_known[size_t(k)] && t >= g.from;
     *out = known ? g.objects[size_t(k)] : std::array<float, 3>{};
     return known;
@@ -290,6 +294,7 @@ class SlotFiller {
     double from = 0;
     std::vector<std::array<float, 3>> objects;  // LoaderOptions::object_slots entries
     std::vector<bool> object_known;
+    bool tracks = false;  // the object places come from the episode's per-step tracks
     int cue = -1;  // info.target with LoaderOptions::cue_classes > 0, else -1
   };
   std::vector<EpisodeGoal> goals_;

@@ -276,15 +276,16 @@ TEST(EpisodicStreamsTest, ObjectPlacesByIdentity) {
   EXPECT_THROW(MakeEpisodicStreams(pool, stats, opt), core::Error);
 }
 
-// Per-step object tracks (Episode::AppendObjects, what `muvla collect` records) take the place
-// of info.object<k>_*: the place of step t, masked where the track says hidden, slots past the
-// episode's N unknown; and they project through the step's camera pose. Episode 0 tracks two
-// objects, object 0 moving 1 cm in x per step and hidden at odd t, object 1 always visible; its
-// static info (which must be ignored) says otherwise. Episode 1 has only the static info.
-TEST(EpisodicStreamsTest, PerStepObjectTracksTakePrecedence) {
+// Per-step object tracks (Episode::AppendObjects, what `muvla collect` records) give the object
+// places of an episode without static info.object<k>_* (the non-cue tasks): the place of step t,
+// masked where the track says hidden, slots past the episode's N unknown; and they project
+// through the step's camera pose. An episode with static places keeps them (the Remember*
+// episodes: what the released recall runs trained on). Episode 0 tracks two objects, object 0
+// moving 1 cm in x per step and hidden at odd t, object 1 always visible. Episode 1 has the same
+// tracks and static places too (object 1 at 0.5 from t = 3), which win.
+TEST(EpisodicStreamsTest, PerStepObjectTracksWhereNoStaticPlacesAre) {
   const int T = 6;
   Episode tracked = MakeEpisode(0, T, 8, 8);
-  Episode moving;  // the same steps with tracks appended
   tracked.camera_poses.assign(2, {});
   for (int t = 0; t < T; ++t) {
     const float down[13] = {0, 0, 1, 1, 0, 0, 0, 1, 0, 0, 0, 1, 90};
@@ -295,12 +296,11 @@ TEST(EpisodicStreamsTest, PerStepObjectTracksTakePrecedence) {
     tracked.object_visible.insert(tracked.object_visible.end(), {uint8_t(t % 2 == 0), 1});
   }
   tracked.num_objects = 2;
-  for (const char* c : {"x", "y", "z"}) {
-    tracked.info[std::string("object0_") + c] = 9;
-    tracked.info[std::string("object2_") + c] = 9;
-  }
   Episode plain = MakeEpisode(1, T, 8, 8);
   plain.camera_poses = tracked.camera_poses;
+  plain.num_objects = tracked.num_objects;
+  plain.object_places = tracked.object_places;
+  plain.object_visible = tracked.object_visible;
   plain.info["goal_from"] = 3;
   for (const char* c : {"x", "y", "z"}) plain.info[std::string("object1_") + c] = 0.5;
   auto pool = EpisodePool::FromEpisodes({tracked, plain});
