@@ -169,6 +169,15 @@ torch::Tensor CueValue(const model::VlaOutput& out, const TrainBatch& batch, Ter
   return CueLoss(out.cue_logits, batch.cue, batch.cue_mask, &extras.cue_hits);
 }
 
+// What an episode must record for the terms that read the simulator (LossTermDef::recorded).
+bool RecordsGoal(const data::Episode& ep) { return ep.info.count("goal_x") > 0; }
+bool RecordsCue(const data::Episode& ep) { return ep.info.count("target") > 0; }
+// the static places of the Remember* families or the per-step tracks of every MuJoCo task
+bool RecordsObjects(const data::Episode& ep) {
+  return ep.info.count("object0_x") > 0 || ep.has_object_tracks();
+}
+constexpr const char* kObjectPlaces = "object places (info.object0_x or per-step object tracks)";
+
 }  // namespace
 
 const std::vector<LossTermDef>& LossTerms() {
@@ -177,20 +186,20 @@ const std::vector<LossTermDef>& LossTerms() {
        "actions; target, mask, weight (onset), action_dims", nullptr, nullptr, nullptr, nullptr,
        ActionValue},
       {"goal", "goal", "goal_loss_weight", &TrainConfig::goal_loss_weight,
-       "goal (model.goal_head); goal, goal_mask", "answer", "goal_x", "a goal", ConfigureGoal,
-       GoalValue},
+       "goal (model.goal_head); goal, goal_mask", "answer", RecordsGoal, "a goal (info.goal_x)",
+       ConfigureGoal, GoalValue},
       {"hindsight", "hind", "hindsight_loss_weight", &TrainConfig::hindsight_loss_weight,
        "goal (model.goal_head); end_goal, end_goal_mask", nullptr, nullptr, nullptr,
        ConfigureHindsight, HindsightValue},
       {"objects", "obj", "object_loss_weight", &TrainConfig::object_loss_weight,
-       "objects (model.object_slots); objects, objects_mask", "perception", "object0_x",
-       "object places", ConfigureObjects, ObjectsValue},
+       "objects (model.object_slots); objects, objects_mask", "perception", RecordsObjects,
+       kObjectPlaces, ConfigureObjects, ObjectsValue},
       {"heatmap", "heat", "heatmap_loss_weight", &TrainConfig::heatmap_loss_weight,
        "keypoint_log_probs (model.keypoints); object_uv, object_uv_mask", "perception",
-       "object0_x", "object places", ConfigureHeatmap, HeatmapValue},
+       RecordsObjects, kObjectPlaces, ConfigureHeatmap, HeatmapValue},
       {"cue", "cue-class", "cue_loss_weight", &TrainConfig::cue_loss_weight,
-       "cue_logits (model.cue_classes or model.goal_pointer); cue, cue_mask", "answer", "target",
-       "a cue", ConfigureCue, CueValue},
+       "cue_logits (model.cue_classes or model.goal_pointer); cue, cue_mask", "answer", RecordsCue,
+       "a cue (info.target)", ConfigureCue, CueValue},
   };
   return terms;
 }

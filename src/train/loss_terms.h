@@ -73,9 +73,9 @@ struct LossTermDef {
   // things are), "answer" (what to remember), or null (the demonstrations' actions only).
   // Released runs list their privileged terms by this (docs/FORMATS.md §7).
   const char* privileged;
-  // Some episode of train.data must record info.<info_key> (null: none needed), `info_what`
-  // says what that is in the error.
-  const char* info_key;
+  // Whether an episode records what the term reads (null: nothing needed). Some episode of
+  // train.data must; `info_what` says what that is in the error.
+  bool (*recorded)(const data::Episode& episode);
   const char* info_what;
   // Checks the model config for what the term needs and sets the loader options that fill its
   // batch fields (null: nothing to do). Called only for a weight > 0.

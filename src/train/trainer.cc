@@ -155,17 +155,13 @@ Trainer::Trainer(const model::ModelConfig& model_config, const TrainConfig& conf
   lo.first_frame = model_config_.first_frame;
   lo.onset_weight = config_.onset_weight;
   lo.goal_until_onset = config_.goal_steps == "until_onset";
-  auto records = [&](const char* key) {  // some episode of train.data has info.<key>
-    return std::any_of(pool_->episodes().begin(), pool_->episodes().end(),
-                       [&](const data::Episode& ep) { return ep.info.count(key) > 0; });
-  };
   for (const LossTermDef& t : LossTerms()) {  // each term with a weight: its data and model
     const float w = config_.*(t.weight);
     if (w <= 0) continue;
-    if (t.info_key != nullptr)
-      MUVLA_CHECK(records(t.info_key), "train.{} = {}: no episode in train.data records {} "
-                  "(info.{}); recollect with a task that does (docs/TASKS.md)", t.weight_key, w,
-                  t.info_what, t.info_key);
+    if (t.recorded != nullptr)
+      MUVLA_CHECK(std::any_of(pool_->episodes().begin(), pool_->episodes().end(), t.recorded),
+                  "train.{} = {}: no episode in train.data records {}; recollect with a task "
+                  "that does (docs/TASKS.md)", t.weight_key, w, t.info_what);
     if (t.configure != nullptr) t.configure(model_config_, config_, lo);
   }
   loader_ = config_.loader == "episodic" ? data::MakeEpisodicStreams(pool_, stats_, lo)

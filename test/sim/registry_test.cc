@@ -501,7 +501,7 @@ TEST(BadInputTest, UnknownOrBadParametersAreErrors) {
 
 class BadActionTest : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(BadActionTest, ActionsMustBeFiniteAndSevenLong) {
+TEST_P(BadActionTest, NonFiniteActionsAreRefusedAndLargeOnesClipped) {
   auto task = MakeTask(GetParam(), {{"render", 0}});
   task->Reset(0);
   core::Action nan{};

@@ -413,7 +413,27 @@ TEST(Trainer, ObjectLossInTheStep) {
   fs::remove_all(out);
   EXPECT_THROW(Trainer(TinyModel(), tc, pool, stats, tok), core::Error);  // no object head
   auto none = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(2, 100));
-  EXPECT_THROW(Trainer(mc, tc, none, stats, tok), core::Error);  // no object places recorded
+  try {
+    Trainer(mc, tc, none, stats, tok);
+    ADD_FAILURE() << "episodes without object places were accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("records object places"), std::string::npos) << e.what();
+  }
+  {  // per-step object tracks (the non-cue tasks) are object places too
+    std::vector<data::Episode> tracked = DelayedCueEpisodes(2, 100);
+    for (data::Episode& ep : tracked)
+      for (int t = 0; t < ep.length(); ++t) {
+        ep.object_places.insert(ep.object_places.end(), {0.1f, 0.2f, 0.02f});
+        ep.object_visible.push_back(1);
+      }
+    for (data::Episode& ep : tracked) ep.num_objects = 1;
+    tc.steps = 1;
+    const std::string out3 = TempDir("objects-tracks");
+    tc.out = out3;
+    EXPECT_NO_THROW(Trainer(mc, tc, data::EpisodePool::FromEpisodes(std::move(tracked)), stats, tok));
+    fs::remove_all(out3);
+    tc.out = out;
+  }
   tc.object_loss_weight = -1;
   EXPECT_THROW(tc.Validate(), core::Error);
   tc.object_loss_weight = 0;
