@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "model/vla.h"
 #include "model/weights.h"
+#include "train/loss_terms.h"
 #include "train/trainer.h"
 
 namespace muvla::cli {
@@ -114,17 +115,19 @@ TEST(Presets, RecallAblationChainsTrainOnTheSameBatches) {
 // the `claim` preset (scripts/run) is the recall preset's RememberColor5 chains (the recipe, and
 // its action-loss-only ablation) with bfloat16 products, and the recipe's chains with other
 // training seeds (NAME-seedN: recall's NAME with train.seed = N), and nothing else changed: the
-// same run files, overrides, inits and evaluation.
+// same run files, overrides, inits and evaluation. Its own label-free runs (rc5-dense-*, the
+// next test) are the exception.
 TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   PresetRequest claim_request, recall_request;
   claim_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   recall_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
   const Preset claim = LoadPreset(claim_request), recall = LoadPreset(recall_request);
-  ASSERT_EQ(claim.conditions.size(), 25u);
+  ASSERT_EQ(claim.conditions.size(), 30u);
   const std::regex seeded("-seed([0-9]+)");
   const auto base = [&](const std::string& name) { return std::regex_replace(name, seeded, ""); };
   int seeded_runs = 0;
   for (const Condition& c : claim.conditions) {
+    if (c.name.rfind("rc5-dense-", 0) == 0) continue;
     const Condition* r = FindByName(recall.conditions, base(c.name));
     ASSERT_NE(r, nullptr) << c.name << " is not in the recall preset";
     EXPECT_EQ(base(c.init), r->init) << c.name;
@@ -156,6 +159,58 @@ TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   EXPECT_EQ(claim.collect_seed, recall.collect_seed);
   EXPECT_EQ(claim.collect_hold, recall.collect_hold);
   EXPECT_EQ(claim.collect_min_length, recall.collect_min_length);
+}
+
+// The label-free runs of the claim preset (issue 25, rc5-dense-*) compare memory against no
+// memory on equal terms: every one starts from the released perception run, sees the same
+// number of batches, trains the goal pointer by the hindsight goal alone (the demonstration's own
+// end) and has no privileged signal about the answer; they differ only in the memory (m, K, the
+// pointer's direct read of it) and the training seed.
+TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
+  PresetRequest request;
+  request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
+  const Preset p = LoadPreset(request);
+  std::map<std::string, RunConfig> runs;
+  for (const Condition& c : p.conditions) {
+    if (c.name.rfind("rc5-dense-", 0) != 0) continue;
+    EXPECT_EQ(c.init, "rc5-perception") << c.name;
+    EXPECT_TRUE(c.evaluate) << c.name;
+    runs.emplace(c.name, LoadRunConfig(c.config, TrainOverrides(p, c, "/data")));
+  }
+  ASSERT_EQ(runs.size(), 5u);
+  const RunConfig& k8 = runs.at("rc5-dense-k8");
+  const auto batches = [](const RunConfig& rc) {
+    return rc.train.steps * rc.train.window() * rc.train.grad_accum;
+  };
+  EXPECT_EQ(batches(k8), 12000);
+  for (const auto& [name, rc] : runs) {
+    EXPECT_EQ(batches(rc), batches(k8)) << name;
+    EXPECT_EQ(rc.train.cue_loss_weight, 0.0f) << name;
+    EXPECT_EQ(rc.train.goal_loss_weight, 0.0f) << name;
+    EXPECT_EQ(rc.train.hindsight_loss_weight, 1.0f) << name;
+    EXPECT_EQ(rc.train.goal_steps, "visible") << name;
+    EXPECT_TRUE(rc.model.goal_pointer) << name;
+    const nlohmann::json signals =
+        train::AuxiliarySignals(nlohmann::json::parse(RunConfigJson(rc)).at("train"));
+    EXPECT_TRUE(!signals.contains("answer") || signals.at("answer").empty())
+        << name << " trains with a privileged label of the answer: " << signals.dump();
+    // apart from the memory and the seed, every run is rc5-dense-k8
+    RunConfig same = rc;
+    same.source = k8.source;
+    same.name = k8.name;
+    same.model.memory_tokens = k8.model.memory_tokens;
+    same.model.goal_reads_memory = k8.model.goal_reads_memory;
+    same.train.tbptt_k = k8.train.tbptt_k;
+    same.train.steps = k8.train.steps;
+    same.train.checkpoint_every = k8.train.checkpoint_every;
+    same.train.seed = k8.train.seed;
+    same.train.out = k8.train.out;
+    EXPECT_EQ(RunConfigJson(same), RunConfigJson(k8)) << name;
+  }
+  EXPECT_EQ(runs.at("rc5-dense-m0").model.memory_tokens, 0);
+  EXPECT_EQ(runs.at("rc5-dense-k2").train.tbptt_k, 2);
+  EXPECT_EQ(runs.at("rc5-dense-k8-seed43").train.seed, 43u);
+  EXPECT_EQ(runs.at("rc5-dense-k8-seed44").train.seed, 44u);
 }
 
 }  // namespace
