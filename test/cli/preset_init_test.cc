@@ -22,6 +22,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// Loader batches a run trains on: steps × window × gradient accumulation, the window being K for
+// TBPTT and 1 for EMA.
+int64_t Batches(const RunConfig& rc) {
+  return rc.train.steps * rc.train.window() * rc.train.grad_accum;
+}
+
 TEST(Presets, EveryInitChainLoadsUnderTheStrictRule) {
   const std::string presets = std::string(MUVLA_SOURCE_DIR) + "/configs/presets";
   const std::string dir =
@@ -74,8 +80,7 @@ TEST(Presets, FullGivesEveryConditionTheSameBatches) {
   ASSERT_GE(p.conditions.size(), 10u);
   std::map<std::string, int64_t> batches;
   for (const Condition& c : p.conditions) {
-    const RunConfig rc = LoadRunConfig(c.config, TrainOverrides(p, c, "/nonexistent"));
-    batches[c.name] = rc.train.steps * rc.train.window() * rc.train.grad_accum;
+    batches[c.name] = Batches(LoadRunConfig(c.config, TrainOverrides(p, c, "/nonexistent")));
   }
   for (const auto& [name, n] : batches)
     EXPECT_EQ(n, batches.begin()->second) << name << " trains on " << n << " batches, "
@@ -95,8 +100,7 @@ TEST(Presets, RecallAblationChainsTrainOnTheSameBatches) {
   std::map<std::string, const Condition*> by_name;
   for (const Condition& c : p.conditions) by_name[c.name] = &c;
   auto batches = [&](const Condition& c) {
-    const RunConfig rc = LoadRunConfig(c.config, TrainOverrides(p, c, "/nonexistent"));
-    return rc.train.steps * rc.train.window() * rc.train.grad_accum;
+    return Batches(LoadRunConfig(c.config, TrainOverrides(p, c, "/nonexistent")));
   };
   const int64_t recipe = batches(*by_name.at("rc5-k2-ft")) + batches(*by_name.at("rc5-k2"));
   int chains = 0;
@@ -179,20 +183,17 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
   }
   ASSERT_EQ(runs.size(), 5u);
   const RunConfig& k8 = runs.at("rc5-dense-k8");
-  const auto batches = [](const RunConfig& rc) {
-    return rc.train.steps * rc.train.window() * rc.train.grad_accum;
-  };
-  EXPECT_EQ(batches(k8), 12000);
+  EXPECT_EQ(Batches(k8), 12000);
   for (const auto& [name, rc] : runs) {
-    EXPECT_EQ(batches(rc), batches(k8)) << name;
+    EXPECT_EQ(Batches(rc), Batches(k8)) << name;
     EXPECT_EQ(rc.train.cue_loss_weight, 0.0f) << name;
     EXPECT_EQ(rc.train.goal_loss_weight, 0.0f) << name;
     EXPECT_EQ(rc.train.hindsight_loss_weight, 1.0f) << name;
     EXPECT_EQ(rc.train.goal_steps, "visible") << name;
     EXPECT_TRUE(rc.model.goal_pointer) << name;
     const nlohmann::json signals =
-        train::AuxiliarySignals(nlohmann::json::parse(RunConfigJson(rc)).at("train"));
-    EXPECT_TRUE(!signals.contains("answer") || signals.at("answer").empty())
+        train::AuxiliarySignals(nlohmann::json::parse(rc.train.ToJson()));
+    EXPECT_TRUE(signals.at("answer").empty())
         << name << " trains with a privileged label of the answer: " << signals.dump();
     // apart from the memory and the seed, every run is rc5-dense-k8
     RunConfig same = rc;

@@ -421,12 +421,13 @@ TEST(Trainer, ObjectLossInTheStep) {
   }
   {  // per-step object tracks (the non-cue tasks) are object places too
     std::vector<data::Episode> tracked = DelayedCueEpisodes(2, 100);
-    for (data::Episode& ep : tracked)
+    for (data::Episode& ep : tracked) {
+      ep.num_objects = 1;
       for (int t = 0; t < ep.length(); ++t) {
         ep.object_places.insert(ep.object_places.end(), {0.1f, 0.2f, 0.02f});
         ep.object_visible.push_back(1);
       }
-    for (data::Episode& ep : tracked) ep.num_objects = 1;
+    }
     tc.steps = 1;
     const std::string out3 = TempDir("objects-tracks");
     tc.out = out3;
