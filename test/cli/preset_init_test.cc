@@ -126,18 +126,18 @@ TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   claim_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   recall_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
   const Preset claim = LoadPreset(claim_request), recall = LoadPreset(recall_request);
-  ASSERT_EQ(claim.conditions.size(), 30u);
+  ASSERT_EQ(claim.conditions.size(), 33u);
   const std::regex seeded("-seed([0-9]+)");
   const auto base = [&](const std::string& name) { return std::regex_replace(name, seeded, ""); };
   int seeded_runs = 0;
   for (const Condition& c : claim.conditions) {
-    if (c.name.rfind("rc5-dense-", 0) == 0) continue;
+    if (c.name.find("-dense-") != std::string::npos) continue;
     const Condition* r = FindByName(recall.conditions, base(c.name));
     ASSERT_NE(r, nullptr) << c.name << " is not in the recall preset";
     EXPECT_EQ(base(c.init), r->init) << c.name;
     EXPECT_EQ(c.evaluate, r->evaluate) << c.name;
     if (c.evaluate) {
-      EXPECT_EQ(c.eval_tasks, std::vector<std::string>{"RememberColor5-VLA-v0"}) << c.name;
+      EXPECT_EQ(c.eval_tasks, r->eval_tasks) << c.name;
     }
     RunConfig from_claim = LoadRunConfig(c.config, TrainOverrides(claim, c, "/data"));
     RunConfig from_recall = LoadRunConfig(r->config, TrainOverrides(recall, *r, "/data"));
@@ -157,35 +157,37 @@ TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   }
   EXPECT_EQ(seeded_runs, 16);
   EXPECT_EQ(claim.eval_episodes, 100);
-  EXPECT_EQ(claim.collect_tasks, std::vector<std::string>{"RememberColor5-VLA-v0"});
-  EXPECT_EQ(claim.collect_episodes.at("RememberColor5-VLA-v0"),
-            recall.collect_episodes.at("RememberColor5-VLA-v0"));
+  EXPECT_EQ(claim.collect_tasks, recall.collect_tasks);
+  for (const std::string& task : claim.collect_tasks) {
+    EXPECT_EQ(claim.collect_episodes.at(task), recall.collect_episodes.at(task)) << task;
+  }
   EXPECT_EQ(claim.collect_seed, recall.collect_seed);
   EXPECT_EQ(claim.collect_hold, recall.collect_hold);
   EXPECT_EQ(claim.collect_min_length, recall.collect_min_length);
 }
 
-// The label-free runs of the claim preset (issue 25, rc5-dense-*) compare memory against no
-// memory on equal terms: every one starts from the released perception run, sees the same
-// number of batches, trains the goal pointer by the hindsight goal alone (the demonstration's own
-// end) and has no privileged signal about the answer; they differ only in the memory (m, K, the
-// pointer's direct read of it) and the training seed.
+// The label-free runs of the claim preset (issue 25, <task>-dense-*) compare memory against no
+// memory on equal terms: on each task every one starts from that task's perception run, sees the
+// same number of batches, trains the goal pointer by the hindsight goal alone (the
+// demonstration's own end) and has no privileged signal about the answer; they differ only in
+// the memory (m, K, the pointer's direct read of it) and the training seed.
 TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
   PresetRequest request;
   request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   const Preset p = LoadPreset(request);
   std::map<std::string, RunConfig> runs;
   for (const Condition& c : p.conditions) {
-    if (c.name.rfind("rc5-dense-", 0) != 0) continue;
-    EXPECT_EQ(c.init, "rc5-perception") << c.name;
+    const size_t dense = c.name.find("-dense-");
+    if (dense == std::string::npos) continue;
+    EXPECT_EQ(c.init, c.name.substr(0, dense) + "-perception") << c.name;
     EXPECT_TRUE(c.evaluate) << c.name;
     runs.emplace(c.name, LoadRunConfig(c.config, TrainOverrides(p, c, "/data")));
   }
-  ASSERT_EQ(runs.size(), 5u);
-  const RunConfig& k8 = runs.at("rc5-dense-k8");
-  EXPECT_EQ(Batches(k8), 12000);
+  ASSERT_EQ(runs.size(), 7u);
   for (const auto& [name, rc] : runs) {
-    EXPECT_EQ(Batches(rc), Batches(k8)) << name;
+    // apart from the memory and the seed, every run is its task's <task>-dense-k8
+    const RunConfig& k8 = runs.at(name.substr(0, name.find("-dense-")) + "-dense-k8");
+    EXPECT_EQ(Batches(rc), 12000) << name;
     EXPECT_EQ(rc.train.cue_loss_weight, 0.0f) << name;
     EXPECT_EQ(rc.train.goal_loss_weight, 0.0f) << name;
     EXPECT_EQ(rc.train.hindsight_loss_weight, 1.0f) << name;
@@ -195,7 +197,6 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
         train::AuxiliarySignals(nlohmann::json::parse(rc.train.ToJson()));
     EXPECT_TRUE(signals.at("answer").empty())
         << name << " trains with a privileged label of the answer: " << signals.dump();
-    // apart from the memory and the seed, every run is rc5-dense-k8
     RunConfig same = rc;
     same.source = k8.source;
     same.name = k8.name;
@@ -208,10 +209,28 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
     same.train.out = k8.train.out;
     EXPECT_EQ(RunConfigJson(same), RunConfigJson(k8)) << name;
   }
-  EXPECT_EQ(runs.at("rc5-dense-m0").model.memory_tokens, 0);
+  for (const std::string task : {"rc5", "rsc"}) {
+    EXPECT_EQ(runs.at(task + "-dense-m0").model.memory_tokens, 0) << task;
+    EXPECT_GT(runs.at(task + "-dense-k8").model.memory_tokens, 0) << task;
+    EXPECT_EQ(runs.at(task + "-dense-k8").train.tbptt_k, 8) << task;
+  }
   EXPECT_EQ(runs.at("rc5-dense-k2").train.tbptt_k, 2);
   EXPECT_EQ(runs.at("rc5-dense-k8-seed43").train.seed, 43u);
   EXPECT_EQ(runs.at("rc5-dense-k8-seed44").train.seed, 44u);
+  // the two tasks' recipes differ only in the task and its model size (recall.toml's rsc-*)
+  RunConfig rsc = runs.at("rsc-dense-k8");
+  const RunConfig& rc5 = runs.at("rc5-dense-k8");
+  EXPECT_EQ(rsc.model.image_size, 128);
+  EXPECT_EQ(rsc.model.object_slots, 9);
+  rsc.source = rc5.source;
+  rsc.name = rc5.name;
+  rsc.train.out = rc5.train.out;
+  rsc.train.data = rc5.train.data;
+  rsc.model.image_size = rc5.model.image_size;
+  rsc.model.patch_size = rc5.model.patch_size;
+  rsc.model.keypoint_stride = rc5.model.keypoint_stride;
+  rsc.model.object_slots = rc5.model.object_slots;
+  EXPECT_EQ(RunConfigJson(rsc), RunConfigJson(rc5));
 }
 
 }  // namespace
