@@ -126,7 +126,7 @@ TEST(Presets, ClaimIsTheRecallChainInBfloat16) {
   claim_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   recall_request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/recall.toml";
   const Preset claim = LoadPreset(claim_request), recall = LoadPreset(recall_request);
-  ASSERT_EQ(claim.conditions.size(), 33u);
+  ASSERT_EQ(claim.conditions.size(), 36u);
   const std::regex seeded("-seed([0-9]+)");
   const auto base = [&](const std::string& name) { return std::regex_replace(name, seeded, ""); };
   int seeded_runs = 0;
@@ -175,15 +175,36 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
   PresetRequest request;
   request.preset = std::string(MUVLA_SOURCE_DIR) + "/configs/presets/claim.toml";
   const Preset p = LoadPreset(request);
-  std::map<std::string, RunConfig> runs;
+  std::map<std::string, RunConfig> runs, fine_tunes;
   for (const Condition& c : p.conditions) {
     const size_t dense = c.name.find("-dense-");
     if (dense == std::string::npos) continue;
-    EXPECT_EQ(c.init, c.name.substr(0, dense) + "-perception") << c.name;
     EXPECT_TRUE(c.evaluate) << c.name;
-    runs.emplace(c.name, LoadRunConfig(c.config, TrainOverrides(p, c, "/data")));
+    RunConfig rc = LoadRunConfig(c.config, TrainOverrides(p, c, "/data"));
+    if (c.name.size() > 3 && c.name.compare(c.name.size() - 3, 3, "-ft") == 0) {
+      fine_tunes.emplace(c.name, rc);
+      EXPECT_EQ(c.init, c.name.substr(0, c.name.size() - 3)) << c.name;
+      continue;
+    }
+    EXPECT_EQ(c.init, c.name.substr(0, dense) + "-perception") << c.name;
+    runs.emplace(c.name, rc);
   }
-  ASSERT_EQ(runs.size(), 7u);
+  ASSERT_EQ(runs.size(), 8u);
+  ASSERT_EQ(fine_tunes.size(), 2u);
+  // a fine-tune goes on with its init's recipe, only the schedule changes, 12000 batches more
+  for (const auto& [name, rc] : fine_tunes) {
+    const RunConfig& init = runs.at(name.substr(0, name.size() - 3));
+    EXPECT_EQ(Batches(rc), 12000) << name;
+    EXPECT_EQ(rc.train.lr, 1e-4f) << name;
+    EXPECT_EQ(rc.train.warmup_steps, 0) << name;
+    RunConfig same = rc;
+    same.source = init.source;
+    same.name = init.name;
+    same.train.out = init.train.out;
+    same.train.lr = init.train.lr;
+    same.train.warmup_steps = init.train.warmup_steps;
+    EXPECT_EQ(RunConfigJson(same), RunConfigJson(init)) << name;
+  }
   for (const auto& [name, rc] : runs) {
     // apart from the memory and the seed, every run is its task's <task>-dense-k8
     const RunConfig& k8 = runs.at(name.substr(0, name.find("-dense-")) + "-dense-k8");
@@ -215,6 +236,9 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
     EXPECT_EQ(runs.at(task + "-dense-k8").train.tbptt_k, 8) << task;
   }
   EXPECT_EQ(runs.at("rc5-dense-k2").train.tbptt_k, 2);
+  EXPECT_TRUE(runs.at("rc5-dense-k8").model.goal_reads_memory);
+  EXPECT_FALSE(runs.at("rc5-dense-k8-noread").model.goal_reads_memory);
+  EXPECT_EQ(runs.at("rc5-dense-k8-noread").train.tbptt_k, 8);
   EXPECT_EQ(runs.at("rc5-dense-k8-seed43").train.seed, 43u);
   EXPECT_EQ(runs.at("rc5-dense-k8-seed44").train.seed, 44u);
   // the two tasks' recipes differ only in the task and its model size (recall.toml's rsc-*)
