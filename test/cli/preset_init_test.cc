@@ -28,6 +28,14 @@ int64_t Batches(const RunConfig& rc) {
   return rc.train.steps * rc.train.window() * rc.train.grad_accum;
 }
 
+// `rc` under `ref`'s file, name and output directory, so that the two compare on what they train.
+RunConfig Renamed(RunConfig rc, const RunConfig& ref) {
+  rc.source = ref.source;
+  rc.name = ref.name;
+  rc.train.out = ref.train.out;
+  return rc;
+}
+
 TEST(Presets, EveryInitChainLoadsUnderTheStrictRule) {
   const std::string presets = std::string(MUVLA_SOURCE_DIR) + "/configs/presets";
   const std::string dir =
@@ -197,10 +205,7 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
     EXPECT_EQ(Batches(rc), 12000) << name;
     EXPECT_EQ(rc.train.lr, 1e-4f) << name;
     EXPECT_EQ(rc.train.warmup_steps, 0) << name;
-    RunConfig same = rc;
-    same.source = init.source;
-    same.name = init.name;
-    same.train.out = init.train.out;
+    RunConfig same = Renamed(rc, init);
     same.train.lr = init.train.lr;
     same.train.warmup_steps = init.train.warmup_steps;
     EXPECT_EQ(RunConfigJson(same), RunConfigJson(init)) << name;
@@ -218,16 +223,13 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
         train::AuxiliarySignals(nlohmann::json::parse(rc.train.ToJson()));
     EXPECT_TRUE(signals.at("answer").empty())
         << name << " trains with a privileged label of the answer: " << signals.dump();
-    RunConfig same = rc;
-    same.source = k8.source;
-    same.name = k8.name;
+    RunConfig same = Renamed(rc, k8);
     same.model.memory_tokens = k8.model.memory_tokens;
     same.model.goal_reads_memory = k8.model.goal_reads_memory;
     same.train.tbptt_k = k8.train.tbptt_k;
     same.train.steps = k8.train.steps;
     same.train.checkpoint_every = k8.train.checkpoint_every;
     same.train.seed = k8.train.seed;
-    same.train.out = k8.train.out;
     EXPECT_EQ(RunConfigJson(same), RunConfigJson(k8)) << name;
   }
   for (const std::string task : {"rc5", "rsc"}) {
@@ -242,13 +244,10 @@ TEST(Presets, ClaimDenseHindsightRunsAreLabelFreeAtEqualBatches) {
   EXPECT_EQ(runs.at("rc5-dense-k8-seed43").train.seed, 43u);
   EXPECT_EQ(runs.at("rc5-dense-k8-seed44").train.seed, 44u);
   // the two tasks' recipes differ only in the task and its model size (recall.toml's rsc-*)
-  RunConfig rsc = runs.at("rsc-dense-k8");
   const RunConfig& rc5 = runs.at("rc5-dense-k8");
+  RunConfig rsc = Renamed(runs.at("rsc-dense-k8"), rc5);
   EXPECT_EQ(rsc.model.image_size, 128);
   EXPECT_EQ(rsc.model.object_slots, 9);
-  rsc.source = rc5.source;
-  rsc.name = rc5.name;
-  rsc.train.out = rc5.train.out;
   rsc.train.data = rc5.train.data;
   rsc.model.image_size = rc5.model.image_size;
   rsc.model.patch_size = rc5.model.patch_size;
