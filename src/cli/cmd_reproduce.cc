@@ -36,6 +36,9 @@
 //             init = "<other condition>"  (fine-tune from that run: `--init DIR/runs/<other>`;
 //             trained once that run has finished; `--conditions` brings the chain along)
 //             eval = false  (train only: a first stage)  eval_tasks = [...]  (default [eval])
+//             extends = "<other>"  (its config, init, eval, eval_tasks unless given here, and
+//             its set before this one's; <other> a condition or a template [conditions.<other>]
+//             table that no list names)
 //   [eval]    tasks = ["train"]  episodes = 20  num_envs = 8  env_threads = 0  threads = 0
 //   [preset]  task_params = ["cue_steps=2", ...]  (optional; collect and eval both use them)
 // Command-line overrides win over the preset; --set applies to every condition's run file.

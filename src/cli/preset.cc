@@ -49,6 +49,39 @@ std::string PresetPath(const std::string& preset) {
                            : fmt::format("presets: {}", fmt::join(names, ", ")));
 }
 
+// The keys of [conditions.<name>], over those of the condition it extends (extends = "other",
+// a listed condition or a [conditions.other] table used only as a template, itself perhaps
+// extending another): its run file, chunk, init, eval and eval_tasks unless given here, and its
+// set followed by this one's. `via` holds the names already on the way (a cycle is an error).
+Condition ConditionKeys(const core::Config& cfg, const std::string& source, const std::string& name,
+                        const fs::path& base, const std::string& config_dir,
+                        std::vector<std::string> via) {
+  const std::string key = "conditions." + name + ".";
+  via.push_back(name);
+  Condition c;
+  c.config = config_dir + "/" + name + ".toml";
+  if (cfg.Has(key + "extends")) {
+    const std::string parent = cfg.GetString(key + "extends", "");
+    MUVLA_CHECK(std::find(via.begin(), via.end(), parent) == via.end(),
+                "{}: [conditions.{}] extends = '{}' comes back to itself ({} -> {})", source, name,
+                parent, fmt::join(via, " -> "), parent);
+    bool known = false;  // asked key by key: asking for the table would hide its typos
+    for (const char* k : {"config", "set", "chunk", "init", "eval", "eval_tasks", "extends"})
+      known = known || cfg.Has("conditions." + parent + "." + k);
+    MUVLA_CHECK(known, "{}: [conditions.{}] extends = '{}', which has no [conditions.{}] table",
+                source, name, parent, parent);
+    c = ConditionKeys(cfg, source, parent, base, config_dir, via);
+  }
+  c.name = name;
+  if (cfg.Has(key + "config")) c.config = (base / cfg.GetString(key + "config", "")).string();
+  for (const std::string& s : cfg.GetStrings(key + "set", {})) c.set.push_back(s);
+  c.chunk = cfg.GetInteger<int>(key + "chunk", c.chunk);
+  c.init = cfg.GetString(key + "init", c.init);
+  c.evaluate = cfg.GetBool(key + "eval", c.evaluate);
+  c.eval_tasks = cfg.GetStrings(key + "eval_tasks", c.eval_tasks);
+  return c;
+}
+
 }  // namespace
 
 Preset LoadPreset(const PresetRequest& args) {
@@ -85,18 +118,11 @@ Preset LoadPreset(const PresetRequest& args) {
   MUVLA_CHECK(!all.empty(), "{}: [train] conditions lists no condition", p.source);
   std::vector<Condition> conditions;
   for (const std::string& name : all) {
-    Condition c;
-    c.name = name;
-    const std::string key = "conditions." + name + ".";
-    c.config = cfg.Has(key + "config") ? (base / cfg.GetString(key + "config", "")).string()
-                                       : config_dir + "/" + name + ".toml";
-    c.set = common_set;
-    for (const std::string& s : cfg.GetStrings(key + "set", {})) c.set.push_back(s);
-    for (const std::string& s : args.set) c.set.push_back(s);
-    c.chunk = cfg.GetInteger<int>(key + "chunk", 1);
-    c.init = cfg.GetString(key + "init", "");
-    c.evaluate = cfg.GetBool(key + "eval", true);
-    c.eval_tasks = cfg.GetStrings(key + "eval_tasks", {});
+    Condition c = ConditionKeys(cfg, p.source, name, base, config_dir, {});
+    std::vector<std::string> set = common_set;
+    set.insert(set.end(), c.set.begin(), c.set.end());
+    set.insert(set.end(), args.set.begin(), args.set.end());
+    c.set = set;
     conditions.push_back(c);
   }
   const std::string names = fmt::format("{}", fmt::join(all, ", "));

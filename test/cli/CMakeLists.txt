@@ -30,6 +30,8 @@ add_test(NAME release_presets_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/release_p
          $<TARGET_FILE:muvla> ${PROJECT_SOURCE_DIR})
 set_tests_properties(release_check release_history_test docs_tables_check release_presets_test
                      PROPERTIES LABELS integration TIMEOUT 120)
+# preset files: extends, the order of overrides, bad extends chains
+muvla_add_test(cli_preset_test SOURCES preset_test.cc LIBS muvla_cli)
 # every preset's init chain under the strict --init rule (a few seconds: models built, not trained)
 muvla_add_test(cli_preset_init_test SOURCES preset_init_test.cc LIBS muvla_cli)
 # the release manifest's schema: every field a reader uses, broken one at a time
