@@ -30,7 +30,7 @@ struct DiagnoseArgs {
 
 // The command as a user would type it again (every option that differs from its default).
 std::string CommandOf(const diag::DiagnoseConfig& c, const std::vector<std::string>& tasks,
-                      bool validation) {
+                      bool validation, int threads) {
   const diag::DiagnoseConfig d;
   auto join = [](const auto& v) {
     std::string s;
@@ -48,6 +48,9 @@ std::string CommandOf(const diag::DiagnoseConfig& c, const std::vector<std::stri
   if (c.ood_colours != d.ood_colours) s += " --ood-colours " + join(c.ood_colours);
   if (!c.only.empty()) s += " --only " + join(c.only);
   if (c.num_envs != d.num_envs) s += fmt::format(" --num-envs {}", c.num_envs);
+  // the thread counts change no number but the cost section's timings
+  if (c.env_threads != d.env_threads) s += fmt::format(" --env-threads {}", c.env_threads);
+  if (threads != 0) s += fmt::format(" --threads {}", threads);
   if (validation) s += " --validation";
   if (!c.videos) s += " --no-videos";
   return s;
@@ -103,7 +106,7 @@ void AddDiagnoseCommand(CLI::App& app) {
     c.tasks = eval::ResolveTaskList(args->tasks);
     c.seed_base = args->validation ? eval::kValidationSeedBase : eval::kEvalSeedBase;
     c.videos = !args->no_videos;
-    c.command = CommandOf(c, args->tasks, args->validation);
+    c.command = CommandOf(c, args->tasks, args->validation, args->threads);
     diag::RunDiagnose(c);
     std::printf("%s\nreport: %s/report.html (tables: report.txt, numbers: summary.json)\n",
                 core::ReadFile(c.out + "/report.txt").c_str(), c.out.c_str());

@@ -72,6 +72,12 @@ grep -q "RememberColor5" "$WORK/rep1.txt" && fail "the reproduce table lists env
 [ -s "$WORK/rep/table.csv" ] || fail "table.csv"
 grep -q '"chunk": 4' "$WORK/rep/results/synthetic-m0.json" || fail "chunk recorded"
 grep -q '"peak_rss_mib"' "$WORK/rep/runs/synthetic-k2/cost.json" || fail "training cost written"
+# diagnose: the report's command is the one to type again, thread counts included
+"$MUVLA" diagnose --checkpoint "$WORK/rep/runs/synthetic-k2" --tasks DelayedCue3-v0 --only cost \
+  --episodes 2 --env-threads 1 --threads 1 --no-videos --out "$WORK/diag" > "$WORK/diag.txt" 2>&1 \
+  || fail "diagnose failed: $(tail -3 "$WORK/diag.txt")"
+grep -q "command: muvla diagnose --checkpoint $WORK/rep/runs/synthetic-k2 --tasks DelayedCue3-v0 .*--only cost --env-threads 1 --threads 1 --no-videos" \
+  "$WORK/diag/report.txt" || fail "diagnose command: $(grep command: "$WORK/diag/report.txt")"
 grep -q '"training_cost"' "$WORK/rep/results/synthetic-k2.json" || fail "training cost recorded"
 grep -q "^- synthetic-k2: .*; trained 2 steps (16 samples) in .*, peak memory" "$WORK/rep1.txt" \
   || fail "training cost in the table's sources"
