@@ -1,0 +1,43 @@
+#!/bin/bash
+# Issue 28 pilot 2 (session 33): is each non-cue skill of the mixture learnable at our scale
+# when trained alone, with the label-free recipe that solved both cue-recall tasks (claim preset,
+# rc5-dense-k8: no cue, goal or object label in the policy stage; the action loss plus a dense
+# hindsight goal, the demonstration's own final gripper place; TBPTT K = 8; the pointer reads the
+# memory; 1500 steps = 12000 batches)? And the same recipe on the five-task mixture.
+# Signals: privileged perception in stage 1 (object tracks and keypoint heatmaps), none in the
+# policy stage. Evaluation: 50 validation episodes per task (seeds 3000000000 + i), one thread.
+#   usage: run.sh OUT UNIT...   UNIT: a task id (1000 demonstrations, trained alone) or "mixture"
+#   (the five training tasks, 200 demonstrations each, as the session-30 pilot)
+# Run from the repository root. Stages are resumed (--resume) or skipped when finished.
+set -euo pipefail
+R=${1:?usage: run.sh OUT UNIT...}; shift; M=${MUVLA:-build/bin/muvla}; mkdir -p "$R"
+MIX="ShellGamePush-VLA-v0 InterceptMedium-VLA-v0 TakeItBack-VLA-v0 RememberColor5-VLA-v0 RememberShapeAndColor3x3-VLA-v0"
+for unit in "$@"; do
+  if [ "$unit" = mixture ]; then tasks=$MIX; n=200; name=mixture; eval_tasks=train
+  else tasks=$unit; n=1000; name=${unit%-VLA-v0}; eval_tasks=$unit; fi
+  U=$R/$name; mkdir -p $U; data="["
+  for t in $tasks; do
+    [ -f $U/data/$t/collect.json ] || $M collect --task $t --episodes $n --seed 0 --hold 5 --out $U/data \
+      > $U/collect-${t%-VLA-v0}.log 2>&1
+    data="$data\"$U/data/$t\","
+  done
+  data="${data%,}]"
+  common=(--threads 1 --set train.log_every=50 --set 'model.compute="bfloat16"' --set model.object_slots=9
+    --set "train.data=$data")
+  { /usr/bin/time -v $M train --config configs/recall-perception.toml --out $U/perception --resume \
+      "${common[@]}" --set train.checkpoint_every=500 ; } > $U/perception.log 2>&1
+  { /usr/bin/time -v $M train --config configs/recall-policy.toml --out $U/dense-k8 --resume --init $U/perception \
+      "${common[@]}" --set train.steps=1500 --set train.tbptt_k=8 --set train.checkpoint_every=125 \
+      --set train.cue_loss_weight=0 --set train.goal_loss_weight=0 --set train.hindsight_loss_weight=1 \
+      --set 'train.goal_steps="visible"' --set model.goal_reads_memory=true ; } > $U/dense-k8.log 2>&1
+  $M eval --checkpoint $U/dense-k8 --tasks $eval_tasks --episodes 50 --validation --num-envs 10 \
+    --env-threads 1 --threads 1 --out $U/val-dense-k8.json > $U/val-dense-k8.log 2>&1
+  # the perception run's object and heatmap losses per task (40 batches each, lr 1e-12: no update)
+  for t in $tasks; do
+    $M train --config configs/recall-perception.toml --out $U/probe-${t%-VLA-v0} --init $U/perception \
+      --threads 1 --set model.object_slots=9 --set 'model.compute="bfloat16"' --set train.lr=1e-12 \
+      --set train.warmup_steps=0 --set train.steps=40 --set train.log_every=40 \
+      --set "train.data=[\"$U/data/$t\"]" > $U/probe-${t%-VLA-v0}.log 2>&1
+  done
+  echo done > $U/unit.done
+done
