@@ -6,14 +6,19 @@
 # memory; 1500 steps = 12000 batches)? And the same recipe on the five-task mixture.
 # Signals: privileged perception in stage 1 (object tracks and keypoint heatmaps), none in the
 # policy stage. Evaluation: 50 validation episodes per task (seeds 3000000000 + i), one thread.
-#   usage: run.sh OUT UNIT...   UNIT: a task id (1000 demonstrations, trained alone) or "mixture"
-#   (the five training tasks, 200 demonstrations each, as the session-30 pilot)
+#   usage: run.sh OUT UNIT...   UNIT: a task id (1000 demonstrations, trained alone), "mixture"
+#   (the five training tasks, 200 demonstrations each, as the session-30 pilot) or "share:TASK"
+#   (the task alone at its share of the mixture: 200 demonstrations, 400 perception steps, 2400
+#   policy batches)
 # Run from the repository root. Stages are resumed (--resume) or skipped when finished.
 set -euo pipefail
 R=${1:?usage: run.sh OUT UNIT...}; shift; M=${MUVLA:-build/bin/muvla}; mkdir -p "$R"
 MIX="ShellGamePush-VLA-v0 InterceptMedium-VLA-v0 TakeItBack-VLA-v0 RememberColor5-VLA-v0 RememberShapeAndColor3x3-VLA-v0"
 for unit in "$@"; do
+  pst=2000; steps=1500  # perception steps; policy steps (x K = 8 batches)
   if [ "$unit" = mixture ]; then tasks=$MIX; n=200; name=mixture; eval_tasks=train
+  elif [ "${unit#share:}" != "$unit" ]; then
+    tasks=${unit#share:}; n=200; name=share-${tasks%-VLA-v0}; eval_tasks=$tasks; pst=400; steps=300
   else tasks=$unit; n=1000; name=${unit%-VLA-v0}; eval_tasks=$unit; fi
   U=$R/$name; mkdir -p $U; data="["
   for t in $tasks; do
@@ -25,9 +30,9 @@ for unit in "$@"; do
   common=(--threads 1 --set train.log_every=50 --set 'model.compute="bfloat16"' --set model.object_slots=9
     --set "train.data=$data")
   { /usr/bin/time -v $M train --config configs/recall-perception.toml --out $U/perception --resume \
-      "${common[@]}" --set train.checkpoint_every=500 ; } > $U/perception.log 2>&1
+      "${common[@]}" --set train.checkpoint_every=500 --set train.steps=$pst ; } > $U/perception.log 2>&1
   { /usr/bin/time -v $M train --config configs/recall-policy.toml --out $U/dense-k8 --resume --init $U/perception \
-      "${common[@]}" --set train.steps=1500 --set train.tbptt_k=8 --set train.checkpoint_every=125 \
+      "${common[@]}" --set train.steps=$steps --set train.tbptt_k=8 --set train.checkpoint_every=125 \
       --set train.cue_loss_weight=0 --set train.goal_loss_weight=0 --set train.hindsight_loss_weight=1 \
       --set 'train.goal_steps="visible"' --set model.goal_reads_memory=true ; } > $U/dense-k8.log 2>&1
   $M eval --checkpoint $U/dense-k8 --tasks $eval_tasks --episodes 50 --validation --num-envs 10 \
