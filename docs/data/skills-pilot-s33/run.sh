@@ -37,12 +37,12 @@ for unit in "$@"; do
       --set 'train.goal_steps="visible"' --set model.goal_reads_memory=true ; } > $U/dense-k8.log 2>&1
   $M eval --checkpoint $U/dense-k8 --tasks $eval_tasks --episodes 50 --validation --num-envs 10 \
     --env-threads 1 --threads 1 --out $U/val-dense-k8.json > $U/val-dense-k8.log 2>&1
-  # the perception run's object and heatmap losses per task (40 batches each, lr 1e-12: no update)
+  # the perception run's object and heatmap losses per task (40 batches each, lr 1e-12: no update;
+  # the later --set of train.data and log_every win over common's)
   for t in $tasks; do
     $M train --config configs/recall-perception.toml --out $U/probe-${t%-VLA-v0} --init $U/perception \
-      --threads 1 --set model.object_slots=9 --set 'model.compute="bfloat16"' --set train.lr=1e-12 \
-      --set train.warmup_steps=0 --set train.steps=40 --set train.log_every=40 \
-      --set "train.data=[\"$U/data/$t\"]" > $U/probe-${t%-VLA-v0}.log 2>&1
+      "${common[@]}" --set train.lr=1e-12 --set train.warmup_steps=0 --set train.steps=40 \
+      --set train.log_every=40 --set "train.data=[\"$U/data/$t\"]" > $U/probe-${t%-VLA-v0}.log 2>&1
   done
   echo done > $U/unit.done
 done
