@@ -65,10 +65,7 @@ Condition ConditionKeys(const core::Config& cfg, const std::string& source, cons
     MUVLA_CHECK(std::find(via.begin(), via.end(), parent) == via.end(),
                 "{}: [conditions.{}] extends = '{}' comes back to itself ({} -> {})", source, name,
                 parent, fmt::join(via, " -> "), parent);
-    bool known = false;  // asked key by key: asking for the table would hide its typos
-    for (const char* k : {"config", "set", "chunk", "init", "eval", "eval_tasks", "extends"})
-      known = known || cfg.Has("conditions." + parent + "." + k);
-    MUVLA_CHECK(known, "{}: [conditions.{}] extends = '{}', which has no [conditions.{}] table",
+    MUVLA_CHECK(cfg.Has("conditions." + parent), "{}: [conditions.{}] extends = '{}', which has no [conditions.{}] table",
                 source, name, parent, parent);
     c = ConditionKeys(cfg, source, parent, base, config_dir, via);
   }

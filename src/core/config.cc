@@ -71,6 +71,10 @@ Config Config::Parse(const std::string& text, const std::string& source) {
 
 const toml::node* Config::Find(const std::string& dotted_key) const {
   used_.insert(dotted_key);
+  return Lookup(dotted_key);
+}
+
+const toml::node* Config::Lookup(const std::string& dotted_key) const {
   const toml::table* table = &table_;
   size_t start = 0;
   while (true) {
@@ -89,7 +93,7 @@ const toml::node* Config::Find(const std::string& dotted_key) const {
   }
 }
 
-bool Config::Has(const std::string& key) const { return Find(key) != nullptr; }
+bool Config::Has(const std::string& key) const { return Lookup(key) != nullptr; }
 
 double Config::GetDouble(const std::string& key, double fallback) const {
   const toml::node* node = Find(key);

@@ -37,13 +37,17 @@ class Config {
   std::string GetString(const std::string& key, const std::string& fallback) const;
   std::vector<std::string> GetStrings(const std::string& key,
                                       const std::vector<std::string>& fallback) const;
+  // Whether the key (or table) is present. Asking does not count as a use for CheckAllKeysUsed:
+  // a key only tested for, never read, is still reported.
   bool Has(const std::string& key) const;
   // Throws Error listing every key present in the file that no getter asked for.
   void CheckAllKeysUsed() const;
   const std::string& source() const { return source_; }
 
  private:
+  // Find marks the key as used; Lookup does not.
   const toml::node* Find(const std::string& dotted_key) const;
+  const toml::node* Lookup(const std::string& dotted_key) const;
   int64_t CheckRange(const std::string& key, int64_t v, int64_t lo, int64_t hi) const;
   toml::table table_;
   std::string source_;

@@ -38,6 +38,16 @@ TEST(ConfigTest, TypedGettersAndDottedKeys) {
   EXPECT_NO_THROW(c.CheckAllKeysUsed());
 }
 
+TEST(ConfigTest, AskingWhetherAKeyIsThereIsNotAUse) {
+  Config c = Config::Parse("[model]\nwidth = 4\ndepth = 2\n", "run.toml");
+  EXPECT_TRUE(c.Has("model"));  // a table: Has must not mark its leaves as used
+  EXPECT_TRUE(c.Has("model.depth"));
+  EXPECT_EQ(c.GetInt("model.width", 0), 4);
+  std::string e = ErrorOf([&] { c.CheckAllKeysUsed(); });
+  EXPECT_NE(e.find("model.depth"), std::string::npos) << e;
+  EXPECT_EQ(e.find("model.width"), std::string::npos) << e;
+}
+
 TEST(ConfigTest, WrongTypeNamesKeyAndType) {
   Config c = Config::Parse(kText, "run.toml");
   std::string e = ErrorOf([&] { c.GetInt("model.dropout", 0); });

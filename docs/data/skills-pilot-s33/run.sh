@@ -10,15 +10,17 @@
 #   (the five training tasks, 200 demonstrations each, as the session-30 pilot) or "share:TASK"
 #   (the task alone at its share of the mixture: 200 demonstrations, 400 perception steps, 2400
 #   policy batches)
+# STEPS=N sets the policy steps (default 1500; a share: unit takes N / 5). Pilot 3 (session 34) is
+# STEPS=4500 on the mixture, its data and perception run hard-linked from pilot 2's.
 # Run from the repository root. Stages are resumed (--resume) or skipped when finished.
 set -euo pipefail
 R=${1:?usage: run.sh OUT UNIT...}; shift; M=${MUVLA:-build/bin/muvla}; mkdir -p "$R"
 MIX="ShellGamePush-VLA-v0 InterceptMedium-VLA-v0 TakeItBack-VLA-v0 RememberColor5-VLA-v0 RememberShapeAndColor3x3-VLA-v0"
 for unit in "$@"; do
-  pst=2000; steps=1500  # perception steps; policy steps (x K = 8 batches)
+  pst=2000; steps=${STEPS:-1500}  # perception steps; policy steps (x K = 8 batches)
   if [ "$unit" = mixture ]; then tasks=$MIX; n=200; name=mixture; eval_tasks=train
   elif [ "${unit#share:}" != "$unit" ]; then
-    tasks=${unit#share:}; n=200; name=share-${tasks%-VLA-v0}; eval_tasks=$tasks; pst=400; steps=300
+    tasks=${unit#share:}; n=200; name=share-${tasks%-VLA-v0}; eval_tasks=$tasks; pst=400; steps=$((steps / 5))
   else tasks=$unit; n=1000; name=${unit%-VLA-v0}; eval_tasks=$unit; fi
   U=$R/$name; mkdir -p $U; data="["
   for t in $tasks; do
