@@ -490,8 +490,7 @@ void RunReproduce(const ReproduceArgs& args) {
     const RunConfig rc = LoadRunConfig(t.req.config, t.req.set);
     const int64_t want_steps = rc.train.steps;
     const int64_t have_steps = TrainedSteps(t.req.out);
-    t.batches = (want_steps - std::max<int64_t>(have_steps, 0)) * rc.train.window() *
-                rc.train.grad_accum;
+    t.batches = rc.train.BatchesOf(want_steps - std::max<int64_t>(have_steps, 0));
     if (have_steps >= want_steps) {
       log.Begin("train " + c.name);
       log.End(fmt::format("skipped (checkpoint at step {} of {})", have_steps, want_steps));

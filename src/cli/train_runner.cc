@@ -82,7 +82,7 @@ void WriteTrainingCost(const RunConfig& rc, const TrainingCost& before, int64_t 
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   const double rss_mib = double(ru.ru_maxrss) / 1024.0;  // Linux: kilobytes
-  const int64_t batches = steps * rc.train.window() * rc.train.grad_accum;  // per rank
+  const int64_t batches = rc.train.BatchesOf(steps);  // per rank
   const char* wait_policy = std::getenv("OMP_WAIT_POLICY");
   nlohmann::json j = {
       {"format", "muvla-train-cost"},

@@ -88,6 +88,8 @@ struct TrainConfig {
   std::vector<std::string> init_fresh;
 
   int window() const { return write_rule == "ema" ? 1 : tbptt_k; }  // batches per backward
+  // The batches (per rank) that `steps` optimizer steps read.
+  int64_t BatchesOf(int64_t steps) const { return steps * window() * grad_accum; }
   void Validate() const;
   std::string ToJson() const;
   static TrainConfig FromJson(const std::string& json, const std::string& source);

@@ -1073,6 +1073,17 @@ TEST(TrainConfig, BadValuesAreRefused) {
   EXPECT_THROW(c.Validate(), core::Error);
 }
 
+// A step reads K batches under TBPTT (times grad_accum); the EMA write reads one.
+TEST(TrainConfig, BatchesOfCountsTheWindowAndAccumulation) {
+  TrainConfig c;
+  c.tbptt_k = 8;
+  c.grad_accum = 3;
+  EXPECT_EQ(c.BatchesOf(1500), 1500 * 8 * 3);
+  c.write_rule = "ema";
+  EXPECT_EQ(c.BatchesOf(1500), 1500 * 3);
+  EXPECT_EQ(c.BatchesOf(0), 0);
+}
+
 
 // --init under the strict rule (InitFrom): a tensor whose shape differs is an error naming it
 // unless train.init_fresh covers it (or it is memory_init); a module the condition adds starts
