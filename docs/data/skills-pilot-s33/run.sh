@@ -14,7 +14,8 @@
 # steps (default 2000; a share: unit takes N / 5). Pilot 3 (session 34) is STEPS=4500 on the
 # mixture, its data and perception run hard-linked from pilot 2's; its perception probe is
 # PST=10000 on the same data with ONLY_PERCEPTION=1 (perception and its probes; no policy).
-# Run from the repository root. Stages are resumed (--resume) or skipped when finished.
+# Run from the repository root. Stages are resumed (--resume) or skipped when finished; the
+# training logs are appended to, so a rerun keeps the first run's log.
 set -euo pipefail
 R=${1:?usage: run.sh OUT UNIT...}; shift; M=${MUVLA:-build/bin/muvla}; mkdir -p "$R"
 MIX="ShellGamePush-VLA-v0 InterceptMedium-VLA-v0 TakeItBack-VLA-v0 RememberColor5-VLA-v0 RememberShapeAndColor3x3-VLA-v0"
@@ -34,12 +35,12 @@ for unit in "$@"; do
   common=(--threads 1 --set train.log_every=50 --set 'model.compute="bfloat16"' --set model.object_slots=9
     --set "train.data=$data")
   { /usr/bin/time -v $M train --config configs/recall-perception.toml --out $U/perception --resume \
-      "${common[@]}" --set train.checkpoint_every=500 --set train.steps=$pst ; } > $U/perception.log 2>&1
+      "${common[@]}" --set train.checkpoint_every=500 --set train.steps=$pst ; } >> $U/perception.log 2>&1
   if [ -z "${ONLY_PERCEPTION:-}" ]; then
   { /usr/bin/time -v $M train --config configs/recall-policy.toml --out $U/dense-k8 --resume --init $U/perception \
       "${common[@]}" --set train.steps=$steps --set train.tbptt_k=8 --set train.checkpoint_every=125 \
       --set train.cue_loss_weight=0 --set train.goal_loss_weight=0 --set train.hindsight_loss_weight=1 \
-      --set 'train.goal_steps="visible"' --set model.goal_reads_memory=true ; } > $U/dense-k8.log 2>&1
+      --set 'train.goal_steps="visible"' --set model.goal_reads_memory=true ; } >> $U/dense-k8.log 2>&1
   $M eval --checkpoint $U/dense-k8 --tasks $eval_tasks --episodes 50 --validation --num-envs 10 \
     --env-threads 1 --threads 1 --out $U/val-dense-k8.json > $U/val-dense-k8.log 2>&1
   fi
