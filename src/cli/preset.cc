@@ -65,8 +65,9 @@ Condition ConditionKeys(const core::Config& cfg, const std::string& source, cons
     MUVLA_CHECK(std::find(via.begin(), via.end(), parent) == via.end(),
                 "{}: [conditions.{}] extends = '{}' comes back to itself ({} -> {})", source, name,
                 parent, fmt::join(via, " -> "), parent);
-    MUVLA_CHECK(cfg.Has("conditions." + parent), "{}: [conditions.{}] extends = '{}', which has no [conditions.{}] table",
-                source, name, parent, parent);
+    MUVLA_CHECK(cfg.Has("conditions." + parent),
+                "{}: [conditions.{}] extends = '{}', which has no [conditions.{}] table", source,
+                name, parent, parent);
     c = ConditionKeys(cfg, source, parent, base, config_dir, via);
   }
   c.name = name;

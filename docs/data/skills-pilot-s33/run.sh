@@ -37,12 +37,12 @@ for unit in "$@"; do
   { /usr/bin/time -v $M train --config configs/recall-perception.toml --out $U/perception --resume \
       "${common[@]}" --set train.checkpoint_every=500 --set train.steps=$pst ; } >> $U/perception.log 2>&1
   if [ -z "${ONLY_PERCEPTION:-}" ]; then
-  { /usr/bin/time -v $M train --config configs/recall-policy.toml --out $U/dense-k8 --resume --init $U/perception \
-      "${common[@]}" --set train.steps=$steps --set train.tbptt_k=8 --set train.checkpoint_every=125 \
-      --set train.cue_loss_weight=0 --set train.goal_loss_weight=0 --set train.hindsight_loss_weight=1 \
-      --set 'train.goal_steps="visible"' --set model.goal_reads_memory=true ; } >> $U/dense-k8.log 2>&1
-  $M eval --checkpoint $U/dense-k8 --tasks $eval_tasks --episodes 50 --validation --num-envs 10 \
-    --env-threads 1 --threads 1 --out $U/val-dense-k8.json > $U/val-dense-k8.log 2>&1
+    { /usr/bin/time -v $M train --config configs/recall-policy.toml --out $U/dense-k8 --resume --init $U/perception \
+        "${common[@]}" --set train.steps=$steps --set train.tbptt_k=8 --set train.checkpoint_every=125 \
+        --set train.cue_loss_weight=0 --set train.goal_loss_weight=0 --set train.hindsight_loss_weight=1 \
+        --set 'train.goal_steps="visible"' --set model.goal_reads_memory=true ; } >> $U/dense-k8.log 2>&1
+    $M eval --checkpoint $U/dense-k8 --tasks $eval_tasks --episodes 50 --validation --num-envs 10 \
+      --env-threads 1 --threads 1 --out $U/val-dense-k8.json > $U/val-dense-k8.log 2>&1
   fi
   # the perception run's object and heatmap losses per task (40 batches each, lr 1e-12: no update;
   # the later --set of train.data and log_every win over common's)
