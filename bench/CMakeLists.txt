@@ -32,3 +32,8 @@ target_compile_definitions(square_toy PRIVATE MUVLA_SOURCE_DIR="${PROJECT_SOURCE
 add_executable(profile_forward profile_forward.cc)
 target_link_libraries(profile_forward PRIVATE muvla::core muvla::model muvla::train
                       muvla_warnings ${CMAKE_DL_LIBS})
+
+# A training step op by op under libtorch's profiler (docs/PERFORMANCE.md, training).
+add_executable(profile_train profile_train.cc)
+target_link_libraries(profile_train PRIVATE muvla_cli muvla::core muvla::data muvla::model
+                      muvla::train muvla_warnings ${CMAKE_DL_LIBS})

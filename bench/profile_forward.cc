@@ -10,19 +10,15 @@
 // temporary file of the process's own, removed after).
 #include <unistd.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
-#include <map>
 #include <string>
-#include <vector>
 
 #include <fmt/format.h>
-#include <nlohmann/json.hpp>
 #include <torch/csrc/autograd/profiler_legacy.h>
 #include <torch/torch.h>
 
+#include "profile_table.h"
 #include "core/error.h"
 #include "core/process.h"
 #include "model/vla.h"
@@ -109,55 +105,15 @@ int main(int argc, char** argv) try {
   const double profiled_us =
       std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count();
 
-  // self time per op name: an event's duration less that of the events nested directly in it
-  // (chrome trace "X" events of one thread, sorted by start)
-  std::ifstream f(trace);
-  nlohmann::json j = nlohmann::json::parse(f);
-  struct Ev { double ts, dur; std::string name; };
-  std::vector<Ev> evs;
-  for (const auto& e : j) {
-    if (e.value("ph", "") != "X") continue;
-    evs.push_back({e["ts"].get<double>(), e["dur"].get<double>(), e["name"].get<std::string>()});
-  }
+  const bench::OpTable table = bench::SelfTimes(trace);
   if (args.trace.empty()) std::remove(trace.c_str());
-  std::sort(evs.begin(), evs.end(), [](const Ev& a, const Ev& b) {
-    return a.ts != b.ts ? a.ts < b.ts : a.dur > b.dur;
-  });
-  std::map<std::string, std::pair<double, int>> self;  // name -> (self us, calls)
-  std::vector<size_t> stack;
-  std::vector<double> child(evs.size(), 0.0);
-  auto close = [&](size_t k) { self[evs[k].name].first += evs[k].dur - child[k]; };
-  for (size_t k = 0; k < evs.size(); ++k) {
-    while (!stack.empty() && evs[stack.back()].ts + evs[stack.back()].dur <= evs[k].ts) {
-      close(stack.back());
-      stack.pop_back();
-    }
-    if (!stack.empty()) child[stack.back()] += evs[k].dur;
-    self[evs[k].name].second += 1;
-    stack.push_back(k);
-  }
-  while (!stack.empty()) { close(stack.back()); stack.pop_back(); }
-  std::vector<std::pair<std::string, std::pair<double, int>>> rows(self.begin(), self.end());
-  std::sort(rows.begin(), rows.end(),
-            [](const auto& a, const auto& b) { return a.second.first > b.second.first; });
-  double total_self = 0;
-  int total_calls = 0;
-  for (const auto& r : rows) { total_self += r.second.first; total_calls += r.second.second; }
   std::printf("%s: batch %lld, %d queries, %d thread(s), products %s%s\n", args.checkpoint.c_str(),
               (long long)B, args.queries, args.threads,
               args.compute.empty() ? c.compute.c_str() : args.compute.c_str(),
               args.inference_mode ? ", inference mode" : "");
   std::printf("wall per query: %.3f ms unprofiled, %.3f ms profiled; %d ops per query\n",
-              plain_ms, profiled_us / 1000.0 / args.queries, total_calls / args.queries);
-  std::printf("%-40s %10s %8s %8s\n", "op", "self ms/q", "share", "calls/q");
-  for (size_t i = 0; i < rows.size() && i < 30; ++i)
-    std::printf("%-40s %10.3f %7.1f%% %8.1f\n", rows[i].first.c_str(),
-                rows[i].second.first / 1000.0 / args.queries,
-                100.0 * rows[i].second.first / profiled_us,
-                double(rows[i].second.second) / args.queries);
-  std::printf("%-40s %10.3f %7.1f%%\n", "(outside any op)",
-              (profiled_us - total_self) / 1000.0 / args.queries,
-              100.0 * (profiled_us - total_self) / profiled_us);
+              plain_ms, profiled_us / 1000.0 / args.queries, table.total_calls / args.queries);
+  bench::PrintOpTable(table, profiled_us, args.queries, "q");
   return 0;
 } catch (const std::exception& e) {
   std::fprintf(stderr, "%s\n", e.what());  // the messages name the program

@@ -36,7 +36,7 @@ muvla_fuzz_target(fuzz_checkpoint_json HARNESS checkpoint_json_fuzz.cc
           core/json_file.cc
   LIBS tomlplusplus::tomlplusplus)
 muvla_fuzz_target(fuzz_results HARNESS results_fuzz.cc
-  SOURCES eval/table.cc eval/splits.cc core/progress.cc core/log.cc)
+  SOURCES eval/table.cc eval/paper_table.cc eval/splits.cc core/progress.cc core/log.cc)
 muvla_fuzz_target(fuzz_release_manifest HARNESS release_manifest_fuzz.cc
   SOURCES cli/release_manifest.cc)
 # presets name run files and tasks: the repository's configs/ is copied to a scratch directory,

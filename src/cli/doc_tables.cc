@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/files.h"
+#include "eval/paper_table.h"
 #include "eval/table.h"
 
 namespace muvla::cli {
@@ -24,21 +25,27 @@ std::vector<std::string> Lines(const std::string& text) {
 
 bool StartsWith(const std::string& s, const char* prefix) { return s.rfind(prefix, 0) == 0; }
 
-// The Markdown of `muvla table` for the marker's arguments ("[--measured] FILE...").
+// The Markdown of `muvla table` for the marker's arguments ("[--measured] [--paper TABLE]
+// FILE...").
 std::string TableFor(const std::string& args, const std::string& root, const std::string& where) {
   std::istringstream in(args);
   std::vector<std::string> files;
   bool measured = false;
+  std::string paper;
   for (std::string tok; in >> tok;) {
     if (tok == "--measured") {
       measured = true;
+    } else if (tok == "--paper") {
+      MUVLA_CHECK(bool(in >> paper) && !StartsWith(paper, "-"),
+                  "{}: --paper in the table marker needs the paper table's path", where);
     } else {
       MUVLA_CHECK(!StartsWith(tok, "-"), "{}: unknown option '{}' in the table marker (only "
-                  "--measured and results files)", where, tok);
+                  "--measured, --paper TABLE and results files)", where, tok);
       files.push_back(tok);
     }
   }
-  MUVLA_CHECK(!files.empty(), "{}: the table marker names no results file", where);
+  MUVLA_CHECK(!files.empty() || !paper.empty(), "{}: the table marker names no results file",
+              where);
   std::vector<eval::TableColumn> columns;
   for (const std::string& f : files) {
     try {
@@ -48,8 +55,15 @@ std::string TableFor(const std::string& args, const std::string& root, const std
     }
     columns.back().source = f;  // as the document cites it, not where this machine has it
   }
+  if (!paper.empty()) {
+    try {
+      columns = eval::WithPaperColumns(columns, eval::LoadPaperTable(root + "/" + paper), paper);
+    } catch (const core::Error& e) {
+      MUVLA_FAIL("{}: {}", where, e.what());
+    }
+  }
   std::vector<eval::TableRow> rows = eval::BuildTable(&columns);
-  if (measured) rows = eval::MeasuredRows(rows);
+  if (measured) rows = eval::MeasuredRows(rows, &columns);
   return eval::FormatTableMarkdown(columns, rows);
 }
 

@@ -1,7 +1,7 @@
 // Tables in Markdown documents (docs/RESULTS.md, README.md) that `muvla table` regenerates from
 // the results files they cite, so that a table in the docs cannot drift from its data:
-//   <!-- muvla table [--measured] models/recall/rc5-k2-ft/results.json ... -->
-//   ...exactly what `muvla table [--measured] FILE...` prints...
+//   <!-- muvla table [--measured] [--paper TABLE] models/recall/rc5-k2-ft/results.json ... -->
+//   ...exactly what `muvla table [--measured] [--paper TABLE] FILE...` prints...
 //   <!-- end muvla table -->
 // Paths in the marker are relative to the repository root (`root`), and the table names them as
 // written. `muvla table --check-doc` fails on a stale table; `--update-doc` rewrites them.

@@ -240,6 +240,19 @@ std::string PrepareRunDir(const TrainRequest& req, const RunConfig& rc) {
 
 }  // namespace
 
+std::pair<data::NormStats, model::Tokenizer> StatsAndVocabulary(const RunConfig& rc,
+                                                                const data::EpisodePool& pool,
+                                                                const std::string& checkpoint) {
+  if (!checkpoint.empty()) {
+    train::LoadedCheckpoint ck = train::LoadCheckpoint(checkpoint);
+    return {ck.stats, ck.tokenizer};
+  }
+  std::vector<std::string> texts;
+  for (const auto& ep : pool.episodes()) texts.push_back(ep.instruction);
+  return {pool.ComputeStats(rc.train.gripper_normalized, "muvla_combined"),
+          model::Tokenizer::Build(texts, rc.model.vocab_size)};
+}
+
 std::vector<std::string> TrainCommandArgs(const TrainRequest& req, int threads) {
   std::vector<std::string> args = {"train", "--config", req.config, "--out", req.out};
   if (req.resume) args.push_back("--resume");
@@ -278,23 +291,9 @@ std::string TrainCondition(const TrainRequest& args) {
                                                 : "";
   const bool resuming = !resume_from.empty();
   auto pool = data::EpisodePool::Load(rc.train.data);
-  data::NormStats stats;
-  model::Tokenizer tokenizer;
-  if (resuming) {
-    // statistics and vocabulary are fixed by the run's first checkpoint
-    train::LoadedCheckpoint ck = train::LoadCheckpoint(resume_from);
-    stats = ck.stats;
-    tokenizer = ck.tokenizer;
-  } else if (!rc.train.init.empty()) {
-    train::LoadedCheckpoint ck = train::LoadCheckpoint(rc.train.init);
-    stats = ck.stats;
-    tokenizer = ck.tokenizer;
-  } else {
-    stats = pool->ComputeStats(rc.train.gripper_normalized, "muvla_combined");
-    std::vector<std::string> texts;
-    for (const auto& ep : pool->episodes()) texts.push_back(ep.instruction);
-    tokenizer = model::Tokenizer::Build(texts, rc.model.vocab_size);
-  }
+  // statistics and vocabulary are fixed by the run's first checkpoint (or the --init one)
+  const auto [stats, tokenizer] =
+      StatsAndVocabulary(rc, *pool, resuming ? resume_from : rc.train.init);
   PrintResolvedConfig(rc, pool->episodes().size(), pool->num_steps());
   train::Trainer trainer(rc.model, rc.train, pool, stats, tokenizer);
   if (resuming) trainer.Resume(resume_from);

@@ -4,7 +4,13 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
+
+#include "cli/run_config.h"
+#include "data/dataset.h"
+#include "data/stats.h"
+#include "model/tokenizer.h"
 
 namespace muvla::cli {
 
@@ -18,6 +24,13 @@ struct TrainRequest {
   std::vector<std::string> set;  // run-file overrides key=value (TOML values)
   int threads = 0;               // intra-op threads (0 = the run file's)
 };
+
+// A run's normalisation statistics and vocabulary: those of `checkpoint` when given (a resumed
+// run's first checkpoint, or the --init one: they are fixed there), else computed from `pool`
+// (train.gripper_normalized; the vocabulary at model.vocab_size).
+std::pair<data::NormStats, model::Tokenizer> StatsAndVocabulary(const RunConfig& rc,
+                                                                const data::EpisodePool& pool,
+                                                                const std::string& checkpoint);
 
 // The `muvla train` arguments (after the program name) that run `request` with `threads`
 // intra-op threads (0: the run file's): what reproduce starts and what provenance.json records.

@@ -1,5 +1,6 @@
 # muvla_eval: Policy interface, reference policies, rollout loop, benchmark protocol, results
-# JSON, demonstration collection, contact sheets, Table 1 splits and table formatting.
+# JSON, demonstration collection, contact sheets, Table 1 splits and table formatting, and the
+# paper's Table 1 as data.
 set(MUVLA_EVAL_SOURCES
   policies.cc
   rollout.cc
@@ -8,6 +9,7 @@ set(MUVLA_EVAL_SOURCES
   contact_sheet.cc
   splits.cc
   table.cc
+  paper_table.cc
 )
 muvla_add_library(eval SOURCES ${MUVLA_EVAL_SOURCES} DEPS muvla::core muvla::sim muvla::data)
 # the trained-checkpoint policy: needs the model and the checkpoint reader (train layer)

@@ -29,12 +29,20 @@ std::string CsvField(const std::string& s) {
   return q + "\"";
 }
 
-// Mean of the present values of `rows` per column (NaN where none), with the counts.
-void Average(const std::vector<TableRow>& task_rows, size_t columns, TableRow* out) {
-  out->value.assign(columns, kMissing);
-  out->count.assign(columns, 0);
+// Mean of the present values of `rows` per column (NaN where none), with the counts; a paper
+// column's printed average of `split` instead.
+void Average(const std::vector<TableRow>& task_rows, const std::vector<TableColumn>& columns,
+             const std::string& split, TableRow* out) {
+  out->value.assign(columns.size(), kMissing);
+  out->count.assign(columns.size(), 0);
   out->expected = int(task_rows.size());
-  for (size_t c = 0; c < columns; ++c) {
+  for (size_t c = 0; c < columns.size(); ++c) {
+    const auto printed = columns[c].printed_averages.find(split);
+    if (printed != columns[c].printed_averages.end()) {
+      out->value[c] = printed->second;
+      out->count[c] = out->expected;
+      continue;
+    }
     double sum = 0;
     int n = 0;
     for (const TableRow& r : task_rows) {
@@ -79,6 +87,7 @@ TableColumn LoadTableColumn(const std::string& path) {
   col.source = path;
   col.title = Field<std::string>(doc, "condition", "", path);
   if (col.title.empty()) col.title = std::filesystem::path(path).stem().string();
+  col.condition = col.title;
   // validation-range results (muvla eval --validation) never pass for protocol numbers
   if (Field<uint64_t>(doc, "seed_base", kEvalSeedBase, path) != kEvalSeedBase)
     col.title += " (validation seeds)";
@@ -142,14 +151,14 @@ std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns) {
     avg.kind = TableRow::kAverage;
     avg.split = s.id;
     avg.label = fmt::format("Average ({} envs)", s.tasks.size());
-    Average(group, n, &avg);
+    Average(group, *columns, s.id, &avg);
     rows.push_back(avg);
   }
   TableRow overall;
   overall.kind = TableRow::kOverall;
   overall.split = "all";
   overall.label = fmt::format("Avg. over {} environments", all_tasks.size());
-  Average(all_tasks, n, &overall);
+  Average(all_tasks, *columns, "all", &overall);
   rows.push_back(overall);
 
   // tasks of no split, in first-seen order over the columns
@@ -165,12 +174,33 @@ std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns) {
         {TableRow::kGroupTitle, "other", "Other tasks (not in the paper's table)", {}, {}, 0});
     for (const std::string& task : other) rows.push_back(task_row("other", task));
   }
+  for (size_t d = 0; d < n; ++d) {
+    const TableColumn& col = (*columns)[d];
+    if (col.kind != TableColumn::Kind::kDifference) continue;
+    const int a = col.difference_of[0], b = col.difference_of[1];
+    MUVLA_CHECK(a >= 0 && b >= 0 && size_t(a) < n && size_t(b) < n && size_t(a) != d &&
+                    size_t(b) != d,
+                "BuildTable: the difference column '{}' names columns {} and {} of {}", col.title,
+                a, b, n);
+    for (TableRow& r : rows) {
+      if (r.kind == TableRow::kGroupTitle) continue;
+      const bool whole = r.count.empty() || r.count[a] == r.expected;
+      if (!std::isnan(r.value[a]) && !std::isnan(r.value[b]) && whole)
+        r.value[d] = r.value[a] - r.value[b];
+      if (!r.count.empty()) r.count[d] = std::isnan(r.value[d]) ? 0 : r.count[a];
+    }
+  }
   return rows;
 }
 
-std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows) {
-  auto measured = [](const TableRow& r) {
-    return std::any_of(r.value.begin(), r.value.end(), [](double v) { return !std::isnan(v); });
+std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows,
+                                   const std::vector<TableColumn>* columns) {
+  auto measured = [columns](const TableRow& r) {
+    for (size_t c = 0; c < r.value.size(); ++c)
+      if (!std::isnan(r.value[c]) &&
+          (columns == nullptr || (*columns)[c].kind == TableColumn::Kind::kResults))
+        return true;
+    return false;
   };
   std::vector<TableRow> out;
   bool any_task = false;
@@ -224,6 +254,9 @@ std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
       std::string cell = "–";
       if (!std::isnan(r.value[c])) {
         cell = fmt::format("{:.2f}", r.value[c]);
+        if (columns[c].kind == TableColumn::Kind::kDifference && cell != "0.00" && cell != "-0.00")
+          cell = fmt::format("{:+.2f}", r.value[c]);
+        if (cell == "-0.00") cell = "0.00";
         if (bold) {
           cell = "**" + cell + "**";
           if (r.count[c] < r.expected) cell += fmt::format(" ({}/{})", r.count[c], r.expected);
@@ -235,6 +268,11 @@ std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
   }
   out += "\n";
   for (const TableColumn& c : columns) {
+    if (c.kind == TableColumn::Kind::kDifference) continue;
+    if (c.kind == TableColumn::Kind::kPaper) {
+      out += fmt::format("- {}: {} ({})\n", c.title, c.note, c.source);
+      continue;
+    }
     out += fmt::format("- {}: {} ({} episode{} per task)", c.title, c.source, c.episodes,
                        c.episodes == 1 ? "" : "s");
     if (!std::isnan(c.train_wall_s))

@@ -20,8 +20,16 @@
 namespace muvla::eval {
 
 struct TableColumn {
-  std::string title;                         // condition name
+  std::string title;                         // condition name, as the table shows it
+  std::string condition;                     // the file's condition (or stem), without suffixes
   std::string source;                        // results file
+  // kResults: a results file. kPaper: the paper's values (eval/paper_table.h), its group
+  // averages as printed (printed_averages) instead of the means of its cells. kDifference:
+  // row by row, column difference_of[0] minus column difference_of[1] (ours − paper).
+  enum class Kind { kResults, kPaper, kDifference } kind = Kind::kResults;
+  std::map<std::string, double> printed_averages;  // kPaper: "train" | ... | "all" -> value
+  int difference_of[2] = {-1, -1};                 // kDifference: column indices
+  std::string note;                                // kPaper: the paper's column title and note
   int episodes = 0;                          // episodes_per_task
   std::map<std::string, double> sr;          // task id -> success rate
   std::map<std::string, int> episodes_done;  // task id -> episodes in the file
@@ -45,20 +53,24 @@ struct TableRow {
   int expected = 1;           // averages: environments in the group
 };
 
-// The table's rows (paper layout). Column titles that repeat get " #2", " #3" appended.
+// The table's rows (paper layout). Column titles that repeat get " #2", " #3" appended. A
+// kDifference cell is its two columns' difference where both have a value; of an average, only
+// where the first column has every environment of the group (a partial mean is not the paper's).
 std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns);
 
-// The rows of `rows` that hold a measurement: task rows with a value in some column, the groups
-// (title and average) that keep a task row, and the overall average when any task row is left.
-// For results of a few tasks (a single-task preset) instead of 23 rows of "–".
-std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows);
+// The rows of `rows` that hold a measurement: task rows with a value in some results column
+// (Kind::kResults, or any column when `columns` is null), the groups (title and average) that
+// keep a task row, and the overall average when any task row is left. For results of a few
+// tasks (a single-task preset) instead of 23 rows of "–".
+std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows,
+                                   const std::vector<TableColumn>* columns = nullptr);
 
 // Whether some column has a value for every environment of the paper's table (TableSplits).
 bool AnyColumnComplete(const std::vector<TableColumn>& columns);
 
-// Markdown: a pipe table (values with 2 decimals as in the paper) and a list of the sources with
-// each run's training cost (steps, samples, wall time, peak memory) and evaluation wall time
-// when the file records them.
+// Markdown: a pipe table (values with 2 decimals as in the paper, differences signed) and a list
+// of the sources with each run's training cost (steps, samples, wall time, peak memory) and
+// evaluation wall time when the file records them, and each paper column's title.
 std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
                                 const std::vector<TableRow>& rows);
 // CSV: header "split,kind,environment,<title>..." (kind: task | average | overall; group title

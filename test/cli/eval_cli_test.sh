@@ -44,6 +44,25 @@ grep -q "^| DelayedCue3 | 1.00 | 0.00 |$" "$WORK/table_m.txt" || fail "--measure
 grep -q "RememberColor5\|Avg. over" "$WORK/table_m.txt" && fail "--measured kept unmeasured rows"
 if "$MUVLA" table "$WORK/nothing.json" 2> "$WORK/err2.txt"; then fail "missing file accepted"; fi
 grep -q "nothing.json" "$WORK/err2.txt" || fail "missing file message"
+# --paper: the paper's table alone, then beside a condition it has, also in a document's marker
+PAPER="$SRC/docs/data/paper/table1.json"
+"$MUVLA" table --paper "$PAPER" > "$WORK/paper.txt" || fail "--paper alone"
+grep -q "^| RememberColor5 | 0.12 | 0.04 | 0.09 | 0.24 | 0.35 | 0.93 |" "$WORK/paper.txt" \
+  || fail "the paper's RememberColor5 row: $(grep RememberColor5 "$WORK/paper.txt")"
+sed 's/"condition": *"[^"]*"/"condition": "oft-episodic"/' "$WORK/expert.json" > "$WORK/r2.json"
+grep -q '"oft-episodic"' "$WORK/r2.json" || fail "could not rename the condition"
+"$MUVLA" table --paper "$PAPER" --measured "$WORK/r2.json" > "$WORK/paper2.txt" || fail "--paper beside"
+grep -q "^| Environment | oft-episodic | oft-episodic (paper) | Δ oft-episodic |$" "$WORK/paper2.txt" \
+  || fail "--paper header: $(head -1 "$WORK/paper2.txt")"
+if "$MUVLA" table --paper "$WORK/nothing.json" 2> "$WORK/err3.txt"; then fail "missing paper table accepted"; fi
+grep -q "nothing.json" "$WORK/err3.txt" || fail "missing paper table message"
+mkdir -p "$WORK/docroot"
+printf '<!-- muvla table --paper -->\n<!-- end muvla table -->\n' > "$WORK/docroot/p.md"
+if "$MUVLA" table --check-doc "$WORK/docroot/p.md" --root "$WORK/docroot" 2> "$WORK/err4.txt"; then
+  fail "a marker's --paper without a path accepted"
+fi
+grep -q "p.md:1: --paper in the table marker needs the paper table's path" "$WORK/err4.txt" \
+  || fail "marker --paper message: $(cat "$WORK/err4.txt")"
 
 # reproduce: plan, then the whole pipeline on a tiny preset, then a rerun that skips every stage
 PRESET="$SRC/test/cli/testdata/tiny_preset.toml"

@@ -3,6 +3,9 @@ muvla_add_test(eval_test SOURCES eval_test.cc LIBS muvla::eval LABELS unit TIMEO
 # Table 1 splits and table formatting (golden Markdown / CSV in testdata/).
 muvla_add_test(eval_splits_test SOURCES splits_test.cc LIBS muvla::eval LABELS unit TIMEOUT 60)
 muvla_add_test(eval_table_test SOURCES table_test.cc LIBS muvla::eval LABELS unit TIMEOUT 60)
+# the paper's Table 1 as data (docs/data/paper/table1.json) and ours beside it
+muvla_add_test(eval_paper_table_test SOURCES paper_table_test.cc LIBS muvla::eval LABELS unit
+               TIMEOUT 60)
 # Threaded evaluation == sequential evaluation (reference policies, MuJoCo, a tiny VLA).
 muvla_add_test(eval_rollout_parallel_test SOURCES rollout_parallel_test.cc LIBS muvla::eval
                muvla::train muvla::sim LABELS unit TIMEOUT 300)
