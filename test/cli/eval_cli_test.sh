@@ -248,11 +248,16 @@ for f in "$SRC"/configs/presets/*.toml; do
 done
 "$MUVLA" reproduce --preset "$SRC/configs/presets/table1.toml" --out "$WORK/t1" --plan \
   > "$WORK/t1_plan.txt"
-grep -q "collect 5 tasks, train 15 conditions, eval 23 tasks x 100 episodes" "$WORK/t1_plan.txt" \
+grep -q "collect 5 tasks, train 11 conditions, eval 23 tasks x 100 episodes" "$WORK/t1_plan.txt" \
   || fail "table1 plan header: $(head -1 "$WORK/t1_plan.txt")"
 grep -q "eval    oft: --chunk 8 on " "$WORK/t1_plan.txt" || fail "table1: R1 not open-loop H = 8"
-grep -q "train   muvla-k2: .* --init $WORK/t1/runs/muvla-k2-s2 " "$WORK/t1_plan.txt" \
-  || fail "table1: muvla-k2 does not fine-tune its stage 2"
+grep -q "train   muvla-k2: .* --init $WORK/t1/runs/perception .*'train.tbptt_k=2' --set 'train.steps=30000'" \
+  "$WORK/t1_plan.txt" || fail "table1: muvla-k2 is not 30000 K = 2 steps from the perception run"
+# equal data: 60000 batches in every policy stage (steps x window)
+grep -q "train   muvla-k8: .*'train.tbptt_k=8' --set 'train.steps=7500'" "$WORK/t1_plan.txt" \
+  || fail "table1: muvla-k8 is not 7500 K = 8 steps"
+grep -q "train   muvla-ema: .*'train.tbptt_k=1' --set 'train.steps=60000'.*'train.write_rule=\"ema\"'" \
+  "$WORK/t1_plan.txt" || fail "table1: muvla-ema is not 60000 one-batch steps"
 # an init whose training fails: the conditions that start from it are not started, the others
 # finish, and the stage fails naming both (synthetic-k2's run directory cannot be made)
 mkdir -p "$WORK/chainfail/runs" && touch "$WORK/chainfail/runs/synthetic-k2"
