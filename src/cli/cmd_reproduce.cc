@@ -13,7 +13,9 @@
 //               latest checkpoint reached train.steps
 //   3. eval     per condition -> DIR/results/<cond>.json (the benchmark protocol, resumable)
 //   4. table    DIR/table.md and DIR/table.csv from every results file; the Markdown is printed
-//               (the paper's 23 rows once a condition covers them, else the evaluated ones)
+//               (the paper's 23 rows once a condition covers them, else the evaluated ones);
+//               with [table] paper, the paper's value and ours − paper beside each condition
+//               the paper has
 // Released runs (--models, default models/; cli/release.h): a condition whose run the release
 // has, trained with the config and demonstrations the preset asks for now and from the released
 // run of its init, is a finished stage: it is neither trained nor collected for, it is evaluated
@@ -69,6 +71,7 @@
 #include "cli/release.h"
 #include "cli/run_config.h"
 #include "cli/train_runner.h"
+#include "eval/paper_table.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/files.h"
@@ -428,7 +431,12 @@ void RunReproduce(const ReproduceArgs& args) {
       std::printf("  eval    %s: --chunk %d on %s -> %s/results/%s.json\n", c.name.c_str(),
                   c.chunk, tasks.c_str(), out.c_str(), c.name.c_str());
     }
-    std::printf("  table   -> %s/table.md, %s/table.csv\n", out.c_str(), out.c_str());
+    std::printf("  table   -> %s/table.md, %s/table.csv%s\n", out.c_str(), out.c_str(),
+                p.table_paper.empty()
+                    ? ""
+                    : fmt::format(", the paper's values beside ({} columns of {})",
+                                  eval::LoadPaperTable(p.table_paper).columns.size(),
+                                  p.table_paper).c_str());
     return;
   }
   core::MakeDirs(stage_dir);
@@ -574,9 +582,12 @@ void RunReproduce(const ReproduceArgs& args) {
   log.Begin("table");
   std::vector<eval::TableColumn> columns;
   for (const std::string& r : results) columns.push_back(eval::LoadTableColumn(r));
+  const bool complete = eval::AnyColumnComplete(columns);
+  if (!p.table_paper.empty())
+    columns = eval::WithPaperColumns(columns, eval::LoadPaperTable(p.table_paper));
   std::vector<eval::TableRow> rows = eval::BuildTable(&columns);
   // the full 23-row layout once a condition covers it; else only the evaluated environments
-  if (!eval::AnyColumnComplete(columns)) rows = eval::MeasuredRows(rows);
+  if (!complete) rows = eval::MeasuredRows(rows, &columns);
   const std::string md = eval::FormatTableMarkdown(columns, rows);
   core::WriteFileAtomic(out + "/table.md", md);
   core::WriteFileAtomic(out + "/table.csv", eval::FormatTableCsv(columns, rows));

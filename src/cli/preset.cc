@@ -171,6 +171,12 @@ Preset LoadPreset(const PresetRequest& args) {
   p.eval_num_envs = cfg.GetInteger<int>("eval.num_envs", 8);
   p.eval_env_threads = cfg.GetInteger<int>("eval.env_threads", 0);
   p.eval_threads = cfg.GetInteger<int>("eval.threads", 0);
+  const std::string paper = cfg.GetString("table.paper", "");
+  if (!paper.empty()) {
+    p.table_paper = (base / paper).lexically_normal().string();
+    MUVLA_CHECK(core::FileExists(p.table_paper), "{}: [table] paper = '{}': {} does not exist",
+                p.source, paper, p.table_paper);
+  }
   cfg.CheckAllKeysUsed();
 
   // collect only what the chosen conditions train on (all of [collect] tasks without

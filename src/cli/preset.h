@@ -116,6 +116,9 @@ struct Preset {
   int eval_num_envs = 8;
   int eval_env_threads = 0;
   int eval_threads = 0;
+  // [table] paper: the paper's table (eval/paper_table.h), relative to the preset file, whose
+  // values and differences reproduce's table puts beside each condition it has ("" = none)
+  std::string table_paper;
 };
 
 // Loads and checks the preset (every key used, inits naming conditions, no cycles, run files

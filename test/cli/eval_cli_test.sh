@@ -102,6 +102,19 @@ grep -q "^- synthetic-k2: .*; trained 2 steps (16 samples) in .*, peak memory" "
   || fail "training cost in the table's sources"
 grep -q '"weights_sha256": "[0-9a-f]\{64\}"' "$WORK/rep/results/synthetic-k2.json" || fail "sha recorded"
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/rep" > "$WORK/rep2.txt" 2> /dev/null
+# [table] paper: a condition the paper has gets the paper's column and the difference beside it
+sed -e "s|^conditions = .*|conditions = [\"oft-episodic\"]|" -e "s|^config_dir = .*|config_dir = \"$SRC/configs\"|" \
+  -e "/^\[conditions.synthetic-m0\]/,/^chunk/d" "$PRESET" > "$WORK/paper_preset.toml"
+printf '[conditions.oft-episodic]\nconfig = "%s/configs/synthetic-m0.toml"\n[table]\npaper = "%s"\n' \
+  "$SRC" "$SRC/docs/data/paper/table1.json" >> "$WORK/paper_preset.toml"
+"$MUVLA" reproduce --preset "$WORK/paper_preset.toml" --out "$WORK/rep_paper" --plan \
+  | grep -q "the paper's values beside (11 columns of" || fail "the plan does not name the paper's table"
+"$MUVLA" reproduce --preset "$WORK/paper_preset.toml" --out "$WORK/rep_paper" > "$WORK/rep_paper.txt" 2>&1 \
+  || fail "reproduce with [table] paper: $(tail -3 "$WORK/rep_paper.txt")"
+grep -q "^| Environment | oft-episodic | oft-episodic (paper) | Δ oft-episodic |$" "$WORK/rep_paper.txt" \
+  || fail "reproduce's table beside the paper: $(grep Environment "$WORK/rep_paper.txt")"
+grep -q "^| DelayedCue3 | [0-9.]* | – | – |$" "$WORK/rep_paper.txt" \
+  || fail "the paper's column on a task it lacks: $(grep DelayedCue3 "$WORK/rep_paper.txt")"
 # the same preset trained in-process, one condition after the other: the same weights
 "$MUVLA" reproduce --preset "$PRESET" --out "$WORK/seq" > "$WORK/seq.txt" 2> /dev/null
 for c in synthetic-k2 synthetic-m0; do

@@ -134,6 +134,21 @@ TEST_F(PresetFile, ATyposKeyInATemplateIsStillAnError) {
   EXPECT_NE(e.find("conditions.base.sett"), std::string::npos) << e;
 }
 
+// [table] paper is relative to the preset file and must exist
+TEST_F(PresetFile, ThePapersTableIsFoundBesideThePreset) {
+  EXPECT_TRUE(Load(Write("conditions = [\"synthetic-k2\"]\n")).table_paper.empty());
+  fs::create_directories(dir_ / "paper");
+  std::ofstream(dir_ / "paper" / "t.json") << "{}";
+  const Preset p = Load(Write("conditions = [\"synthetic-k2\"]\n[table]\npaper = \"paper/t.json\"\n"));
+  EXPECT_EQ(p.table_paper, (dir_ / "paper" / "t.json").string());
+  const std::string e =
+      Error(Write("conditions = [\"synthetic-k2\"]\n[table]\npaper = \"paper/none.json\"\n"));
+  EXPECT_NE(e.find("[table] paper = 'paper/none.json': " + (dir_ / "paper" / "none.json").string() +
+                   " does not exist"),
+            std::string::npos)
+      << e;
+}
+
 TEST_F(PresetFile, AnUnusedTemplateIsAnError) {
   const std::string e = Error(Write("conditions = [\"synthetic-k2\"]\n[conditions.spare]\n"
                                     "set = [\"train.steps=5\"]\n"));
