@@ -1,8 +1,8 @@
 // libFuzzer target for the JSON files `muvla table` reads: results (`muvla eval --out`) through
 // eval::LoadTableColumn, and the paper's table (`--paper`) through eval::LoadPaperTable, each
 // then built and formatted into the table (a paper table also beside a results column of one of
-// its conditions). Contract: any bytes either load or throw core::Error; what loads always builds and
-// formats.
+// its conditions). Contract: any bytes either load or throw core::Error; what loads always
+// builds and formats.
 #include <cstdint>
 #include <cstdlib>
 #include <vector>

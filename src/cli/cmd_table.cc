@@ -59,7 +59,8 @@ void RunTable(const TableArgs& args) {
               "table: results files (or --paper, or --check-doc/--update-doc) needed");
   std::vector<eval::TableColumn> columns;
   for (const std::string& path : args.results) columns.push_back(eval::LoadTableColumn(path));
-  if (!args.paper.empty()) columns = eval::WithPaperColumns(columns, eval::LoadPaperTable(args.paper));
+  if (!args.paper.empty())
+    columns = eval::WithPaperColumns(columns, eval::LoadPaperTable(args.paper));
   std::vector<eval::TableRow> rows = eval::BuildTable(&columns);
   if (args.measured) rows = eval::MeasuredRows(rows, &columns);
   const std::string md = eval::FormatTableMarkdown(columns, rows);

@@ -83,8 +83,10 @@ PaperTable LoadPaperTable(const std::string& path) {
       MUVLA_CHECK(split == "train" || split == "matched" || split == "novel" || split == "all",
                   "{}: averages names '{}' (train, matched, novel and all)", where, split);
     for (const std::string& name : c.averages_not_cell_means)
-      MUVLA_CHECK(avg.contains(name), "{}: averages_not_cell_means names '{}', which is no "
-                  "average", where, name);
+      MUVLA_CHECK(avg.contains(name),
+                  "{}: averages_not_cell_means names '{}', which is no "
+                  "average",
+                  where, name);
     for (const char* split : {"train", "matched", "novel", "all"}) {
       MUVLA_CHECK(avg.contains(split), "{}: averages lacks '{}'", where, split);
       const double printed = Rate(avg[split], fmt::format("{}: averages.{}", where, split));
@@ -93,14 +95,17 @@ PaperTable LoadPaperTable(const std::string& path) {
       double sum = 0;
       for (const std::string& task : tasks) sum += c.sr[task];
       const double mean = sum / double(tasks.size());
-      const bool listed = std::count(c.averages_not_cell_means.begin(),
-                                     c.averages_not_cell_means.end(), split) > 0;
+      const bool listed =
+          std::count(c.averages_not_cell_means.begin(), c.averages_not_cell_means.end(), split) > 0;
       const bool agrees = std::fabs(mean - printed) <= 0.005 + 1e-9;
-      MUVLA_CHECK(agrees || listed, "{}: averages.{} is {:.2f} but its {} cells average {:.4f}: "
-                  "a transcription error, or list '{}' in averages_not_cell_means", where, split,
-                  printed, tasks.size(), mean, split);
-      MUVLA_CHECK(!(agrees && listed), "{}: averages_not_cell_means lists '{}', whose printed "
-                  "{:.2f} is the mean of its cells ({:.4f})", where, split, printed, mean);
+      MUVLA_CHECK(agrees || listed,
+                  "{}: averages.{} is {:.2f} but its {} cells average {:.4f}: "
+                  "a transcription error, or list '{}' in averages_not_cell_means",
+                  where, split, printed, tasks.size(), mean, split);
+      MUVLA_CHECK(!(agrees && listed),
+                  "{}: averages_not_cell_means lists '{}', whose printed "
+                  "{:.2f} is the mean of its cells ({:.4f})",
+                  where, split, printed, mean);
     }
     t.columns.push_back(std::move(c));
   }
@@ -133,7 +138,8 @@ std::vector<TableColumn> WithPaperColumns(const std::vector<TableColumn>& ours,
   }
   for (const TableColumn& c : ours) {
     out.push_back(c);
-    const PaperColumn* p = c.kind == TableColumn::Kind::kResults ? paper.Find(c.condition) : nullptr;
+    const PaperColumn* p =
+        c.kind == TableColumn::Kind::kResults ? paper.Find(c.condition) : nullptr;
     if (p == nullptr) continue;
     out.push_back(PaperValues(*p, c.condition + " (paper)", source));
     TableColumn d;

@@ -23,8 +23,8 @@
 namespace muvla::eval {
 
 struct PaperColumn {
-  std::string id;     // our condition name ("muvla-k2")
-  std::string title;  // the paper's column
+  std::string id;                          // our condition name ("muvla-k2")
+  std::string title;                       // the paper's column
   std::map<std::string, double> sr;        // task id -> success rate (every table task)
   std::map<std::string, double> averages;  // "train" | "matched" | "novel" | "all" -> as printed
   std::vector<std::string> averages_not_cell_means;
@@ -45,8 +45,8 @@ struct PaperTable {
 PaperTable LoadPaperTable(const std::string& path);
 
 // The columns of `ours` with, after each one whose condition X the paper has, the paper's column
-// ("X (paper)", Kind::kPaper) and the difference ours − paper ("Δ <title>", Kind::kDifference); with
-// no column of ours, the paper's columns alone, in its order. `cited_as` is the table file's
+// ("X (paper)", Kind::kPaper) and the difference ours − paper ("Δ <title>", Kind::kDifference);
+// with no column of ours, the paper's columns alone, in its order. `cited_as` is the table file's
 // path as the sources list names it ("" = paper.path).
 std::vector<TableColumn> WithPaperColumns(const std::vector<TableColumn>& ours,
                                           const PaperTable& paper,

@@ -51,10 +51,13 @@ grep -q "^| RememberColor5 | 0.12 | 0.04 | 0.09 | 0.24 | 0.35 | 0.93 |" "$WORK/p
   || fail "the paper's RememberColor5 row: $(grep RememberColor5 "$WORK/paper.txt")"
 sed 's/"condition": *"[^"]*"/"condition": "oft-episodic"/' "$WORK/expert.json" > "$WORK/r2.json"
 grep -q '"oft-episodic"' "$WORK/r2.json" || fail "could not rename the condition"
-"$MUVLA" table --paper "$PAPER" --measured "$WORK/r2.json" > "$WORK/paper2.txt" || fail "--paper beside"
+"$MUVLA" table --paper "$PAPER" --measured "$WORK/r2.json" > "$WORK/paper2.txt" \
+  || fail "--paper beside"
 grep -q "^| Environment | oft-episodic | oft-episodic (paper) | Δ oft-episodic |$" "$WORK/paper2.txt" \
   || fail "--paper header: $(head -1 "$WORK/paper2.txt")"
-if "$MUVLA" table --paper "$WORK/nothing.json" 2> "$WORK/err3.txt"; then fail "missing paper table accepted"; fi
+if "$MUVLA" table --paper "$WORK/nothing.json" 2> "$WORK/err3.txt"; then
+  fail "missing paper table accepted"
+fi
 grep -q "nothing.json" "$WORK/err3.txt" || fail "missing paper table message"
 mkdir -p "$WORK/docroot"
 printf '<!-- muvla table --paper -->\n<!-- end muvla table -->\n' > "$WORK/docroot/p.md"

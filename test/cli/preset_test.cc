@@ -139,7 +139,8 @@ TEST_F(PresetFile, ThePapersTableIsFoundBesideThePreset) {
   EXPECT_TRUE(Load(Write("conditions = [\"synthetic-k2\"]\n")).table_paper.empty());
   fs::create_directories(dir_ / "paper");
   std::ofstream(dir_ / "paper" / "t.json") << "{}";
-  const Preset p = Load(Write("conditions = [\"synthetic-k2\"]\n[table]\npaper = \"paper/t.json\"\n"));
+  const Preset p =
+      Load(Write("conditions = [\"synthetic-k2\"]\n[table]\npaper = \"paper/t.json\"\n"));
   EXPECT_EQ(p.table_paper, (dir_ / "paper" / "t.json").string());
   const std::string e =
       Error(Write("conditions = [\"synthetic-k2\"]\n[table]\npaper = \"paper/none.json\"\n"));

@@ -69,8 +69,9 @@ TEST(PaperTableTest, BadFilesAreRefusedNamingTheEntry) {
     return std::string("(loaded)");
   };
   const auto k2 = [](nlohmann::json& d) -> nlohmann::json& { return d["columns"][5]; };
-  EXPECT_NE(error_with([](nlohmann::json& d) { d["format"] = "muvla-eval"; }).find("not a paper table"),
-            std::string::npos);
+  EXPECT_NE(
+      error_with([](nlohmann::json& d) { d["format"] = "muvla-eval"; }).find("not a paper table"),
+      std::string::npos);
   EXPECT_NE(error_with([&](nlohmann::json& d) { k2(d)["success_rate"].erase("TakeItBack-VLA-v0"); })
                 .find("column 'muvla-k2': success_rate lacks TakeItBack-VLA-v0"),
             std::string::npos);
