@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <set>
 
 #include <fmt/format.h>
@@ -21,6 +22,9 @@ const PaperColumn* PaperTable::Find(const std::string& id) const {
 }
 
 namespace {
+
+// the averages of a column: each split's and the overall one
+constexpr const char* kAverages[] = {"train", "matched", "novel", "all"};
 
 // j[key], which must be an object (its entries are then checked one by one)
 const nlohmann::json& Object(const nlohmann::json& j, const std::string& key,
@@ -54,8 +58,7 @@ PaperTable LoadPaperTable(const std::string& path) {
   MUVLA_CHECK(!t.source.empty(), "{}: 'source' (the citation) is missing or empty", path);
   MUVLA_CHECK(doc.contains("columns") && doc["columns"].is_array() && !doc["columns"].empty(),
               "{}: 'columns' must be a non-empty array", path);
-  std::vector<std::string> all;  // the table's environments
-  for (const TableSplit& s : TableSplits()) all.insert(all.end(), s.tasks.begin(), s.tasks.end());
+  const std::vector<std::string> all = SplitTasks("all");  // the table's environments
   std::set<std::string> ids;
   for (size_t i = 0; i < doc["columns"].size(); ++i) {
     const nlohmann::json& j = doc["columns"][i];
@@ -80,14 +83,15 @@ PaperTable LoadPaperTable(const std::string& path) {
       MUVLA_CHECK(c.sr.count(task), "{}: success_rate lacks {}", where, task);
     const nlohmann::json& avg = Object(j, "averages", where);
     for (const auto& [split, v] : avg.items())
-      MUVLA_CHECK(split == "train" || split == "matched" || split == "novel" || split == "all",
-                  "{}: averages names '{}' (train, matched, novel and all)", where, split);
+      MUVLA_CHECK(
+          std::find(std::begin(kAverages), std::end(kAverages), split) != std::end(kAverages),
+          "{}: averages names '{}' (train, matched, novel and all)", where, split);
     for (const std::string& name : c.averages_not_cell_means)
       MUVLA_CHECK(avg.contains(name),
                   "{}: averages_not_cell_means names '{}', which is no "
                   "average",
                   where, name);
-    for (const char* split : {"train", "matched", "novel", "all"}) {
+    for (const char* split : kAverages) {
       MUVLA_CHECK(avg.contains(split), "{}: averages lacks '{}'", where, split);
       const double printed = Rate(avg[split], fmt::format("{}: averages.{}", where, split));
       c.averages[split] = printed;

@@ -254,9 +254,10 @@ std::string FormatTableMarkdown(const std::vector<TableColumn>& columns,
       std::string cell = "–";
       if (!std::isnan(r.value[c])) {
         cell = fmt::format("{:.2f}", r.value[c]);
-        if (columns[c].kind == TableColumn::Kind::kDifference && cell != "0.00" && cell != "-0.00")
+        if (columns[c].kind == TableColumn::Kind::kDifference) {  // signed, but not a zero
           cell = fmt::format("{:+.2f}", r.value[c]);
-        if (cell == "-0.00") cell = "0.00";
+          if (cell == "+0.00" || cell == "-0.00") cell = "0.00";
+        }
         if (bold) {
           cell = "**" + cell + "**";
           if (r.count[c] < r.expected) cell += fmt::format(" ({}/{})", r.count[c], r.expected);
