@@ -1,4 +1,5 @@
-// muvla eval --policy expert|random|zero --tasks train|matched|novel|all|NAME,NAME... --episodes N
+// muvla eval --policy expert|random|zero --tasks train|matched|novel|all|libero[-SUITE]|NAME,...
+//            --episodes N
 //            [--out FILE] [--trace STEPS.csv]
 // muvla eval --checkpoint RUN_OR_CKPT [--chunk N] --tasks ...: a trained VLA (receding horizon by
 // default; --chunk N executes N actions open-loop per query).
@@ -113,7 +114,9 @@ void AddEvalCommand(CLI::App& app) {
   cmd->add_option("--policy", args->policy, "expert | random | zero")->capture_default_str();
   CLI::Option* tasks = cmd->add_option(
       "--tasks", args->tasks,
-      "Split (train | matched | novel | all) or comma list of task ids and splits");
+      "Split (train | matched | novel | all), LIBERO-style suite (libero-spatial | "
+      "libero-object | libero-goal | libero-long | libero) or comma list of task ids, splits and "
+      "suites");
   CLI::Option* task = cmd->add_option("--task", args->task_list, "Task id (repeatable)");
   cmd->add_option("--episodes", args->episodes, "Episodes per task")->capture_default_str()
       ->check(AtLeast(1));

@@ -71,6 +71,36 @@ std::vector<std::string> SplitTasks(const std::string& split) {
   return ids;
 }
 
+namespace {
+const char* const kSuites[] = {"Spatial", "Object", "Goal", "Long"};
+constexpr int kTasksPerSuite = 10;
+}  // namespace
+
+bool IsSuiteName(const std::string& name) {
+  const std::string key = Lower(name);
+  if (key == "libero") return true;
+  for (const char* suite : kSuites) {
+    if (key == "libero-" + Lower(suite)) return true;
+  }
+  return false;
+}
+
+std::vector<std::string> SuiteTasks(const std::string& suite) {
+  const std::string key = Lower(suite);
+  std::vector<std::string> ids;
+  for (const char* name : kSuites) {
+    if (key != "libero" && key != "libero-" + Lower(name)) continue;
+    for (int i = 0; i < kTasksPerSuite; ++i) {
+      ids.push_back("Libero" + std::string(name) + std::to_string(i) + "-v0");
+    }
+  }
+  MUVLA_CHECK(!ids.empty(),
+              "unknown suite '{}'; valid suites: libero-spatial, libero-object, libero-goal, "
+              "libero-long, libero",
+              suite);
+  return ids;
+}
+
 std::string SplitOfTask(const std::string& task) {
   const std::string key = Lower(task);
   for (const TableSplit& s : TableSplits()) {
@@ -96,12 +126,14 @@ std::vector<std::string> ResolveTaskList(const std::vector<std::string>& args) {
     for (const std::string& part : SplitComma(arg)) {
       if (IsSplitName(part)) {
         for (const std::string& t : SplitTasks(part)) wanted.push_back(t);
+      } else if (IsSuiteName(part)) {
+        for (const std::string& t : SuiteTasks(part)) wanted.push_back(t);
       } else {
         wanted.push_back(sim::FindTask(part).name);  // unknown id -> Error with the valid ids
       }
     }
   }
-  MUVLA_CHECK(!wanted.empty(), "no tasks given: pass --tasks train|matched|novel|all|NAME,NAME...");
+  MUVLA_CHECK(!wanted.empty(), "no tasks given: pass --tasks train|matched|novel|all|libero[-spatial|-object|-goal|-long]|NAME,NAME...");
   std::vector<std::string> ids, missing;
   for (const std::string& t : wanted) {
     bool registered = false;

@@ -36,8 +36,16 @@ std::string SplitOfTask(const std::string& task);
 // The table's row label: the id without the "-VLA-v0" / "-v0" suffix ("ShellGamePush").
 std::string DisplayName(const std::string& task);
 
-// Expands CLI task arguments: each argument is a split name or a comma-separated list of task
-// ids and split names. Returns canonical registry ids, deduplicated, in first-seen order.
+// The LIBERO-style suites (docs/TASKS.md, "LIBERO-style suites"), not part of Table 1:
+// "libero-spatial" | "libero-object" | "libero-goal" | "libero-long", and "libero" (the four in
+// that order). Case-insensitive; like the splits, constants independent of the registry.
+bool IsSuiteName(const std::string& name);
+// The suite's task ids in order ("libero-goal": LiberoGoal0-v0 … LiberoGoal9-v0). Unknown
+// name -> Error listing the suites.
+std::vector<std::string> SuiteTasks(const std::string& suite);
+
+// Expands CLI task arguments: each argument is a split or suite name or a comma-separated list
+// of task ids and split or suite names. Returns canonical registry ids, deduplicated, in first-seen order.
 // Errors: an empty list; an unknown task id (lists the valid ids); split tasks that are not
 // registered yet (the message lists every missing id).
 std::vector<std::string> ResolveTaskList(const std::vector<std::string>& args);

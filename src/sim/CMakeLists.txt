@@ -20,6 +20,11 @@ set(MUVLA_SIM_SOURCES
   tasks/intercept/intercept.cc
   tasks/rotate/rotate.cc
   tasks/take_it_back/take_it_back.cc
+  tasks/common/libero_task.cc
+  tasks/libero_spatial/libero_spatial.cc
+  tasks/libero_object/libero_object.cc
+  tasks/libero_goal/libero_goal.cc
+  tasks/libero_long/libero_long.cc
 )
 muvla_add_library(sim SOURCES ${MUVLA_SIM_SOURCES} DEPS muvla::core muvla_mujoco)
 target_link_libraries(muvla_sim PUBLIC ${MUVLA_OSMESA_LIBRARY})

@@ -10,6 +10,10 @@
 #include "sim/tasks/remember_shape/remember_shape.h"
 #include "sim/tasks/remember_shape_and_color/remember_shape_and_color.h"
 #include "sim/tasks/intercept/intercept.h"
+#include "sim/tasks/libero_goal/libero_goal.h"
+#include "sim/tasks/libero_long/libero_long.h"
+#include "sim/tasks/libero_object/libero_object.h"
+#include "sim/tasks/libero_spatial/libero_spatial.h"
 #include "sim/tasks/rotate/rotate.h"
 #include "sim/tasks/shell_game/shell_game.h"
 #include "sim/tasks/take_it_back/take_it_back.h"
@@ -47,6 +51,47 @@ const std::vector<TaskEntry>& Registry() {
       {"RotateStrictPos-VLA-v0", "Rotate", &MakeRotate<true, false>},
       {"RotateStrictPosNeg-VLA-v0", "Rotate", &MakeRotate<true, true>},
       {"TakeItBack-VLA-v0", "TakeItBack", &MakeTakeItBack},
+      // LIBERO-style suites: fully observable, one instruction each (docs/TASKS.md)
+      {"LiberoSpatial0-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 0>},
+      {"LiberoSpatial1-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 1>},
+      {"LiberoSpatial2-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 2>},
+      {"LiberoSpatial3-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 3>},
+      {"LiberoSpatial4-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 4>},
+      {"LiberoSpatial5-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 5>},
+      {"LiberoSpatial6-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 6>},
+      {"LiberoSpatial7-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 7>},
+      {"LiberoSpatial8-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 8>},
+      {"LiberoSpatial9-v0", "LiberoSpatial", &MakeLiberoSuiteTask<&MakeLiberoSpatial, 9>},
+      {"LiberoObject0-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 0>},
+      {"LiberoObject1-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 1>},
+      {"LiberoObject2-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 2>},
+      {"LiberoObject3-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 3>},
+      {"LiberoObject4-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 4>},
+      {"LiberoObject5-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 5>},
+      {"LiberoObject6-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 6>},
+      {"LiberoObject7-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 7>},
+      {"LiberoObject8-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 8>},
+      {"LiberoObject9-v0", "LiberoObject", &MakeLiberoSuiteTask<&MakeLiberoObject, 9>},
+      {"LiberoGoal0-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 0>},
+      {"LiberoGoal1-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 1>},
+      {"LiberoGoal2-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 2>},
+      {"LiberoGoal3-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 3>},
+      {"LiberoGoal4-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 4>},
+      {"LiberoGoal5-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 5>},
+      {"LiberoGoal6-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 6>},
+      {"LiberoGoal7-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 7>},
+      {"LiberoGoal8-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 8>},
+      {"LiberoGoal9-v0", "LiberoGoal", &MakeLiberoSuiteTask<&MakeLiberoGoal, 9>},
+      {"LiberoLong0-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 0>},
+      {"LiberoLong1-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 1>},
+      {"LiberoLong2-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 2>},
+      {"LiberoLong3-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 3>},
+      {"LiberoLong4-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 4>},
+      {"LiberoLong5-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 5>},
+      {"LiberoLong6-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 6>},
+      {"LiberoLong7-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 7>},
+      {"LiberoLong8-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 8>},
+      {"LiberoLong9-v0", "LiberoLong", &MakeLiberoSuiteTask<&MakeLiberoLong, 9>},
   };
   return kTasks;
 }

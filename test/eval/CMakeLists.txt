@@ -10,4 +10,7 @@ muvla_add_test(eval_paper_table_test SOURCES paper_table_test.cc LIBS muvla::eva
 muvla_add_test(eval_rollout_parallel_test SOURCES rollout_parallel_test.cc LIBS muvla::eval
                muvla::train muvla::sim LABELS unit TIMEOUT 300)
 target_include_directories(eval_rollout_parallel_test PRIVATE ${PROJECT_SOURCE_DIR}/test/train)
+# Instructions reach the actions: a small policy trained on two LiberoGoal tasks (~1 min).
+muvla_add_test(eval_instruction_test SOURCES instruction_test.cc LIBS muvla::eval muvla::train
+               muvla::sim LABELS integration TIMEOUT 600)
 muvla_scale_timeouts()

@@ -81,4 +81,32 @@ TEST(SplitsTest, SplitWithUnregisteredTasksNamesEveryMissingOne) {
 }
 
 }  // namespace
+TEST(SplitsTest, LiberoSuitesResolveToTheirRegisteredTasksAndStayOutOfTableOne) {
+  for (const char* name : {"libero-spatial", "LIBERO-Object", "libero-goal", "libero-long"}) {
+    EXPECT_TRUE(IsSuiteName(name)) << name;
+    EXPECT_FALSE(IsSplitName(name)) << name;
+    const std::vector<std::string> ids = SuiteTasks(name);
+    ASSERT_EQ(ids.size(), 10u) << name;
+    EXPECT_EQ(ResolveTaskList({name}), ids) << name;  // all registered
+    for (const std::string& id : ids) {
+      EXPECT_EQ(SplitOfTask(id), "") << id;
+      EXPECT_EQ(sim::FindTask(id).name, id);
+    }
+  }
+  EXPECT_EQ(SuiteTasks("libero-goal").front(), "LiberoGoal0-v0");
+  EXPECT_EQ(SuiteTasks("libero-long").back(), "LiberoLong9-v0");
+  const std::vector<std::string> all = SuiteTasks("libero");
+  ASSERT_EQ(all.size(), 40u);
+  EXPECT_EQ(all[10], "LiberoObject0-v0");
+  // a suite and a task of it, in one list: each task once
+  EXPECT_EQ(ResolveTaskList({"LiberoGoal3-v0,libero-goal"}).size(), 10u);
+  EXPECT_EQ(SplitTasks("all").size(), 23u);  // Table 1 unchanged
+  try {
+    SuiteTasks("libero-kitchen");
+    FAIL() << "unknown suite accepted";
+  } catch (const core::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("valid suites"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace muvla::eval

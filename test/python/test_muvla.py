@@ -29,6 +29,8 @@ def test_tasks_splits_and_resolution():
     assert set(splits) == {"train", "matched", "novel"}
     assert sum(len(v) for v in splits.values()) == 23
     assert muvla.resolve_tasks(["train"]) == splits["train"]
+    goal = muvla.resolve_tasks(["libero-goal"])  # a LIBERO-style suite
+    assert goal[0] == "LiberoGoal0-v0" and len(goal) == 10 and set(goal) <= set(names)
     with pytest.raises(muvla.Error, match="unknown task 'Nope'"):
         muvla.resolve_tasks(["Nope"])
 

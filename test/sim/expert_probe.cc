@@ -38,9 +38,10 @@ int main(int argc, char** argv) {
                     task->elapsed_steps(), r.observation.phase.c_str(), int(r.success), p[0], p[1],
                     p[2], p[5], p[6], act[0], act[1], act[2], act[3], act[4], act[5], act[6]);
         if (auto* t = dynamic_cast<const muvla::sim::TabletopTask*>(task.get())) {
-          const auto o = t->ObjectPos(0);
+          const char* obj = std::getenv("PROBE_OBJECT");  // which object to print (default 0)
+          const auto o = t->ObjectPos(obj ? std::atoi(obj) : 0);
           const mjData* d = t->data();
-          std::printf("      obj0=(%+.3f %+.3f %+.3f) q=(%.2f %.2f %.2f %.2f %.2f %.2f %.2f) qvel_max=%.2f ncon=%d\n", o[0], o[1], o[2], d->qpos[0], d->qpos[1], d->qpos[2], d->qpos[3], d->qpos[4], d->qpos[5], d->qpos[6],
+          std::printf("      obj=(%+.3f %+.3f %+.3f) q=(%.2f %.2f %.2f %.2f %.2f %.2f %.2f) qvel_max=%.2f ncon=%d\n", o[0], o[1], o[2], d->qpos[0], d->qpos[1], d->qpos[2], d->qpos[3], d->qpos[4], d->qpos[5], d->qpos[6],
                       [&] { double m = 0; for (int j = 0; j < t->model()->nv; ++j) m = std::max(m, std::abs(d->qvel[j])); return m; }(), d->ncon);
         }
       }

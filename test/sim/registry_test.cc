@@ -35,6 +35,8 @@ FamilyContract ContractOf(const TaskSpec& spec) {
     return {spec.name.find("Strict") != std::string::npos ? 90 : 60, false, "act"};
   }
   if (f == "TakeItBack") return {60, false, "push"};
+  if (f == "LiberoLong") return {240, true, "act"};
+  if (f.rfind("Libero", 0) == 0) return {120, true, "act"};
   return {25, false, "cue"};  // Remember*
 }
 
@@ -440,7 +442,7 @@ TEST_P(ExpertSweep, ExpertIsDeterministic) {
 INSTANTIATE_TEST_SUITE_P(AllTasks, ExpertSweep, ::testing::ValuesIn(MujocoTaskNames()),
                          [](const auto& info) { return TestName(info.param); });
 
-TEST(RegistryTest, HasTheTwentyThreeMujocoTasksInOrder) {
+TEST(RegistryTest, HasTheTwentyThreeMikasaTasksAndTheFortyLiberoTasksInOrder) {
   const std::vector<std::string> remember = {
       "RememberColor3-VLA-v0",          "RememberColor5-VLA-v0",
       "RememberColor9-VLA-v0",          "RememberShape3-VLA-v0",
@@ -453,9 +455,14 @@ TEST(RegistryTest, HasTheTwentyThreeMujocoTasksInOrder) {
       "InterceptGrabSlow-VLA-v0",   "InterceptGrabMedium-VLA-v0", "InterceptGrabFast-VLA-v0",
       "RotateLenientPos-VLA-v0",    "RotateLenientPosNeg-VLA-v0", "RotateStrictPos-VLA-v0",
       "RotateStrictPosNeg-VLA-v0",  "TakeItBack-VLA-v0"};
+  std::vector<std::string> libero;
+  for (const char* suite : {"Spatial", "Object", "Goal", "Long"}) {
+    for (int i = 0; i < 10; ++i) libero.push_back("Libero" + std::string(suite) + std::to_string(i) + "-v0");
+  }
   EXPECT_EQ(RememberTaskNames(), remember);
   EXPECT_EQ(TabletopTaskNames(), spatial);
-  EXPECT_EQ(MujocoTaskNames().size(), 23u);
+  EXPECT_EQ(testing::LiberoTaskNames(), libero);
+  EXPECT_EQ(MujocoTaskNames().size(), 23u + 40u);
   for (const std::string& name : spatial) {
     auto task = MakeTask(name, {{"render", 0}});
     EXPECT_NE(dynamic_cast<TabletopTask*>(task.get()), nullptr) << name;

@@ -33,16 +33,32 @@ inline std::vector<std::string> RememberTaskNames() {
   return names;
 }
 
+// Whether a registry family is one of the LIBERO-style suites (docs/TASKS.md).
+inline bool IsLiberoFamily(const std::string& family) { return family.rfind("Libero", 0) == 0; }
+
 // The spatial-memory ids of the registry (spec §2-§6, TabletopTask).
 inline std::vector<std::string> TabletopTaskNames() {
   std::vector<std::string> names;
   for (const TaskEntry& e : Registry()) {
-    if (e.family != "DelayedCue" && e.family.rfind("Remember", 0) != 0) names.push_back(e.name);
+    if (e.family != "DelayedCue" && e.family.rfind("Remember", 0) != 0 &&
+        !IsLiberoFamily(e.family)) {
+      names.push_back(e.name);
+    }
   }
   return names;
 }
 
-// Every MuJoCo task of the registry (all but the procedural DelayedCue family).
+// The ids of the LIBERO-style suites, in registry order.
+inline std::vector<std::string> LiberoTaskNames() {
+  std::vector<std::string> names;
+  for (const TaskEntry& e : Registry()) {
+    if (IsLiberoFamily(e.family)) names.push_back(e.name);
+  }
+  return names;
+}
+
+// Every MuJoCo task of the registry (all but the procedural DelayedCue family): the 23 of
+// MIKASA-Robo-VLA and the 40 of the LIBERO-style suites.
 inline std::vector<std::string> MujocoTaskNames() {
   std::vector<std::string> names;
   for (const TaskEntry& e : Registry()) {

@@ -9,6 +9,7 @@
 #include "eval/benchmark.h"
 #include "eval/vla_policy.h"
 #include "synthetic_episodes.h"
+#include "../common/small_model.h"
 #include "train/checkpoint.h"
 #include "train/trainer.h"
 
@@ -27,20 +28,7 @@ double TrainAndEvaluate(int memory_tokens, int k, const std::string& out) {
   auto pool = data::EpisodePool::FromEpisodes(DelayedCueEpisodes(200, 0, 16, 3, kParams));
   data::NormStats stats = pool->ComputeStats(false, "test");
   model::Tokenizer tok = model::Tokenizer::Build({pool->episodes()[0].instruction}, 64);
-  model::ModelConfig mc;
-  mc.image_size = 16;
-  mc.patch_size = 16;
-  mc.vit_width = 32;
-  mc.vit_layers = 1;
-  mc.vit_heads = 2;
-  mc.vit_mlp = 64;
-  mc.width = 64;
-  mc.layers = 2;
-  mc.heads = 4;
-  mc.mlp_hidden = 128;
-  mc.vocab_size = 64;
-  mc.chunk = 4;
-  mc.memory_tokens = memory_tokens;
+  const model::ModelConfig mc = SmallLearningModel(memory_tokens);
   TrainConfig tc;
   tc.batch = 16;
   tc.tbptt_k = k;

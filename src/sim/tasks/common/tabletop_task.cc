@@ -24,6 +24,14 @@ std::array<double, 4> YawQuat(double yaw) {
   return {std::cos(yaw / 2), 0, 0, std::sin(yaw / 2)};
 }
 
+std::array<double, 4> TurnedAboutZ(const std::array<double, 4>& q, double angle) {
+  const mjtNum zaxis[3] = {0, 0, 1};
+  mjtNum rz[4], out[4];
+  mju_axisAngle2Quat(rz, zaxis, angle);
+  mju_mulQuat(out, rz, q.data());
+  return {out[0], out[1], out[2], out[3]};
+}
+
 double QuatYaw(const std::array<double, 4>& q) {
   // XYZ (static) Euler: R = Rz(c) Ry(b) Rx(a); c = atan2(R10, R00).
   const double w = q[0], x = q[1], y = q[2], z = q[3];
@@ -232,6 +240,14 @@ void TabletopTask::SetMocapPose(int k, const std::array<double, 3>& pos,
   mjData* d = data_.get();
   for (int i = 0; i < 3; ++i) d->mocap_pos[3 * o.mocap + i] = pos[i];
   for (int i = 0; i < 4; ++i) d->mocap_quat[4 * o.mocap + i] = quat[i];
+}
+
+std::array<double, 4> TabletopTask::JawAlong(const std::array<double, 2>& dir) const {
+  const mjtNum* hx = data_->xmat + 9 * panda_.hand_body;  // hand y axis: xmat column 1
+  double err = WrapAngle(std::atan2(dir[1], dir[0]) - std::atan2(hx[4], hx[1]));
+  if (err > M_PI / 2) err -= M_PI;
+  if (err < -M_PI / 2) err += M_PI;
+  return TurnedAboutZ(Tcp().quat, err);
 }
 
 bool TabletopTask::IsGrasping(int body, double min_force) const {

@@ -109,6 +109,9 @@ class TabletopTask : public Task {
   // Both finger pads touch body `body`, each with normal force ≥ min_force (mj_contactForce).
   bool IsGrasping(int body, double min_force) const;
   TcpPose Tcp() const { return ReadTcp(model_.get(), data_.get(), panda_); }
+  // The TCP's orientation turned about world z so that the jaw (hand y) runs along the world
+  // xy direction `dir`: of the two symmetric options, the one nearer the current yaw.
+  std::array<double, 4> JawAlong(const std::array<double, 2>& dir) const;
   mjData* mutable_data() { return data_.get(); }
 
   TaskSpec spec_;
@@ -135,6 +138,8 @@ class TabletopTask : public Task {
 
 // Unit quaternion of a rotation by `yaw` about +z.
 std::array<double, 4> YawQuat(double yaw);
+// `q` (w, x, y, z) turned by `angle` about world z.
+std::array<double, 4> TurnedAboutZ(const std::array<double, 4>& q, double angle);
 // Yaw (z of the XYZ Euler angles, as ManiSkill's peg angle) of a (w, x, y, z) quaternion.
 double QuatYaw(const std::array<double, 4>& q);
 // Wraps an angle to (-π, π].

@@ -133,7 +133,6 @@ class InterceptTask final : public TabletopTask {
   core::Action DeflectExpertAction();
   core::Action PushExpertAction();
   core::Action GrabExpertAction();
-  std::array<double, 4> JawAlong(const TcpPose& tcp, const std::array<double, 2>& dir) const;
   double FingerOpening() const;
 
   bool grab_;
@@ -192,7 +191,7 @@ core::Action InterceptTask::DeflectExpertAction() {
     if (normal[1] > 0) normal = {-normal[0], -normal[1]};
     const double back = kPadHalf + kBallRadius;
     e.paddle = {x_m - normal[0] * back, y_m - normal[1] * back, kPaddleZ};
-    e.quat = JawAlong(tcp, wall);
+    e.quat = JawAlong(wall);
     e.planned = true;
   }
   a[6] = -1;
@@ -227,14 +226,14 @@ core::Action InterceptTask::PushExpertAction() {
     e.paddle[0] = x_path - kPushSide;
     e.paddle[2] = kPaddleZ;
     SetPosition(&a, FunnelGoal(tcp.pos, e.paddle, 1.0, 0.10), tcp.pos, 1.0);
-    e.quat = JawAlong(tcp, d);
+    e.quat = JawAlong(d);
     if (b[1] > tcp.pos[1] + 0.01) e.stage = 1;
   } else {  // follow from behind and push
     const double along = v[0] * d[0] + v[1] * d[1];
     const double back = kGrabBlock - (along < kPushSpeed ? 0.01 : -0.005);
     const std::array<double, 3> goal{lead[0] - d[0] * back, lead[1] - d[1] * back, kPaddleZ};
     SetPosition(&a, goal, tcp.pos, 1.0);
-    e.quat = JawAlong(tcp, d);
+    e.quat = JawAlong(d);
   }
   SetRotation(&a, tcp.quat, e.quat);
   return a;
@@ -248,7 +247,7 @@ core::Action InterceptTask::GrabExpertAction() {
   const auto v = ObjectLinVel(kBall);
   ExpertState& e = expert_;
   if (!e.oriented) {
-    e.quat = JawAlong(tcp, {0, 1});
+    e.quat = JawAlong({0, 1});
     e.oriented = true;
   }
   a[6] = -1;
@@ -295,21 +294,6 @@ core::Action InterceptTask::GrabExpertAction() {
   }
   SetRotation(&a, tcp.quat, e.quat);
   return a;
-}
-
-// Orientation of the hand turned about z so that the jaw (hand y) runs along `dir`, choosing
-// the symmetric option nearer the current yaw.
-std::array<double, 4> InterceptTask::JawAlong(const TcpPose& tcp,
-                                              const std::array<double, 2>& dir) const {
-  const mjtNum* hx = data()->xmat + 9 * panda().hand_body;
-  double err = WrapAngle(std::atan2(dir[1], dir[0]) - std::atan2(hx[4], hx[1]));
-  if (err > M_PI / 2) err -= M_PI;
-  if (err < -M_PI / 2) err += M_PI;
-  const mjtNum zaxis[3] = {0, 0, 1};
-  mjtNum rz[4], q[4];
-  mju_axisAngle2Quat(rz, zaxis, err);
-  mju_mulQuat(q, rz, tcp.quat.data());
-  return {q[0], q[1], q[2], q[3]};
 }
 
 double InterceptTask::FingerOpening() const {

@@ -163,16 +163,7 @@ core::Action TakeItBackTask::ExpertAction() {
   const auto c = ObjectPos(kCube);
   ExpertState& e = expert_;
   if (!e.have_quat) {
-    const mjtNum* hx = data()->xmat + 9 * panda().hand_body;
-    // jaw (hand y) along world y: the symmetric option nearer the current yaw
-    double err = WrapAngle(M_PI / 2 - std::atan2(hx[4], hx[1]));
-    if (err > M_PI / 2) err -= M_PI;
-    if (err < -M_PI / 2) err += M_PI;
-    const mjtNum zaxis[3] = {0, 0, 1};
-    mjtNum rz[4], q[4];
-    mju_axisAngle2Quat(rz, zaxis, err);
-    mju_mulQuat(q, rz, tcp.quat.data());
-    e.quat = {q[0], q[1], q[2], q[3]};
+    e.quat = JawAlong({0, 1});  // jaw (hand y) along world y
     e.have_quat = true;
   }
   auto dist_xy = [](const Vec3& p, const Vec3& q) { return std::hypot(p[0] - q[0], p[1] - q[1]); };
