@@ -1,6 +1,7 @@
 #include "eval/table.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -19,6 +20,14 @@
 namespace muvla::eval {
 
 namespace {
+
+// A LIBERO-style suite's group title ("libero-goal" -> "LIBERO-style Goal suite").
+std::string SuiteTitle(const std::string& suite) {
+  std::string name = suite.substr(suite.find('-') + 1);
+  name[0] = char(std::toupper(static_cast<unsigned char>(name[0])));
+  return "LIBERO-style " + name + " suite";
+}
+
 
 constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
 
@@ -161,6 +170,39 @@ std::vector<TableRow> BuildTable(std::vector<TableColumn>* columns) {
   Average(all_tasks, *columns, "all", &overall);
   rows.push_back(overall);
 
+  // the LIBERO-style suites, when some column has one of their tasks: a group per suite and
+  // their own overall average (not part of Table 1's)
+  const std::vector<std::string> libero = SuiteTasks("libero");
+  const bool any_libero = std::any_of(columns->begin(), columns->end(), [&](const TableColumn& c) {
+    return std::any_of(libero.begin(), libero.end(), [&](const std::string& t) { return c.sr.count(t) > 0; });
+  });
+  if (any_libero) {
+    std::vector<TableRow> suite_tasks;
+    for (const char* suite : {"libero-spatial", "libero-object", "libero-goal", "libero-long"}) {
+      const std::vector<std::string> tasks = SuiteTasks(suite);
+      rows.push_back({TableRow::kGroupTitle, suite, SuiteTitle(suite), {}, {}, 0});
+      std::vector<TableRow> group;
+      for (const std::string& task : tasks) {
+        in_split.insert(task);
+        group.push_back(task_row(suite, task));
+      }
+      rows.insert(rows.end(), group.begin(), group.end());
+      suite_tasks.insert(suite_tasks.end(), group.begin(), group.end());
+      TableRow avg;
+      avg.kind = TableRow::kAverage;
+      avg.split = suite;
+      avg.label = fmt::format("Average ({} tasks)", tasks.size());
+      Average(group, *columns, suite, &avg);
+      rows.push_back(avg);
+    }
+    TableRow all;
+    all.kind = TableRow::kOverall;
+    all.split = "libero";
+    all.label = fmt::format("Avg. over {} LIBERO-style tasks", suite_tasks.size());
+    Average(suite_tasks, *columns, "libero", &all);
+    rows.push_back(all);
+  }
+
   // tasks of no split, in first-seen order over the columns
   std::vector<std::string> other;
   for (const TableColumn& c : *columns) {
@@ -202,13 +244,14 @@ std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows,
         return true;
     return false;
   };
+  // an overall average closes the block of groups before it (Table 1's, the LIBERO suites')
   std::vector<TableRow> out;
-  bool any_task = false;
+  bool any_task = false;  // in the current block
   for (size_t i = 0; i < rows.size(); ++i) {
     const TableRow& r = rows[i];
     if (r.kind == TableRow::kTask) {
       if (measured(r)) out.push_back(r);
-      any_task = any_task || measured(r);
+      any_task = any_task || (measured(r) && r.split != "other");
     } else if (r.kind == TableRow::kGroupTitle) {
       // kept when one of the group's task rows (up to the next title or average) is
       bool keep = false;
@@ -218,8 +261,9 @@ std::vector<TableRow> MeasuredRows(const std::vector<TableRow>& rows,
     } else if (r.kind == TableRow::kAverage) {
       if (!out.empty() && out.back().kind == TableRow::kTask && out.back().split == r.split)
         out.push_back(r);
-    } else if (any_task) {
-      out.push_back(r);  // the overall average
+    } else {  // the overall average, kept when a task of its block is
+      if (any_task) out.push_back(r);
+      any_task = false;
     }
   }
   return out;

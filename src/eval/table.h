@@ -6,9 +6,11 @@
 // or, when absent, the file stem. A cell is the task's success rate; a task the file lacks is
 // missing ("–" in Markdown, an empty field in CSV). A group average is the mean over the group's
 // environments; when a column lacks some of them it is the mean over those present, marked
-// "(n/N)" in Markdown (in CSV the empty task cells above it show it). Tasks that belong to no split
-// (e.g. DelayedCue3-v0) are listed in an extra "Other tasks" group that is not in the overall
-// average. Torch-free.
+// "(n/N)" in Markdown (in CSV the empty task cells above it show it). When some file has a task
+// of the LIBERO-style suites (eval/splits.h, SuiteTasks), a second block follows: one group per
+// suite with its average and an overall average over the 40 tasks, apart from Table 1's. Tasks
+// that belong to no split or suite (e.g. DelayedCue3-v0) are listed in an extra "Other tasks"
+// group that is in no average. Torch-free.
 #pragma once
 
 #include <cstdint>
@@ -46,7 +48,8 @@ TableColumn LoadTableColumn(const std::string& path);
 
 struct TableRow {
   enum Kind { kGroupTitle, kTask, kAverage, kOverall } kind = kTask;
-  std::string split;          // "train" | "matched" | "novel" | "other" | "all"
+  std::string split;          // "train" | "matched" | "novel" | "all" | "libero-spatial" | ...
+                              // | "libero" | "other"
   std::string label;          // display name, group title or "Average (5 envs)"
   std::vector<double> value;  // per column; NaN = missing
   std::vector<int> count;     // averages: environments present per column

@@ -158,6 +158,67 @@ TEST(TableTest, MeasuredRowsKeepOnlyWhatSomeFileHas) {
   EXPECT_EQ(only_other[1].label, "DelayedCue3");
 }
 
+// The LIBERO-style suites: their own block (a group and average per suite, an overall average
+// over the 40 tasks) after Table 1's, only when some file has one of their tasks; Table 1's
+// averages do not count them.
+TEST(TableTest, LiberoSuitesGetTheirOwnGroupsAndAverage) {
+  const std::string dir = TempDir("libero");
+  std::map<std::string, double> goal;
+  for (int i = 0; i < 10; ++i) goal["LiberoGoal" + std::to_string(i) + "-v0"] = i < 8 ? 1.0 : 0.5;
+  std::vector<TableColumn> columns = {
+      LoadTableColumn(WriteResults(dir + "/k2.json", "muvla-k2",
+                                   [&] {
+                                     auto m = goal;
+                                     m["LiberoSpatial3-v0"] = 0.25;
+                                     m["RememberColor5-VLA-v0"] = 0.9;
+                                     return m;
+                                   }())),
+      LoadTableColumn(WriteResults(dir + "/r2.json", "oft-episodic", goal))};
+  const std::vector<TableRow> full = BuildTable(&columns);
+  int libero_groups = 0;
+  const TableRow* overall_t1 = nullptr;
+  const TableRow* overall_libero = nullptr;
+  const TableRow* goal_avg = nullptr;
+  for (const TableRow& r : full) {
+    if (r.kind == TableRow::kGroupTitle && r.split.rfind("libero-", 0) == 0) ++libero_groups;
+    if (r.kind == TableRow::kOverall && r.split == "all") overall_t1 = &r;
+    if (r.kind == TableRow::kOverall && r.split == "libero") overall_libero = &r;
+    if (r.kind == TableRow::kAverage && r.split == "libero-goal") goal_avg = &r;
+  }
+  EXPECT_EQ(libero_groups, 4);
+  ASSERT_TRUE(overall_t1 && overall_libero && goal_avg);
+  EXPECT_EQ(overall_libero->label, "Avg. over 40 LIBERO-style tasks");
+  EXPECT_NEAR(goal_avg->value[0], 0.9, 1e-12);  // (8 · 1 + 2 · 0.5) / 10
+  EXPECT_EQ(goal_avg->count[1], 10);
+  // the overall LIBERO average is over the tasks present: 10 of 40 for r2, 11 for k2
+  EXPECT_NEAR(overall_libero->value[1], 0.9, 1e-12);
+  EXPECT_EQ(overall_libero->count[1], 10);
+  EXPECT_EQ(overall_libero->expected, 40);
+  EXPECT_NEAR(overall_libero->value[0], (9.0 + 0.25) / 11, 1e-12);
+  EXPECT_NEAR(overall_t1->value[0], 0.9, 1e-12);  // RememberColor5 alone, no LIBERO task
+  EXPECT_TRUE(std::isnan(overall_t1->value[1]));
+  // measured rows: r2-only tasks of the Goal suite, k2's Spatial task, each with its group
+  std::vector<std::string> labels;
+  for (const TableRow& r : MeasuredRows(full)) labels.push_back(r.label);
+  const std::vector<std::string> want_head = {"Training tasks (in-distribution)", "RememberColor5",
+                                              "Average (5 envs)", "Avg. over 23 environments",
+                                              "LIBERO-style Spatial suite", "LiberoSpatial3",
+                                              "Average (10 tasks)", "LIBERO-style Goal suite",
+                                              "LiberoGoal0"};
+  ASSERT_GE(labels.size(), want_head.size() + 11);
+  EXPECT_EQ(std::vector<std::string>(labels.begin(), labels.begin() + want_head.size()), want_head);
+  EXPECT_EQ(labels.back(), "Avg. over 40 LIBERO-style tasks");
+  // LIBERO tasks alone: no Table 1 overall row
+  std::vector<TableColumn> only = {LoadTableColumn(dir + "/r2.json")};
+  const std::vector<TableRow> rows = MeasuredRows(BuildTable(&only));
+  for (const TableRow& r : rows) EXPECT_NE(r.split, "all") << r.label;
+  EXPECT_EQ(rows.front().label, "LIBERO-style Goal suite");
+  EXPECT_EQ(rows.size(), 1u + 10u + 1u + 1u);
+  // no LIBERO task anywhere: no LIBERO rows at all (the golden tables above)
+  std::vector<TableColumn> none = {LoadTableColumn(WriteResults(dir + "/x.json", "x", {{"RememberColor5-VLA-v0", 1.0}}))};
+  for (const TableRow& r : BuildTable(&none)) EXPECT_EQ(r.split.find("libero"), std::string::npos);
+}
+
 TEST(TableTest, EvaluationTimeIsTheSumOverTasks) {
   const std::string dir = TempDir("evaltime");
   const std::string path = WriteResults(dir + "/a.json", "k2",

@@ -316,6 +316,10 @@ TEST(LiberoSuites, BadDefinitionsAreRejectedWithTheirReason) {
   d = def;
   d.on = {1, 0};
   expect_error(d, "cannot start on item");
+  d = def;
+  d.place = {{kDrawnPlace, kDrawnPlace}, {kDrawnPlace, kDrawnPlace}};
+  d.slots = {{0, 0}};
+  expect_error(d, "2 drawn goal items for 1 slots");
 }
 
 }  // namespace

@@ -136,6 +136,14 @@ void CheckDef(const std::string& name, const LiberoTaskDef& def) {
   MUVLA_CHECK(drawn == 0 || int(def.slots.size()) <= drawn,
               "{}: {} slots for {} drawn items", name, def.slots.size(), drawn);
   MUVLA_CHECK(drawn == 0 || !def.slots.empty(), "{}: drawn items but no slots", name);
+  int drawn_goal_items = 0;  // always shown, so they need a slot each
+  for (size_t k = 0; k < def.items.size(); ++k) {
+    bool in_goal = false;
+    for (const LiberoGoal& g : def.goals) in_goal |= g.item == int(k) || g.onto == int(k);
+    drawn_goal_items += in_goal && IsDrawn(def.place[k]);
+  }
+  MUVLA_CHECK(drawn_goal_items <= int(def.slots.size()), "{}: {} drawn goal items for {} slots",
+              name, drawn_goal_items, def.slots.size());
   for (size_t g = 0; g < def.goals.size(); ++g) {
     const LiberoGoal& goal = def.goals[g];
     MUVLA_CHECK(goal.item >= 0 && goal.item < n, "{}: goal {} moves item {} of {}", name, g,
