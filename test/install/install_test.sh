@@ -18,7 +18,11 @@ cmake --build "$TMP/example" > "$TMP/example-build.log" 2>&1 || { cat "$TMP/exam
 out="$("$TMP/example/custom_policy" RememberColor5-VLA-v0 2 0.8)"
 echo "$out"
 [[ "$out" == "RememberColor5-VLA-v0 success_rate "*" over 2 episodes" ]] || fail "example output: $out"
-"$TMP/prefix/bin/muvla" tasks | grep -q RememberColor5-VLA-v0 || fail "installed muvla tasks"
+# (into a file: `| grep -q` stops reading at the first match, and with pipefail the writer's
+# SIGPIPE on the rest of the 63 lines fails the pipeline)
+"$TMP/prefix/bin/muvla" tasks > "$TMP/tasks.txt" || fail "installed muvla tasks failed"
+grep -q RememberColor5-VLA-v0 "$TMP/tasks.txt" || fail "installed muvla tasks: no RememberColor5"
+grep -q LiberoLong9-v0 "$TMP/tasks.txt" || fail "installed muvla tasks: no LiberoLong9"
 if ls "$TMP/prefix"/lib/python3/dist-packages/muvla/_muvla*.so > /dev/null 2>&1; then
   where="$(cd "$TMP" && PYTHONPATH="$TMP/prefix/lib/python3/dist-packages" /usr/bin/python3 -c \
     'import muvla; e = muvla.make("RememberColor5-VLA-v0"); e.reset(seed=1); print(muvla.__file__)')"
